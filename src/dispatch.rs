@@ -1,0 +1,1 @@
+//! SIMD tier detection (once, cached) and the `#[target_feature]` entry points.

@@ -1,0 +1,1 @@
+//! Pure block kernels: no threads, no CPU detection, no unsafe.

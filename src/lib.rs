@@ -1,0 +1,19 @@
+//! # rotbatch
+//!
+//! SIMD batch rotation of bulk 3D point clouds, built on the rotation mathematics of Euler
+//! angles and quaternions (Chudá, eqs. (1)–(26)).
+//!
+//! (The manual — quick start, Conventions, SIMD tiers, threads, features — is written here
+//! as the pieces land.)
+
+pub mod error;
+pub mod rotation;
+
+pub mod dispatch;
+pub mod kernel;
+pub mod par;
+pub mod points;
+
+pub mod io;
+
+pub use error::{Error, ErrorKind, Result};

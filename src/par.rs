@@ -1,0 +1,1 @@
+//! The rayon driver over the sequential dispatched path.

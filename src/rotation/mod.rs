@@ -1,0 +1,1 @@
+//! The scalar mathematics of the paper, f32 and f64, on glam types.

@@ -1,0 +1,7 @@
+//! The one integration-test binary (each `tests/*.rs` would be a separate link).
+
+mod cli;
+mod engine;
+mod io_formats;
+mod paper;
+mod rotation_props;
