@@ -7,6 +7,7 @@
 //! as the pieces land.)
 
 pub mod error;
+pub mod real;
 pub mod rotation;
 
 pub mod dispatch;
@@ -14,6 +15,8 @@ pub mod kernel;
 pub mod par;
 pub mod points;
 
+pub mod batch;
 pub mod io;
 
 pub use error::{Error, ErrorKind, Result};
+pub use real::Real;

@@ -1,5 +1,6 @@
 //! The one integration-test binary (each `tests/*.rs` would be a separate link).
 
+mod batch;
 mod cli;
 mod engine;
 mod io_formats;

@@ -1,0 +1,1 @@
+//! Batches of rotations: SoA quaternion batches, batch algebra, per-point application.
