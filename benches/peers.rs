@@ -1,0 +1,281 @@
+//! Peers on the same workload as rotbatch (one fixed rotation applied out of place to N
+//! f32 points), and the memory roof measured in the same run.
+//!
+//! Group `peers`: the plain scalar SoA loop, glam (`Mat3`, `Quat` on `Vec3`), nalgebra
+//! (`Rotation3`, `UnitQuaternion` on `Point3`) and ultraviolet's wide types (`Mat3x8`,
+//! `Rotor3x8` on `Vec3x8`), each in the layout its library is built for.
+//! Group `roof`: a copy of the same x, y, z arrays (out of place) and a read-modify-write of
+//! them (in place), on one and two threads: what the memory system allows.
+
+mod common;
+
+use std::hint::black_box;
+
+use common::{Soa, check, config, matrix, pool, quat, sampling_for, sizes};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+
+fn scalar_matrix(m: &[f32; 9], src: &Soa, dst: &mut Soa) {
+    let out = dst.x.iter_mut().zip(dst.y.iter_mut()).zip(dst.z.iter_mut());
+    let inp = src.x.iter().zip(&src.y).zip(&src.z);
+    for (((ox, oy), oz), ((&x, &y), &z)) in out.zip(inp) {
+        *ox = m[0] * x + m[1] * y + m[2] * z;
+        *oy = m[3] * x + m[4] * y + m[5] * z;
+        *oz = m[6] * x + m[7] * y + m[8] * z;
+    }
+}
+
+/// p' = p + w·t + v×t with t = 2·(v×p): the usual 15-multiply form of q·p·q̄.
+fn scalar_quat(q: &[f32; 4], src: &Soa, dst: &mut Soa) {
+    let [w, qx, qy, qz] = *q;
+    let out = dst.x.iter_mut().zip(dst.y.iter_mut()).zip(dst.z.iter_mut());
+    let inp = src.x.iter().zip(&src.y).zip(&src.z);
+    for (((ox, oy), oz), ((&x, &y), &z)) in out.zip(inp) {
+        let tx = 2.0 * (qy * z - qz * y);
+        let ty = 2.0 * (qz * x - qx * z);
+        let tz = 2.0 * (qx * y - qy * x);
+        *ox = x + w * tx + (qy * tz - qz * ty);
+        *oy = y + w * ty + (qz * tx - qx * tz);
+        *oz = z + w * tz + (qx * ty - qy * tx);
+    }
+}
+
+fn bench_scalar(c: &mut Criterion) {
+    let mut g = c.benchmark_group("peers");
+    let (m, q) = (matrix(), quat());
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let src = Soa::points(n);
+        let mut dst = Soa::zeros(n);
+        scalar_matrix(&m, &src, &mut dst);
+        check("scalar_soa_matrix", &src, &dst);
+        scalar_quat(&q, &src, &mut dst);
+        check("scalar_soa_quat", &src, &dst);
+        g.bench_function(BenchmarkId::new("scalar_soa_matrix", n), |b| {
+            b.iter(|| scalar_matrix(black_box(&m), black_box(&src), &mut dst))
+        });
+        g.bench_function(BenchmarkId::new("scalar_soa_quat", n), |b| {
+            b.iter(|| scalar_quat(black_box(&q), black_box(&src), &mut dst))
+        });
+    }
+    g.finish();
+}
+
+fn to_glam(s: &Soa) -> Vec<glam::Vec3> {
+    (0..s.len()).map(|i| glam::Vec3::from(s.get(i))).collect()
+}
+
+fn from_glam(v: &[glam::Vec3]) -> Soa {
+    Soa {
+        x: v.iter().map(|p| p.x).collect(),
+        y: v.iter().map(|p| p.y).collect(),
+        z: v.iter().map(|p| p.z).collect(),
+    }
+}
+
+fn bench_glam(c: &mut Criterion) {
+    let mut g = c.benchmark_group("peers");
+    // glam is column-major: transpose the row-major contract array.
+    let m = glam::Mat3::from_cols_array(&matrix()).transpose();
+    let [w, x, y, z] = quat();
+    let q = glam::Quat::from_xyzw(x, y, z, w);
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let soa = Soa::points(n);
+        let src = to_glam(&soa);
+        let mut dst = vec![glam::Vec3::ZERO; n];
+        let run_m = |m: glam::Mat3, src: &[glam::Vec3], dst: &mut [glam::Vec3]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = m * *p;
+            }
+        };
+        let run_q = |q: glam::Quat, src: &[glam::Vec3], dst: &mut [glam::Vec3]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = q * *p;
+            }
+        };
+        run_m(m, &src, &mut dst);
+        check("glam_mat3", &soa, &from_glam(&dst));
+        run_q(q, &src, &mut dst);
+        check("glam_quat", &soa, &from_glam(&dst));
+        g.bench_function(BenchmarkId::new("glam_mat3", n), |b| {
+            b.iter(|| run_m(black_box(m), black_box(&src), &mut dst))
+        });
+        g.bench_function(BenchmarkId::new("glam_quat", n), |b| {
+            b.iter(|| run_q(black_box(q), black_box(&src), &mut dst))
+        });
+    }
+    g.finish();
+}
+
+fn bench_nalgebra(c: &mut Criterion) {
+    use nalgebra::{Matrix3, Point3, Quaternion, Rotation3, UnitQuaternion};
+    let mut g = c.benchmark_group("peers");
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(&matrix()));
+    let [w, x, y, z] = quat();
+    let q = UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z));
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let soa = Soa::points(n);
+        let src: Vec<Point3<f32>> = (0..n).map(|i| Point3::from(soa.get(i))).collect();
+        let mut dst = vec![Point3::origin(); n];
+        let back = |v: &[Point3<f32>]| Soa {
+            x: v.iter().map(|p| p.x).collect(),
+            y: v.iter().map(|p| p.y).collect(),
+            z: v.iter().map(|p| p.z).collect(),
+        };
+        let run_r = |r: &Rotation3<f32>, src: &[Point3<f32>], dst: &mut [Point3<f32>]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = r * p;
+            }
+        };
+        let run_q = |q: &UnitQuaternion<f32>, src: &[Point3<f32>], dst: &mut [Point3<f32>]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = q * p;
+            }
+        };
+        run_r(&r, &src, &mut dst);
+        check("nalgebra_rotation3", &soa, &back(&dst));
+        run_q(&q, &src, &mut dst);
+        check("nalgebra_unit_quaternion", &soa, &back(&dst));
+        g.bench_function(BenchmarkId::new("nalgebra_rotation3", n), |b| {
+            b.iter(|| run_r(black_box(&r), black_box(&src), &mut dst))
+        });
+        g.bench_function(BenchmarkId::new("nalgebra_unit_quaternion", n), |b| {
+            b.iter(|| run_q(black_box(&q), black_box(&src), &mut dst))
+        });
+    }
+    g.finish();
+}
+
+fn bench_ultraviolet(c: &mut Criterion) {
+    use ultraviolet::{Bivec3x8, Mat3x8, Rotor3x8, Vec3x8, f32x8};
+    let mut g = c.benchmark_group("peers");
+    let a = matrix();
+    // Columns of the row-major contract array.
+    let col =
+        |j: usize| Vec3x8::new(f32x8::splat(a[j]), f32x8::splat(a[3 + j]), f32x8::splat(a[6 + j]));
+    let m = Mat3x8::new(col(0), col(1), col(2));
+    // A rotor's bivector is the dual of the quaternion's vector part with the opposite sign
+    // convention: xy ↔ -z, xz ↔ +y, yz ↔ -x (checked against the matrix below).
+    let [w, x, y, z] = quat();
+    let r = Rotor3x8::new(
+        f32x8::splat(w),
+        Bivec3x8::new(f32x8::splat(-z), f32x8::splat(y), f32x8::splat(-x)),
+    );
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let soa = Soa::points(n);
+        let lanes = |v: &[f32], i: usize| {
+            let mut l = [0.0f32; 8];
+            for (k, out) in l.iter_mut().enumerate() {
+                *out = v.get(8 * i + k).copied().unwrap_or(0.0);
+            }
+            f32x8::from(l)
+        };
+        let blocks = n.div_ceil(8);
+        let src: Vec<Vec3x8> = (0..blocks)
+            .map(|i| Vec3x8::new(lanes(&soa.x, i), lanes(&soa.y, i), lanes(&soa.z, i)))
+            .collect();
+        let mut dst = vec![Vec3x8::zero(); blocks];
+        let back = |v: &[Vec3x8]| {
+            let mut s = Soa::zeros(n);
+            for i in 0..n {
+                let p = &v[i / 8];
+                s.x[i] = p.x.as_array_ref()[i % 8];
+                s.y[i] = p.y.as_array_ref()[i % 8];
+                s.z[i] = p.z.as_array_ref()[i % 8];
+            }
+            s
+        };
+        let run_m = |m: Mat3x8, src: &[Vec3x8], dst: &mut [Vec3x8]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = m * *p;
+            }
+        };
+        let run_r = |r: Rotor3x8, src: &[Vec3x8], dst: &mut [Vec3x8]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = r * *p;
+            }
+        };
+        run_m(m, &src, &mut dst);
+        check("ultraviolet_mat3x8", &soa, &back(&dst));
+        run_r(r, &src, &mut dst);
+        check("ultraviolet_rotor3x8", &soa, &back(&dst));
+        g.bench_function(BenchmarkId::new("ultraviolet_mat3x8", n), |b| {
+            b.iter(|| run_m(black_box(m), black_box(&src), &mut dst))
+        });
+        g.bench_function(BenchmarkId::new("ultraviolet_rotor3x8", n), |b| {
+            b.iter(|| run_r(black_box(r), black_box(&src), &mut dst))
+        });
+    }
+    g.finish();
+}
+
+fn copy(src: &Soa, dst: &mut Soa) {
+    dst.x.copy_from_slice(&src.x);
+    dst.y.copy_from_slice(&src.y);
+    dst.z.copy_from_slice(&src.z);
+}
+
+/// Reads and writes every coordinate once; the factor comes through `black_box` so the
+/// compiler cannot drop the work.
+fn touch(s: &mut Soa, k: f32) {
+    // Three plain loops: a chained iterator does not vectorize.
+    for a in [&mut s.x, &mut s.y, &mut s.z] {
+        for v in a.iter_mut() {
+            *v *= k;
+        }
+    }
+}
+
+fn bench_roof(c: &mut Criterion) {
+    let mut g = c.benchmark_group("roof");
+    let two = pool(2);
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let src = Soa::points(n);
+        let mut dst = Soa::zeros(n);
+        g.bench_function(BenchmarkId::new("copy/1t", n), |b| {
+            b.iter(|| copy(black_box(&src), &mut dst))
+        });
+        let mid = n / 2;
+        let (sa, sb) = split(&src, mid);
+        let (mut da, mut db) = split(&dst, mid);
+        g.bench_function(BenchmarkId::new("copy/2t", n), |b| {
+            b.iter(|| two.install(|| rayon::join(|| copy(&sa, &mut da), || copy(&sb, &mut db))))
+        });
+        g.bench_function(BenchmarkId::new("in_place/1t", n), |b| {
+            b.iter(|| touch(&mut dst, black_box(1.0)))
+        });
+        g.bench_function(BenchmarkId::new("in_place/2t", n), |b| {
+            b.iter(|| {
+                let k = black_box(1.0);
+                two.install(|| rayon::join(|| touch(&mut da, k), || touch(&mut db, k)));
+            })
+        });
+    }
+    g.finish();
+}
+
+/// Two owned halves. Only the timed copy and touch work on them, so owning separate
+/// buffers instead of borrowed halves changes nothing measured.
+fn split(s: &Soa, mid: usize) -> (Soa, Soa) {
+    let half = |lo: usize, hi: usize| Soa {
+        x: s.x[lo..hi].to_vec(),
+        y: s.y[lo..hi].to_vec(),
+        z: s.z[lo..hi].to_vec(),
+    };
+    (half(0, mid), half(mid, s.len()))
+}
+
+criterion_group! {
+    name = peers;
+    config = config();
+    targets = bench_roof, bench_scalar, bench_glam, bench_nalgebra, bench_ultraviolet
+}
+criterion_main!(peers);
