@@ -1,0 +1,340 @@
+//! Regenerates docs/benchmarks.md and the SVG figures in docs/ from criterion's saved
+//! estimates (`target/criterion/**/new/estimates.json`), plus accuracy, drift and gimbal-lock
+//! figures computed here.
+//!
+//! ```text
+//! cargo run --release --example bench_report -- [--criterion DIR] [--out DIR] [--readme FILE]
+//! ```
+//!
+//! Usually run through `scripts/bench-report.sh`, which runs the benches first. A missing
+//! criterion directory is reported and nothing is written; a partial one gives a partial
+//! report that names what is missing.
+
+mod accuracy;
+mod claims;
+mod data;
+mod markdown;
+mod plots;
+mod system;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use markdown::{Gimbal, Inputs};
+use plots::{Chart, Series};
+
+/// Where to read and write.
+#[derive(Clone, Debug)]
+pub(crate) struct Options {
+    /// Criterion's output directory (`target/criterion`).
+    pub(crate) criterion_dir: PathBuf,
+    /// Where benchmarks.md and the SVGs go (`docs`).
+    pub(crate) out_dir: PathBuf,
+    /// A README whose headline block (between the two markers) is refreshed, if it has them.
+    pub(crate) readme: Option<PathBuf>,
+    /// Size of the computed experiments.
+    pub(crate) sizes: accuracy::Sizes,
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub(crate) struct Outcome {
+    /// The report.
+    pub(crate) report: PathBuf,
+    /// The figures written.
+    pub(crate) figures: Vec<PathBuf>,
+    /// Problems that did not stop the report.
+    pub(crate) warnings: Vec<String>,
+    /// Number of benchmark results used.
+    pub(crate) results: usize,
+}
+
+/// The README block the report refreshes.
+pub(crate) const HEADLINE_BEGIN: &str = "<!-- bench-headline:begin -->";
+/// End marker of the README block.
+pub(crate) const HEADLINE_END: &str = "<!-- bench-headline:end -->";
+
+fn manifest_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        let target = std::env::var_os("CARGO_TARGET_DIR")
+            .map_or_else(|| manifest_dir().join("target"), PathBuf::from);
+        Self {
+            criterion_dir: target.join("criterion"),
+            out_dir: manifest_dir().join("docs"),
+            readme: Some(manifest_dir().join("README.md")),
+            sizes: accuracy::Sizes::default(),
+        }
+    }
+}
+
+/// Reads, computes, draws and writes. An `Err` means nothing useful could be written (no
+/// results at all, or the output directory is not writable); damaged single results and
+/// figures that cannot be drawn are warnings.
+pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
+    let m = data::load(&opts.criterion_dir)?;
+    if m.records.is_empty() {
+        return Err(format!(
+            "no benchmark results under {}{}: run `scripts/bench-report.sh` (or `cargo bench`) first",
+            opts.criterion_dir.display(),
+            if m.warnings.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} damaged: {})", m.warnings.len(), m.warnings.join("; "))
+            }
+        ));
+    }
+    std::fs::create_dir_all(&opts.out_dir)
+        .map_err(|e| format!("cannot create {}: {e}", opts.out_dir.display()))?;
+    let mut warnings = m.warnings.clone();
+
+    let accuracy: Vec<accuracy::ErrorStat> = accuracy::peer_kernels()
+        .iter()
+        .map(|(name, k)| accuracy::measure(name, k, opts.sizes.points))
+        .collect();
+    let drift = accuracy::drift(opts.sizes);
+    let gimbal = Gimbal {
+        rows: [0.0, 45.0, 80.0, 89.0, 89.9, 90.0]
+            .iter()
+            .map(|&deg: &f64| {
+                let b = deg.to_radians();
+                (deg, accuracy::euler_jacobian_min_sv(b), accuracy::quat_jacobian_min_sv(b))
+            })
+            .collect(),
+        delta: 0.3,
+        change: accuracy::gimbal_lock_change(0.3),
+    };
+    let memory: Vec<(&'static str, usize)> = vec![
+        ("quaternion [w, x, y, z], f32", size_of::<[f32; 4]>()),
+        ("3×3 matrix, f32", size_of::<[f32; 9]>()),
+        ("3×4 affine, f32", size_of::<[f32; 12]>()),
+        ("Euler angles (α, β, γ), f32", size_of::<[f32; 3]>()),
+        ("glam Quat", size_of::<glam::Quat>()),
+        ("glam Mat3", size_of::<glam::Mat3>()),
+    ];
+
+    let mut figures = Vec::new();
+    let mut written = Vec::new();
+    let mut figure = |file: &str, caption: &str, chart: Chart<'_>, series: Vec<Series>| {
+        let path = opts.out_dir.join(file);
+        match plots::draw(&path, &chart, &series) {
+            Ok(()) => {
+                figures.push((file.to_owned(), caption.to_owned()));
+                written.push(path);
+            }
+            Err(e) => warnings.push(format!("figure not drawn: {e}")),
+        }
+    };
+    figure(
+        "throughput.svg",
+        "Throughput against N, one thread, peers and the memory roof",
+        Chart {
+            title: "One rotation, N points (f32, 1 thread)",
+            x_label: "N points",
+            y_label: "Mpoints/s",
+            log_y: true,
+        },
+        throughput_series(&m),
+    );
+    figure(
+        "ratio.svg",
+        "Matrix time ÷ quaternion time against N",
+        Chart {
+            title: "Matrix ÷ quaternion time (below 1: matrix cheaper)",
+            x_label: "N points (or k rotations)",
+            y_label: "time ratio",
+            log_y: false,
+        },
+        ratio_series(&m),
+    );
+    figure(
+        "drift.svg",
+        "Drift against the number of compositions",
+        Chart {
+            title: "Composing 1 mrad increments in f32",
+            x_label: "compositions",
+            y_label: "error",
+            log_y: true,
+        },
+        drift_series(&drift),
+    );
+
+    let inputs = Inputs {
+        m: &m,
+        sys: &system::gather(&manifest_dir()),
+        measured: m.newest.map(system::format_utc),
+        accuracy: &accuracy,
+        drift: &drift,
+        sizes: opts.sizes,
+        gimbal: &gimbal,
+        figures: &figures,
+        memory: &memory,
+    };
+    let text = markdown::render(&inputs);
+    let report = opts.out_dir.join("benchmarks.md");
+    write_whole(&report, &text)?;
+    if let Some(readme) = &opts.readme {
+        if let Err(e) = refresh_readme(readme, &m) {
+            warnings.push(e);
+        }
+    }
+    Ok(Outcome { report, figures: written, warnings, results: m.records.len() })
+}
+
+/// Writes to a temporary file beside `path` and renames it: a crash never leaves half a report.
+fn write_whole(path: &Path, text: &str) -> Result<(), String> {
+    let tmp = path.with_extension("md.tmp");
+    std::fs::write(&tmp, text).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Replaces the README's headline block, if the README has the two markers.
+fn refresh_readme(readme: &Path, m: &data::Measurements) -> Result<(), String> {
+    let Ok(text) = std::fs::read_to_string(readme) else {
+        return Ok(());
+    };
+    let (Some(a), Some(b)) = (text.find(HEADLINE_BEGIN), text.find(HEADLINE_END)) else {
+        return Ok(());
+    };
+    if b < a {
+        return Err(format!("{}: headline markers are out of order", readme.display()));
+    }
+    let mut block = String::from("\n");
+    block.push_str(&headline(m));
+    let new = format!("{}{}{}{}", &text[..a + HEADLINE_BEGIN.len()], block, "", &text[b..]);
+    if new != text {
+        write_whole(readme, &new)?;
+    }
+    Ok(())
+}
+
+/// The headline table: Mpoints/s of the `peers` group, one thread, by N.
+pub(crate) fn headline(m: &data::Measurements) -> String {
+    let sizes = m.sizes("peers");
+    let mut s = String::from("| Mpoints/s, f32, 1 thread |");
+    for n in &sizes {
+        s.push_str(&format!(" N = {n} |"));
+    }
+    s.push_str("\n|---|");
+    s.push_str(&"---:|".repeat(sizes.len()));
+    s.push('\n');
+    let mut methods: Vec<&str> = Vec::new();
+    for r in m.group("peers").filter(|r| r.threads == 1) {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    methods.sort_by_key(|x| !x.starts_with("rotbatch"));
+    for method in methods.iter().copied().chain(std::iter::once("copy")) {
+        let group = if method == "copy" { "roof" } else { "peers" };
+        s.push_str(&format!("| {} |", markdown::label(method)));
+        for &n in &sizes {
+            let v = m.find(group, method, None, 1, n).and_then(data::Record::mega_per_s);
+            s.push_str(&format!(" {} |", v.map_or_else(|| "–".into(), markdown::rate)));
+        }
+        s.push('\n');
+    }
+    s.push_str("\nFull report: [docs/benchmarks.md](docs/benchmarks.md).\n");
+    s
+}
+
+fn throughput_series(m: &data::Measurements) -> Vec<Series> {
+    let mut out: Vec<Series> = Vec::new();
+    for r in m.group("peers").chain(m.group("roof")).filter(|r| r.threads == 1) {
+        let name = markdown::label(&r.method);
+        let Some(v) = r.mega_per_s() else { continue };
+        match out.iter_mut().find(|s| s.name == name) {
+            Some(s) => s.points.push((r.n as f64, v)),
+            None => {
+                out.push(Series { name, points: vec![(r.n as f64, v)], dashed: r.group == "roof" })
+            }
+        }
+    }
+    for s in &mut out {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    out
+}
+
+fn ratio_series(m: &data::Measurements) -> Vec<Series> {
+    let mut out: Vec<Series> = Vec::new();
+    for (name, n, r) in markdown::ratios(m) {
+        match out.iter_mut().find(|s| s.name == name) {
+            Some(s) => s.points.push((n as f64, r)),
+            None => out.push(Series { name, points: vec![(n as f64, r)], dashed: false }),
+        }
+    }
+    for s in &mut out {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        s.dashed = s.name.starts_with("fold") || s.name.starts_with("Euler →");
+    }
+    out
+}
+
+fn drift_series(d: &[accuracy::DriftPoint]) -> Vec<Series> {
+    let s = |name: &str, f: fn(&accuracy::DriftPoint) -> f64, dashed: bool| Series {
+        name: name.into(),
+        // Exact zeros cannot sit on a log axis; they are left out of the line.
+        points: d.iter().map(|p| (p.steps as f64, f(p))).filter(|p| p.1 > 0.0).collect(),
+        dashed,
+    };
+    vec![
+        s("matrix ‖RᵀR − I‖", |p| p.mat_defect, false),
+        s("quaternion |‖q‖ − 1|", |p| p.quat_defect, false),
+        s("matrix point error", |p| p.mat_point_err, false),
+        s("quaternion point error", |p| p.quat_point_err, false),
+        s("matrix point error, re-normalized", |p| p.mat_point_err_renorm, true),
+        s("quaternion point error, re-normalized", |p| p.quat_point_err_renorm, true),
+    ]
+}
+
+fn main() -> ExitCode {
+    let mut opts = Options::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = |flag: &str| {
+            args.next().map(PathBuf::from).ok_or_else(|| format!("{flag} needs a path"))
+        };
+        let r = match a.as_str() {
+            "--criterion" => value("--criterion").map(|p| opts.criterion_dir = p),
+            "--out" => value("--out").map(|p| opts.out_dir = p),
+            "--readme" => value("--readme").map(|p| opts.readme = Some(p)),
+            "--no-readme" => {
+                opts.readme = None;
+                Ok(())
+            }
+            "-h" | "--help" => {
+                println!(
+                    "usage: bench_report [--criterion DIR] [--out DIR] [--readme FILE | --no-readme]"
+                );
+                return ExitCode::SUCCESS;
+            }
+            other => Err(format!("unknown argument {other:?} (try --help)")),
+        };
+        if let Err(e) = r {
+            eprintln!("bench_report: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    match run(&opts) {
+        Ok(out) => {
+            for w in &out.warnings {
+                eprintln!("bench_report: warning: {w}");
+            }
+            println!(
+                "bench_report: {} results -> {} ({} figures)",
+                out.results,
+                out.report.display(),
+                out.figures.len()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("bench_report: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,499 @@
+//! docs/benchmarks.md: tables and prose built from the measurements. Every number in the
+//! text comes from the data; a figure that was not measured is said to be missing.
+
+use std::fmt::Write as _;
+
+use super::accuracy::{DriftPoint, ErrorStat, Sizes};
+use super::data::{Measurements, Record};
+use super::system::SystemInfo;
+
+/// Every group the report expects, and what it needs to exist.
+pub(crate) const EXPECTED: [(&str, &str); 9] = [
+    ("peers", "benches/peers.rs"),
+    ("roof", "benches/peers.rs"),
+    ("compose", "benches/compose.rs"),
+    ("convert", "benches/compose.rs"),
+    ("renormalize", "benches/compose.rs"),
+    ("axis", "benches/paper.rs (needs the rotbatch engine)"),
+    ("euler", "benches/paper.rs (needs the rotbatch engine)"),
+    ("per_point", "benches/paper.rs (needs the rotbatch engine)"),
+    ("layout", "benches/paper.rs (needs the rotbatch engine)"),
+];
+
+/// (group, matrix method, quaternion method, scenario) for the matrix ÷ quaternion table.
+pub(crate) const PAIRS: [(&str, &str, &str, &str); 15] = [
+    ("axis", "matrix", "quaternion", "axis rotation: eqs. 3–5 vs eqs. 20–22"),
+    ("euler", "fused_matrix", "quat_sandwich", "Euler: fused T (eq. 7) vs sandwich (eq. 24)"),
+    ("euler", "three_axis_passes", "quat_sandwich", "Euler: three axis passes vs sandwich"),
+    ("euler", "quat_to_matrix", "quat_sandwich", "Euler: eq. 26 then matrix vs sandwich"),
+    ("per_point", "materialized_matrices", "sandwich", "per-point rotations"),
+    ("peers", "rotbatch_matrix", "rotbatch_quat", "rotbatch"),
+    ("peers", "scalar_soa_matrix", "scalar_soa_quat", "plain SoA loop"),
+    ("peers", "glam_mat3", "glam_quat", "glam Mat3 vs Quat"),
+    ("peers", "nalgebra_rotation3", "nalgebra_unit_quaternion", "nalgebra"),
+    ("peers", "ultraviolet_mat3x8", "ultraviolet_rotor3x8", "ultraviolet x8"),
+    ("compose", "matrix_3x3", "quaternion", "fold k rotations: eq. 6 vs eq. 11"),
+    ("compose", "glam_mat3", "glam_quat", "fold k rotations, glam"),
+    ("convert", "euler_to_matrix", "euler_to_quat", "Euler → matrix vs → quaternion"),
+    ("renormalize", "matrix_gram_schmidt", "quat_normalize", "re-normalization"),
+    ("renormalize", "matrix_compose_step", "quat_compose_step", "one composition step"),
+];
+
+/// The peers that rotbatch is divided by.
+const PEERS: [&str; 8] = [
+    "scalar_soa_matrix",
+    "scalar_soa_quat",
+    "glam_mat3",
+    "glam_quat",
+    "nalgebra_rotation3",
+    "nalgebra_unit_quaternion",
+    "ultraviolet_mat3x8",
+    "ultraviolet_rotor3x8",
+];
+
+/// The gimbal-lock figures.
+pub(crate) struct Gimbal {
+    /// (pitch in degrees, Euler smallest singular value, quaternion smallest singular value).
+    pub(crate) rows: Vec<(f64, f64, f64)>,
+    /// Step of α and γ in the degenerate direction at β = 90°, radians.
+    pub(crate) delta: f64,
+    /// Largest change of any matrix entry for that step.
+    pub(crate) change: f64,
+}
+
+/// Everything the report is built from.
+pub(crate) struct Inputs<'a> {
+    /// The criterion measurements.
+    pub(crate) m: &'a Measurements,
+    /// Machine and build.
+    pub(crate) sys: &'a SystemInfo,
+    /// Date of the measurement (newest estimate), if known.
+    pub(crate) measured: Option<String>,
+    /// Error of every method against f64.
+    pub(crate) accuracy: &'a [ErrorStat],
+    /// Drift checkpoints.
+    pub(crate) drift: &'a [DriftPoint],
+    /// Sizes of the computed experiments.
+    pub(crate) sizes: Sizes,
+    /// Gimbal lock.
+    pub(crate) gimbal: &'a Gimbal,
+    /// (file name, caption) of each figure written.
+    pub(crate) figures: &'a [(String, String)],
+    /// Bytes of one rotation: (representation, bytes).
+    pub(crate) memory: &'a [(&'static str, usize)],
+}
+
+/// Display name of a method.
+pub(crate) fn label(method: &str) -> String {
+    let known = [
+        ("scalar_soa_matrix", "plain SoA loop, matrix"),
+        ("scalar_soa_quat", "plain SoA loop, quaternion"),
+        ("glam_mat3", "glam Mat3"),
+        ("glam_quat", "glam Quat"),
+        ("nalgebra_rotation3", "nalgebra Rotation3"),
+        ("nalgebra_unit_quaternion", "nalgebra UnitQuaternion"),
+        ("ultraviolet_mat3x8", "ultraviolet Mat3x8"),
+        ("ultraviolet_rotor3x8", "ultraviolet Rotor3x8"),
+        ("rotbatch_matrix", "rotbatch matrix"),
+        ("rotbatch_quat", "rotbatch quaternion"),
+        ("copy", "memory roof: copy"),
+        ("in_place", "memory roof: in place"),
+        ("matrix_3x3", "3×3 matrix product"),
+        ("quaternion", "quaternion product"),
+    ];
+    known.iter().find(|k| k.0 == method).map_or_else(|| method.replace('_', " "), |k| k.1.into())
+}
+
+fn row_label(r: &Record) -> String {
+    let mut s = label(&r.method);
+    if let Some(t) = &r.tier {
+        let _ = write!(s, " [{t}]");
+    }
+    if r.threads != 1 {
+        let _ = write!(s, ", {} threads", r.threads);
+    }
+    s
+}
+
+/// Mpoints/s (or million rotations/s) with sensible digits.
+pub(crate) fn rate(v: f64) -> String {
+    if v >= 100.0 {
+        format!("{v:.0}")
+    } else if v >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn size(n: u64) -> String {
+    match n {
+        n if n >= 1_000_000 && n % 1_000_000 == 0 => format!("{}M", n / 1_000_000),
+        n if n >= 1_000 && n % 1_000 == 0 => format!("{}k", n / 1_000),
+        n => n.to_string(),
+    }
+}
+
+fn ns(v: f64) -> String {
+    if v >= 1e6 {
+        format!("{:.2} ms", v / 1e6)
+    } else if v >= 1e3 {
+        format!("{:.2} µs", v / 1e3)
+    } else {
+        format!("{v:.2} ns")
+    }
+}
+
+fn sci(v: f64) -> String {
+    if v == 0.0 { "0".into() } else { format!("{v:.2e}") }
+}
+
+/// The memory roof for `r`: the best copy (or in-place) rate at the same N with at most as
+/// many threads, Mpoints/s.
+pub(crate) fn roof(m: &Measurements, r: &Record) -> Option<f64> {
+    let kind = if r.method.contains("in_place") { "in_place" } else { "copy" };
+    m.group("roof")
+        .filter(|x| x.method == kind && x.n == r.n && x.threads <= r.threads)
+        .filter_map(Record::mega_per_s)
+        .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
+}
+
+/// Every matrix ÷ quaternion time ratio: (scenario label with tier and threads, n, ratio).
+pub(crate) fn ratios(m: &Measurements) -> Vec<(String, u64, f64)> {
+    let mut out = Vec::new();
+    for (group, mat, quat, scenario) in PAIRS {
+        for r in m.group(group).filter(|r| r.method == mat) {
+            if let Some(q) = m.find(group, quat, r.tier.as_deref(), r.threads, r.n) {
+                let mut name = scenario.to_string();
+                if let Some(t) = &r.tier {
+                    let _ = write!(name, " [{t}]");
+                }
+                if r.threads != 1 {
+                    let _ = write!(name, ", {} threads", r.threads);
+                }
+                out.push((name, r.n, r.ns / q.ns));
+            }
+        }
+    }
+    out
+}
+
+fn table(out: &mut String, head: &[String], rows: &[Vec<String>]) {
+    let _ = writeln!(out, "| {} |", head.join(" | "));
+    let _ = writeln!(
+        out,
+        "|{}",
+        head.iter()
+            .enumerate()
+            .map(|(i, _)| if i == 0 { "---|" } else { "---:|" })
+            .collect::<String>()
+    );
+    for r in rows {
+        let _ = writeln!(out, "| {} |", r.join(" | "));
+    }
+    out.push('\n');
+}
+
+/// A table of one group: one row per method/tier/threads, one column per N.
+fn group_table(out: &mut String, m: &Measurements, group: &str, points: bool) {
+    let sizes = m.sizes(group);
+    let mut keys: Vec<(String, Option<String>, usize)> = Vec::new();
+    for r in m.group(group) {
+        let k = (r.method.clone(), r.tier.clone(), r.threads);
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let unit = if points { "N" } else { "k / count" };
+    let mut head = vec![format!("method \\ {unit}")];
+    head.extend(sizes.iter().map(|&n| size(n)));
+    let mut rows = Vec::new();
+    for (method, tier, threads) in keys {
+        let mut row = Vec::new();
+        for &n in &sizes {
+            let cell = m.find(group, &method, tier.as_deref(), threads, n).map(|r| {
+                let v = r.mega_per_s();
+                match (points, v, roof(m, r)) {
+                    (true, Some(v), Some(roof)) if group != "roof" => {
+                        format!("{} ({:.0}%)", rate(v), 100.0 * v / roof)
+                    }
+                    (true, Some(v), _) => rate(v),
+                    // Rotation groups: time per rotation reads better than a rate.
+                    (false, _, _) => ns(r.ns / r.elements.unwrap_or(1).max(1) as f64),
+                    (true, None, _) => ns(r.ns),
+                }
+            });
+            row.push(cell.unwrap_or_else(|| "–".into()));
+        }
+        if let Some(r) = m.find(group, &method, tier.as_deref(), threads, sizes[0]).or_else(|| {
+            m.group(group).find(|r| r.method == method && r.tier == tier && r.threads == threads)
+        }) {
+            row.insert(0, row_label(r));
+        }
+        rows.push(row);
+    }
+    table(out, &head, &rows);
+}
+
+/// The whole report.
+pub(crate) fn render(inp: &Inputs<'_>) -> String {
+    let m = inp.m;
+    let mut o = String::new();
+    let _ = writeln!(o, "# Benchmarks: rotation matrices versus quaternions\n");
+    let _ = writeln!(
+        o,
+        "Regenerate with `scripts/bench-report.sh` (all benches, then this report; \
+         `ROTBATCH_BENCH_QUICK=1` for a quick subset). Every number below is read from \
+         criterion's saved estimates or computed by `examples/bench_report`; none is typed in.\n"
+    );
+    machine(&mut o, inp);
+    present_and_missing(&mut o, m);
+
+    let _ = writeln!(o, "## Throughput, one rotation applied to N points\n");
+    let _ = writeln!(
+        o,
+        "Mpoints/s (f32, out of place), median of criterion's samples; in parentheses the \
+         fraction of the memory roof (a copy of the same x, y, z arrays, same N, same run, \
+         at most as many threads).\n"
+    );
+    for (file, caption) in inp.figures.iter().filter(|f| f.0.starts_with("throughput")) {
+        let _ = writeln!(o, "![{caption}]({file})\n");
+    }
+    for group in ["peers", "roof", "axis", "euler", "per_point", "layout"] {
+        if m.group(group).next().is_some() {
+            let _ = writeln!(o, "### `{group}`\n");
+            group_table(&mut o, m, group, true);
+        }
+    }
+
+    let _ = writeln!(o, "## Matrix ÷ quaternion cost\n");
+    let _ = writeln!(
+        o,
+        "Time of the matrix method divided by the time of the quaternion method on the same \
+         work: below 1 the matrix is cheaper.\n"
+    );
+    for (file, caption) in inp.figures.iter().filter(|f| f.0.starts_with("ratio")) {
+        let _ = writeln!(o, "![{caption}]({file})\n");
+    }
+    ratio_table(&mut o, m);
+    peer_ratio_table(&mut o, m);
+
+    let _ = writeln!(o, "## Composition, conversion and re-normalization\n");
+    let _ = writeln!(o, "Time per rotation (per composed rotation, per converted triple).\n");
+    for group in ["compose", "convert", "renormalize"] {
+        if m.group(group).next().is_some() {
+            let _ = writeln!(o, "### `{group}`\n");
+            group_table(&mut o, m, group, false);
+        }
+    }
+
+    accuracy_section(&mut o, inp);
+    drift_section(&mut o, inp);
+    gimbal_section(&mut o, inp);
+    memory_section(&mut o, inp);
+    super::claims::write(&mut o, inp);
+    o
+}
+
+fn machine(o: &mut String, inp: &Inputs<'_>) {
+    let s = inp.sys;
+    let _ = writeln!(o, "## Where and when\n");
+    let _ = writeln!(o, "| | |\n|---|---|");
+    let _ = writeln!(o, "| CPU | {} ({} logical CPUs) |", s.cpu, s.cores);
+    let _ = writeln!(o, "| SIMD features | {} |", s.features.join(", "));
+    let _ = writeln!(o, "| widest tier on this host | `{}` |", s.tier);
+    let _ = writeln!(o, "| compiler | {} |", s.rustc);
+    let crates: Vec<String> = s.crates.iter().map(|(n, v)| format!("{n} {v}")).collect();
+    let _ = writeln!(o, "| crates | {} |", crates.join(", "));
+    let _ = writeln!(o, "| measured | {} |", inp.measured.as_deref().unwrap_or("unknown"));
+    let _ = writeln!(o, "| report generated | {} |\n", s.generated);
+    let _ = writeln!(
+        o,
+        "Default build, no RUSTFLAGS. The machine is shared with other work, so absolute times \
+         move by tens of percent between runs; the ratios (to the roof, to a peer, matrix to \
+         quaternion) are taken within one run and are the figures to quote.\n"
+    );
+}
+
+fn present_and_missing(o: &mut String, m: &Measurements) {
+    let missing: Vec<_> = EXPECTED.iter().filter(|(g, _)| m.group(g).next().is_none()).collect();
+    if missing.is_empty() && m.warnings.is_empty() {
+        return;
+    }
+    let _ = writeln!(o, "## Not in this run\n");
+    for (g, src) in missing {
+        let _ = writeln!(o, "- group `{g}` has no results (from {src}).");
+    }
+    for w in &m.warnings {
+        let _ = writeln!(o, "- skipped a damaged result: {w}");
+    }
+    o.push('\n');
+}
+
+fn ratio_table(o: &mut String, m: &Measurements) {
+    let all = ratios(m);
+    if all.is_empty() {
+        let _ = writeln!(o, "(No pair of matrix and quaternion results in this run.)\n");
+        return;
+    }
+    let mut names: Vec<String> = Vec::new();
+    let mut sizes: Vec<u64> = Vec::new();
+    for (n, s, _) in &all {
+        if !names.contains(n) {
+            names.push(n.clone());
+        }
+        if !sizes.contains(s) {
+            sizes.push(*s);
+        }
+    }
+    sizes.sort_unstable();
+    let mut head = vec!["scenario \\ N or k".to_string()];
+    head.extend(sizes.iter().map(|&n| size(n)));
+    let rows: Vec<Vec<String>> = names
+        .iter()
+        .map(|name| {
+            let mut row = vec![name.clone()];
+            for s in &sizes {
+                let v = all.iter().find(|(n, k, _)| n == name && k == s);
+                row.push(v.map_or_else(|| "–".into(), |v| format!("{:.2}", v.2)));
+            }
+            row
+        })
+        .collect();
+    table(o, &head, &rows);
+}
+
+fn peer_ratio_table(o: &mut String, m: &Measurements) {
+    let _ = writeln!(o, "### rotbatch ÷ each peer\n");
+    let ours: Vec<&Record> =
+        m.group("peers").filter(|r| r.method.starts_with("rotbatch_") && r.threads == 1).collect();
+    if ours.is_empty() {
+        let _ = writeln!(
+            o,
+            "Not measured in this run: the rotbatch entries of the `peers` group need the \
+             engine (`PointCloud`, the dispatched kernels).\n"
+        );
+        return;
+    }
+    let sizes = m.sizes("peers");
+    let mut head = vec!["rotbatch speed-up over".to_string()];
+    head.extend(sizes.iter().map(|&n| size(n)));
+    let mut rows = Vec::new();
+    for mine in ["rotbatch_matrix", "rotbatch_quat"] {
+        for peer in PEERS {
+            let mut row = vec![format!("{} ÷ {}", label(mine), label(peer))];
+            let mut any = false;
+            for &n in &sizes {
+                let a = m.find("peers", mine, None, 1, n);
+                let b = m.find("peers", peer, None, 1, n);
+                row.push(match (a, b) {
+                    (Some(a), Some(b)) => {
+                        any = true;
+                        format!("{:.2}×", b.ns / a.ns)
+                    }
+                    _ => "–".into(),
+                });
+            }
+            if any {
+                rows.push(row);
+            }
+        }
+    }
+    table(o, &head, &rows);
+}
+
+fn accuracy_section(o: &mut String, inp: &Inputs<'_>) {
+    let _ = writeln!(o, "## Accuracy against f64\n");
+    let _ = writeln!(
+        o,
+        "Error |p′ − p′₆₄| of each f32 method over {} points with magnitudes from 10⁻³ to 10³, \
+         in units of |p|·ε (ε = 2⁻²³ ≈ 1.19e-7). The reference rotates the same f32 inputs in \
+         f64 with the exact rotation, so rounding the rotation's coefficients to f32 counts.\n",
+        inp.sizes.points
+    );
+    let rows: Vec<Vec<String>> = inp
+        .accuracy
+        .iter()
+        .map(|e| vec![label(&e.method), format!("{:.2}", e.max), format!("{:.2}", e.rms)])
+        .collect();
+    table(o, &["method".into(), "max".into(), "RMS".into()], &rows);
+}
+
+fn drift_section(o: &mut String, inp: &Inputs<'_>) {
+    let _ = writeln!(o, "## Drift over many compositions\n");
+    let _ = writeln!(
+        o,
+        "{} small rotations (about 1 mrad each, varied axes) composed one after another in \
+         f32 with glam, as a `Mat3` and as a `Quat`, against an f64 composition of the same \
+         increments. “Defect” is ‖RᵀR − I‖ for the matrix and |‖q‖ − 1| for the quaternion; \
+         “point error” is the largest error of a unit vector rotated by the result. The \
+         re-normalized runs apply Gram–Schmidt or q/‖q‖ every {} compositions.\n",
+        inp.sizes.steps, inp.sizes.renorm_every
+    );
+    for (file, caption) in inp.figures.iter().filter(|f| f.0.starts_with("drift")) {
+        let _ = writeln!(o, "![{caption}]({file})\n");
+    }
+    let head: Vec<String> = [
+        "compositions",
+        "matrix defect",
+        "quaternion defect",
+        "matrix point error",
+        "quaternion point error",
+        "matrix defect, re-norm.",
+        "quaternion defect, re-norm.",
+        "matrix point error, re-norm.",
+        "quaternion point error, re-norm.",
+    ]
+    .map(String::from)
+    .to_vec();
+    let rows: Vec<Vec<String>> = inp
+        .drift
+        .iter()
+        .filter(|d| {
+            let mut k = d.steps;
+            while k % 10 == 0 {
+                k /= 10;
+            }
+            k == 1 || d.steps == inp.sizes.steps
+        })
+        .map(|d| {
+            vec![
+                d.steps.to_string(),
+                sci(d.mat_defect),
+                sci(d.quat_defect),
+                sci(d.mat_point_err),
+                sci(d.quat_point_err),
+                sci(d.mat_defect_renorm),
+                sci(d.quat_defect_renorm),
+                sci(d.mat_point_err_renorm),
+                sci(d.quat_point_err_renorm),
+            ]
+        })
+        .collect();
+    table(o, &head, &rows);
+}
+
+fn gimbal_section(o: &mut String, inp: &Inputs<'_>) {
+    let g = inp.gimbal;
+    let _ = writeln!(o, "## Gimbal lock\n");
+    let _ = writeln!(
+        o,
+        "Smallest singular value of the Jacobian of the rotation with respect to its three \
+         parameters: the Z-Y-X Euler angles of eq. (7) (d vec(T)/d(α, β, γ)), and a unit \
+         quaternion moved by a small rotation vector (dq/dω). Zero means a direction of motion \
+         is lost. At β = 90°, moving α and γ together by {} rad changes no entry of T by more \
+         than {}.\n",
+        g.delta,
+        sci(g.change)
+    );
+    let rows: Vec<Vec<String>> =
+        g.rows.iter().map(|&(b, e, q)| vec![format!("{b}°"), sci(e), sci(q)]).collect();
+    table(o, &["pitch β".into(), "Euler angles".into(), "quaternion".into()], &rows);
+}
+
+fn memory_section(o: &mut String, inp: &Inputs<'_>) {
+    let _ = writeln!(o, "## Memory per rotation\n");
+    let rows: Vec<Vec<String>> =
+        inp.memory.iter().map(|(name, bytes)| vec![name.to_string(), bytes.to_string()]).collect();
+    table(o, &["representation".into(), "bytes".into()], &rows);
+}

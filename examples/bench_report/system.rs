@@ -1,0 +1,126 @@
+//! What the report says about where it was measured: CPU, SIMD features, toolchain, crate
+//! versions (from Cargo.lock) and dates.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// The machine and build the figures come from.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SystemInfo {
+    /// `model name` from /proc/cpuinfo.
+    pub(crate) cpu: String,
+    /// Logical CPUs.
+    pub(crate) cores: usize,
+    /// SIMD features the host has, as the detection macro reports them.
+    pub(crate) features: Vec<&'static str>,
+    /// The widest tier this host can run, as the dispatch layer names it.
+    pub(crate) tier: String,
+    /// `rustc --version`.
+    pub(crate) rustc: String,
+    /// (crate, version) of the crates compared, from Cargo.lock.
+    pub(crate) crates: Vec<(String, String)>,
+    /// When the report was generated, UTC.
+    pub(crate) generated: String,
+}
+
+/// Gathers everything; each piece that cannot be found says "unknown" instead of failing.
+pub(crate) fn gather(manifest_dir: &Path) -> SystemInfo {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let features = simd_features();
+    let tier = widest_tier(&features).to_owned();
+    let rustc = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
+        .arg("--version")
+        .output()
+        .ok()
+        .and_then(|o| String::from_utf8(o.stdout).ok())
+        .map(|s| s.trim().to_owned())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".into());
+    let lock = std::fs::read_to_string(manifest_dir.join("Cargo.lock")).unwrap_or_default();
+    let crates = ["rotbatch", "glam", "nalgebra", "ultraviolet", "wide", "rayon", "criterion"]
+        .iter()
+        .map(|&name| (name.to_owned(), lock_version(&lock, name)))
+        .collect();
+    SystemInfo { cpu, cores, features, tier, rustc, crates, generated: utc_now() }
+}
+
+fn simd_features() -> Vec<&'static str> {
+    #[allow(unused_mut)]
+    let mut v = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("sse4.1") {
+            v.push("sse4.1");
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            v.push("avx2");
+        }
+        if std::arch::is_x86_feature_detected!("fma") {
+            v.push("fma");
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            v.push("avx512f");
+        }
+    }
+    #[cfg(target_arch = "aarch64")]
+    v.push("neon");
+    v
+}
+
+/// The tier rule of the dispatch layer (AVX-512 needs avx512f; AVX2 needs avx2 and fma;
+/// otherwise the portable tier), restated so the report names the tier even for a build
+/// whose benches ran without the engine.
+fn widest_tier(features: &[&str]) -> &'static str {
+    if features.contains(&"avx512f") {
+        "avx512"
+    } else if features.contains(&"avx2") && features.contains(&"fma") {
+        "avx2"
+    } else {
+        "wide"
+    }
+}
+
+/// The version of `name` in a Cargo.lock (the first entry, in lock order, if several).
+pub(crate) fn lock_version(lock: &str, name: &str) -> String {
+    let want = format!("name = \"{name}\"");
+    let mut lines = lock.lines();
+    while let Some(l) = lines.next() {
+        if l.trim() == want {
+            if let Some(v) = lines.next().and_then(|v| v.trim().strip_prefix("version = ")) {
+                return v.trim_matches('"').to_owned();
+            }
+        }
+    }
+    "unknown".into()
+}
+
+/// `SystemTime` as `YYYY-MM-DD HH:MM UTC`.
+pub(crate) fn format_utc(t: SystemTime) -> String {
+    let secs = t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    // Days since 1970-01-01 to a civil date (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02} {:02}:{:02} UTC", rem / 3600, rem % 3600 / 60)
+}
+
+fn utc_now() -> String {
+    format_utc(SystemTime::now())
+}
