@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 
 use super::data::Record;
-use super::markdown::{Inputs, label, ratios, roof};
+use super::markdown::{Inputs, label, point_ratios, ratios, roof};
 
 /// true for a matrix method, false for a quaternion (or rotor) method.
 fn is_matrix(method: &str) -> Option<bool> {
@@ -58,13 +58,7 @@ pub(crate) fn write(o: &mut String, inp: &Inputs<'_>) {
 
 fn speed(o: &mut String, inp: &Inputs<'_>) {
     let m = inp.m;
-    let point_ratios: Vec<(String, u64, f64)> = ratios(m)
-        .into_iter()
-        .filter(|(name, _, _)| {
-            !(name.starts_with("fold") || name.starts_with("Euler →") || name.starts_with("re-"))
-                && !name.starts_with("one composition")
-        })
-        .collect();
+    let point_ratios = point_ratios(m);
     let _ = write!(o, "1. **Speed (one rotation, many points).** ");
     let sizes: Vec<u64> = {
         let mut s: Vec<u64> = point_ratios.iter().map(|r| r.1).collect();
@@ -106,13 +100,16 @@ fn speed(o: &mut String, inp: &Inputs<'_>) {
         .filter(|r| r.n == large && r.threads == 1)
         .filter_map(|r| Some(r.mega_per_s()? / roof(m, r)?))
         .collect();
+    let lowest = fractions.iter().copied().fold(f64::INFINITY, f64::min);
     if let Some(s) = span(&fractions.iter().map(|f| f * 100.0).collect::<Vec<_>>(), 0) {
-        let _ = write!(
-            o,
-            "At N = {} every peer runs at {s}% of the copy roof, so the choice of \
-             representation barely moves the time there.",
-            size(large)
-        );
+        // 80% of the roof: from there on memory, not arithmetic, sets the time.
+        let verdict = if lowest >= 0.8 {
+            "so memory, not the representation, sets the time there"
+        } else {
+            "so even there the arithmetic, and with it the representation, still counts"
+        };
+        let _ =
+            write!(o, "At N = {} the peers run at {s}% of the copy roof, {verdict}.", size(large));
     }
     if let Some(best) = best_in(m.group("peers").filter(|r| r.n == small && r.threads == 1)) {
         let _ = write!(
@@ -208,8 +205,11 @@ fn composition(o: &mut String, inp: &Inputs<'_>) {
         any = true;
         let _ = write!(
             o,
-            "A 3×3 product costs 27 multiplications, a quaternion product (eq. 11) 16; folding \
-             k rotations, the matrix fold takes {} of the quaternion fold's time. ",
+            "A 3×3 product costs {} multiplications, a quaternion product (eq. 11) {}; folding \
+             k rotations into one, the matrix fold takes this multiple of the quaternion \
+             fold's time: {}. ",
+            3 * 3 * 3,
+            4 * 4,
             fold.join(", ")
         );
     }
@@ -265,11 +265,14 @@ fn accuracy(o: &mut String, inp: &Inputs<'_>) {
         span(&pick(true, |e| e.rms), 2),
         span(&pick(false, |e| e.rms), 2),
     ) {
+        let worst = |v: Vec<f64>| v.into_iter().fold(0.0, f64::max);
+        let (wm, wq) = (worst(pick(true, |e| e.max)), worst(pick(false, |e| e.max)));
         let _ = write!(
             o,
             "Rotating points once, matrix methods err by at most {mm} |p|·ε (RMS {mr}), \
-             quaternion methods by at most {qm} (RMS {qr}): both are a few roundings, neither \
-             is meaningfully more accurate. "
+             quaternion methods by at most {qm} (RMS {qr}): the worst quaternion error is \
+             {:.2}× the worst matrix error. ",
+            wq / wm
         );
     }
     if let Some(d) = inp.drift.last() {
@@ -288,16 +291,24 @@ fn accuracy(o: &mut String, inp: &Inputs<'_>) {
             d.mat_point_err_renorm,
             d.quat_point_err_renorm
         );
-        let verdict = if d.quat_point_err < d.mat_point_err {
-            " Unnormalized, the quaternion stays closer to the true rotation"
-        } else {
-            " Unnormalized, the matrix stays closer to the true rotation"
-        };
+        let closer = |q: f64, m: f64| if q < m { "the quaternion" } else { "the matrix" };
         let _ = write!(
             o,
-            "{verdict}; re-normalized, both are limited by f32 rounding of the increments \
-             themselves, and quaternion re-normalization is the cheaper repair."
+            " Unnormalized, {} stays closer to the true rotation; re-normalized, {} does. \
+             Re-normalization repairs the norm or the orthogonality, not the orientation error \
+             already accumulated from rounding each increment, which is what remains.",
+            closer(d.quat_point_err, d.mat_point_err),
+            closer(d.quat_point_err_renorm, d.mat_point_err_renorm)
         );
+        let rn = |name: &str| inp.m.find("renormalize", name, None, 1, 1000).map(|r| r.ns);
+        if let (Some(gs), Some(qn)) = (rn("matrix_gram_schmidt"), rn("quat_normalize")) {
+            let cheaper = if qn < gs { "quaternion" } else { "matrix" };
+            let _ = write!(
+                o,
+                " The {cheaper} repair is the cheaper ({:.2}× the other's time).",
+                qn.min(gs) / qn.max(gs)
+            );
+        }
     }
     o.push_str("\n\n");
 }

@@ -90,20 +90,16 @@ impl Measurements {
 pub(crate) fn parse_function_id(id: &str) -> (String, Option<String>, usize) {
     let mut parts: Vec<&str> = id.split('/').collect();
     let mut threads = 1;
-    if let Some(last) = parts.last() {
-        if let Some(t) = last.strip_suffix('t').and_then(|d| d.parse::<usize>().ok()) {
-            threads = t;
-            parts.pop();
-        }
+    if let Some(t) = parts.last().and_then(|l| l.strip_suffix('t')?.parse::<usize>().ok()) {
+        threads = t;
+        parts.pop();
     }
     let mut tier = None;
-    if parts.len() > 1 {
-        if let Some(last) = parts.last() {
-            if TIERS.contains(last) {
-                tier = Some(last.to_string());
-                parts.pop();
-            }
-        }
+    if parts.len() > 1
+        && let Some(last) = parts.last().filter(|l| TIERS.contains(l))
+    {
+        tier = Some(last.to_string());
+        parts.pop();
     }
     (parts.join("/"), tier, threads)
 }

@@ -10,9 +10,9 @@
 //! criterion directory is reported and nothing is written; a partial one gives a partial
 //! report that names what is missing.
 
-mod accuracy;
+pub(crate) mod accuracy;
 mod claims;
-mod data;
+pub(crate) mod data;
 mod markdown;
 mod plots;
 mod system;
@@ -176,10 +176,10 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
     let text = markdown::render(&inputs);
     let report = opts.out_dir.join("benchmarks.md");
     write_whole(&report, &text)?;
-    if let Some(readme) = &opts.readme {
-        if let Err(e) = refresh_readme(readme, &m) {
-            warnings.push(e);
-        }
+    if let Some(readme) = &opts.readme
+        && let Err(e) = refresh_readme(readme, &m)
+    {
+        warnings.push(e);
     }
     Ok(Outcome { report, figures: written, warnings, results: m.records.len() })
 }

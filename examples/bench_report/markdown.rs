@@ -160,8 +160,21 @@ pub(crate) fn roof(m: &Measurements, r: &Record) -> Option<f64> {
 
 /// Every matrix ÷ quaternion time ratio: (scenario label with tier and threads, n, ratio).
 pub(crate) fn ratios(m: &Measurements) -> Vec<(String, u64, f64)> {
+    ratios_where(m, |_| true)
+}
+
+/// The ratios of point groups only (one rotation or many, applied to N points).
+pub(crate) fn point_ratios(m: &Measurements) -> Vec<(String, u64, f64)> {
+    ratios_where(m, |g| POINT_GROUPS.contains(&g))
+}
+
+/// Groups whose throughput counts points (the others count rotations).
+pub(crate) const POINT_GROUPS: [&str; 6] =
+    ["peers", "roof", "axis", "euler", "per_point", "layout"];
+
+fn ratios_where(m: &Measurements, keep: impl Fn(&str) -> bool) -> Vec<(String, u64, f64)> {
     let mut out = Vec::new();
-    for (group, mat, quat, scenario) in PAIRS {
+    for (group, mat, quat, scenario) in PAIRS.into_iter().filter(|p| keep(p.0)) {
         for r in m.group(group).filter(|r| r.method == mat) {
             if let Some(q) = m.find(group, quat, r.tier.as_deref(), r.threads, r.n) {
                 let mut name = scenario.to_string();
@@ -275,7 +288,11 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
     for (file, caption) in inp.figures.iter().filter(|f| f.0.starts_with("ratio")) {
         let _ = writeln!(o, "![{caption}]({file})\n");
     }
-    ratio_table(&mut o, m);
+    let _ = writeln!(o, "### Applying rotations to N points\n");
+    ratio_table(&mut o, &point_ratios(m), "scenario \\ N");
+    let _ = writeln!(o, "### Composing, converting, re-normalizing (k rotations)\n");
+    let rotation_ratios = ratios_where(m, |g| !POINT_GROUPS.contains(&g));
+    ratio_table(&mut o, &rotation_ratios, "scenario \\ k or count");
     peer_ratio_table(&mut o, m);
 
     let _ = writeln!(o, "## Composition, conversion and re-normalization\n");
@@ -330,15 +347,14 @@ fn present_and_missing(o: &mut String, m: &Measurements) {
     o.push('\n');
 }
 
-fn ratio_table(o: &mut String, m: &Measurements) {
-    let all = ratios(m);
+fn ratio_table(o: &mut String, all: &[(String, u64, f64)], corner: &str) {
     if all.is_empty() {
         let _ = writeln!(o, "(No pair of matrix and quaternion results in this run.)\n");
         return;
     }
     let mut names: Vec<String> = Vec::new();
     let mut sizes: Vec<u64> = Vec::new();
-    for (n, s, _) in &all {
+    for (n, s, _) in all {
         if !names.contains(n) {
             names.push(n.clone());
         }
@@ -347,7 +363,7 @@ fn ratio_table(o: &mut String, m: &Measurements) {
         }
     }
     sizes.sort_unstable();
-    let mut head = vec!["scenario \\ N or k".to_string()];
+    let mut head = vec![corner.to_string()];
     head.extend(sizes.iter().map(|&n| size(n)));
     let rows: Vec<Vec<String>> = names
         .iter()

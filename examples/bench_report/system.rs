@@ -90,18 +90,20 @@ fn widest_tier(features: &[&str]) -> &'static str {
     }
 }
 
-/// The version of `name` in a Cargo.lock (the first entry, in lock order, if several).
+/// Every version of `name` in a Cargo.lock, joined by " / " (a crate can be locked at
+/// several versions: ultraviolet brings its own `wide`).
 pub(crate) fn lock_version(lock: &str, name: &str) -> String {
     let want = format!("name = \"{name}\"");
+    let mut found = Vec::new();
     let mut lines = lock.lines();
     while let Some(l) = lines.next() {
-        if l.trim() == want {
-            if let Some(v) = lines.next().and_then(|v| v.trim().strip_prefix("version = ")) {
-                return v.trim_matches('"').to_owned();
-            }
+        if l.trim() == want
+            && let Some(v) = lines.next().and_then(|v| v.trim().strip_prefix("version = "))
+        {
+            found.push(v.trim_matches('"').to_owned());
         }
     }
-    "unknown".into()
+    if found.is_empty() { "unknown".into() } else { found.join(" / ") }
 }
 
 /// `SystemTime` as `YYYY-MM-DD HH:MM UTC`.

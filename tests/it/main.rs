@@ -1,6 +1,7 @@
 //! The one integration-test binary (each `tests/*.rs` would be a separate link).
 
 mod batch;
+mod bench_report;
 mod cli;
 mod engine;
 mod io_formats;

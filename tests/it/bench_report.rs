@@ -1,0 +1,132 @@
+//! The report generator (examples/bench_report) on small synthetic criterion directories:
+//! missing, empty, damaged and partial results must give a clear message or a partial
+//! report, never a panic.
+
+#[allow(dead_code, unreachable_pub)]
+#[path = "../../examples/bench_report/main.rs"]
+mod generator;
+
+use std::fs;
+use std::path::Path;
+
+use generator::{HEADLINE_BEGIN, HEADLINE_END, Options, run};
+
+fn tiny() -> generator::accuracy::Sizes {
+    generator::accuracy::Sizes { points: 500, steps: 2_000, renorm_every: 100 }
+}
+
+/// Writes one criterion result the way criterion 0.8 lays it out.
+fn bench(root: &Path, group: &str, function: &str, n: u64, median_ns: f64) {
+    let dir = root.join(group).join(function.replace('/', "_")).join(n.to_string()).join("new");
+    fs::create_dir_all(&dir).unwrap();
+    let b = serde_json::json!({
+        "group_id": group, "function_id": function, "value_str": n.to_string(),
+        "throughput": {"Elements": n}, "full_id": format!("{group}/{function}/{n}"),
+        "directory_name": "", "title": ""
+    });
+    let ci = serde_json::json!({"confidence_level": 0.95, "lower_bound": median_ns * 0.9,
+        "upper_bound": median_ns * 1.1});
+    let e = serde_json::json!({
+        "median": {"confidence_interval": ci, "point_estimate": median_ns, "standard_error": 1.0},
+        "mean": {"confidence_interval": ci, "point_estimate": median_ns, "standard_error": 1.0},
+    });
+    fs::write(dir.join("benchmark.json"), b.to_string()).unwrap();
+    fs::write(dir.join("estimates.json"), e.to_string()).unwrap();
+}
+
+fn options(criterion: &Path, out: &Path) -> Options {
+    Options {
+        criterion_dir: criterion.to_path_buf(),
+        out_dir: out.to_path_buf(),
+        readme: None,
+        sizes: tiny(),
+    }
+}
+
+#[test]
+fn missing_directory_is_a_clear_error_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("docs");
+    let err = run(&options(&tmp.path().join("no-such-dir"), &out)).unwrap_err();
+    assert!(err.contains("no criterion results") && err.contains("no-such-dir"), "{err}");
+    assert!(err.contains("bench-report.sh"), "the message says what to run: {err}");
+    assert!(!out.exists(), "nothing may be written without results");
+}
+
+#[test]
+fn empty_or_fully_damaged_directory_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let crit = tmp.path().join("criterion");
+    fs::create_dir_all(crit.join("report")).unwrap();
+    let err = run(&options(&crit, &tmp.path().join("docs"))).unwrap_err();
+    assert!(err.contains("no benchmark results"), "{err}");
+
+    let bad = crit.join("peers/glam_mat3/1000/new");
+    fs::create_dir_all(&bad).unwrap();
+    fs::write(bad.join("benchmark.json"), "{ not json").unwrap();
+    let err = run(&options(&crit, &tmp.path().join("docs"))).unwrap_err();
+    assert!(err.contains("1 damaged") && err.contains("not valid JSON"), "{err}");
+}
+
+#[test]
+fn partial_results_give_a_partial_report_naming_the_gaps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let crit = tmp.path().join("criterion");
+    let out = tmp.path().join("docs");
+    for (n, m, q, copy) in [(1_000, 400.0, 800.0, 100.0), (64_000, 30_000.0, 50_000.0, 20_000.0)] {
+        bench(&crit, "peers", "glam_mat3", n, m);
+        bench(&crit, "peers", "glam_quat", n, q);
+        bench(&crit, "roof", "copy/1t", n, copy);
+    }
+    // A result whose estimates are missing: skipped with a warning, the rest still reported.
+    let half = crit.join("peers/nalgebra_rotation3/1000/new");
+    fs::create_dir_all(&half).unwrap();
+    fs::write(half.join("benchmark.json"), "{}").unwrap();
+
+    let outcome = run(&options(&crit, &out)).unwrap();
+    assert_eq!(outcome.results, 6);
+    assert_eq!(outcome.warnings.len(), 1, "{:?}", outcome.warnings);
+    let md = fs::read_to_string(out.join("benchmarks.md")).unwrap();
+    // 1000 points in 400 ns = 2500 Mpoints/s; the roof is 10000, so 25%.
+    assert!(md.contains("| glam Mat3 | 2500 (25%) |"), "{md}");
+    // Matrix ÷ quaternion time: 400 / 800.
+    assert!(md.contains("| glam Mat3 vs Quat | 0.50 |"), "{md}");
+    // Groups that were not run are named, not silently dropped.
+    assert!(md.contains("group `compose` has no results"), "{md}");
+    assert!(md.contains("skipped a damaged result"), "{md}");
+    for svg in ["throughput.svg", "ratio.svg", "drift.svg"] {
+        let text = fs::read_to_string(out.join(svg)).unwrap();
+        assert!(text.starts_with("<svg"), "{svg} is an SVG");
+        assert!(md.contains(&format!("]({svg})")), "the report links {svg}");
+    }
+    assert!(!md.contains("NaN") && !md.contains("inf"), "no non-finite figure: {md}");
+}
+
+#[test]
+fn function_ids_split_into_method_tier_and_threads() {
+    use generator::data::parse_function_id as p;
+    assert_eq!(p("glam_mat3"), ("glam_mat3".into(), None, 1));
+    assert_eq!(p("copy/2t"), ("copy".into(), None, 2));
+    assert_eq!(p("matrix/avx512/2t"), ("matrix".into(), Some("avx512".into()), 2));
+    assert_eq!(p("matrix/wide"), ("matrix".into(), Some("wide".into()), 1));
+    // A bare tier name is a method, not a tier of nothing.
+    assert_eq!(p("scalar"), ("scalar".into(), None, 1));
+}
+
+#[test]
+fn readme_headline_block_is_refreshed_between_markers_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let crit = tmp.path().join("criterion");
+    bench(&crit, "peers", "glam_mat3", 1_000, 500.0);
+    let readme = tmp.path().join("README.md");
+    fs::write(&readme, format!("# x\n\nbefore\n{HEADLINE_BEGIN}\nold\n{HEADLINE_END}\nafter\n"))
+        .unwrap();
+    let mut opts = options(&crit, &tmp.path().join("docs"));
+    opts.readme = Some(readme.clone());
+    run(&opts).unwrap();
+    let text = fs::read_to_string(&readme).unwrap();
+    assert!(
+        text.starts_with("# x\n\nbefore\n") && text.ends_with(&format!("{HEADLINE_END}\nafter\n"))
+    );
+    assert!(!text.contains("\nold\n") && text.contains("| glam Mat3 | 2000 |"), "{text}");
+}
