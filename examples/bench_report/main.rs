@@ -136,17 +136,19 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             x_label: "N points",
             y_label: "Mpoints/s",
             log_y: true,
+            legend_left: false,
         },
         throughput_series(&m),
     );
     figure(
         "ratio.svg",
-        "Matrix time ÷ quaternion time against N",
+        "Matrix time ÷ quaternion time against N, every point scenario",
         Chart {
             title: "Matrix ÷ quaternion time (below 1: matrix cheaper)",
-            x_label: "N points (or k rotations)",
+            x_label: "N points",
             y_label: "time ratio",
             log_y: false,
+            legend_left: false,
         },
         ratio_series(&m),
     );
@@ -158,6 +160,7 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             x_label: "compositions",
             y_label: "error",
             log_y: true,
+            legend_left: true,
         },
         drift_series(&drift),
     );
@@ -261,15 +264,23 @@ fn throughput_series(m: &data::Measurements) -> Vec<Series> {
 
 fn ratio_series(m: &data::Measurements) -> Vec<Series> {
     let mut out: Vec<Series> = Vec::new();
-    for (name, n, r) in markdown::ratios(m) {
+    for (name, n, r) in markdown::point_ratios(m) {
         match out.iter_mut().find(|s| s.name == name) {
             Some(s) => s.points.push((n as f64, r)),
             None => out.push(Series { name, points: vec![(n as f64, r)], dashed: false }),
         }
     }
+    let xs: Vec<f64> = out.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
+    let (lo, hi) = xs.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     for s in &mut out {
         s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        s.dashed = s.name.starts_with("fold") || s.name.starts_with("Euler →");
+    }
+    if lo <= hi {
+        out.push(Series {
+            name: "equal cost".into(),
+            points: vec![(lo, 1.0), (hi, 1.0)],
+            dashed: true,
+        });
     }
     out
 }

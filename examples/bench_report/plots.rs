@@ -24,6 +24,36 @@ pub(crate) struct Chart<'a> {
     pub(crate) y_label: &'a str,
     /// Logarithmic y axis.
     pub(crate) log_y: bool,
+    /// Put the legend top left (where the data leave room) instead of top right.
+    pub(crate) legend_left: bool,
+}
+
+/// Axis numbers people read: 1k, 64k, 10M on the x axis; 3 significant digits on y.
+fn x_tick(v: &f64) -> String {
+    let v = *v;
+    if v >= 1e6 {
+        format!("{}M", trim(v / 1e6))
+    } else if v >= 1e3 {
+        format!("{}k", trim(v / 1e3))
+    } else {
+        trim(v)
+    }
+}
+
+fn trim(v: f64) -> String {
+    let s = format!("{v:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
+fn y_tick(v: &f64) -> String {
+    let v = *v;
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-2..1e5).contains(&v.abs()) {
+        trim(v)
+    } else {
+        format!("{v:.0e}")
+    }
 }
 
 fn err<E: std::fmt::Display>(e: E) -> String {
@@ -39,11 +69,12 @@ fn bounds(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
     if lo > hi {
         return None;
     }
+    // Generous room above the data: the legend goes there.
     Some(if log {
-        (lo / 1.6, hi * 1.6)
+        (lo / 1.6, hi * 8.0)
     } else {
         let pad = ((hi - lo) * 0.1).max(hi.abs() * 0.05).max(1e-9);
-        ((lo - pad).min(0.0).max(if lo >= 0.0 { 0.0 } else { f64::NEG_INFINITY }), hi + pad)
+        (if lo >= 0.0 { 0.0 } else { lo - pad }, hi + 6.0 * pad)
     })
 }
 
@@ -66,14 +97,26 @@ pub(crate) fn draw(path: &Path, chart: &Chart<'_>, series: &[Series]) -> Result<
     let x_range = (x0..x1).log_scale();
     if chart.log_y {
         let mut c = builder.build_cartesian_2d(x_range, (y0..y1).log_scale()).map_err(err)?;
-        c.configure_mesh().x_desc(chart.x_label).y_desc(chart.y_label).draw().map_err(err)?;
+        c.configure_mesh()
+            .x_desc(chart.x_label)
+            .y_desc(chart.y_label)
+            .x_label_formatter(&x_tick)
+            .y_label_formatter(&y_tick)
+            .draw()
+            .map_err(err)?;
         lines(&mut c, series, chart.log_y)?;
-        legend(&mut c)?;
+        legend(&mut c, chart.legend_left)?;
     } else {
         let mut c = builder.build_cartesian_2d(x_range, y0..y1).map_err(err)?;
-        c.configure_mesh().x_desc(chart.x_label).y_desc(chart.y_label).draw().map_err(err)?;
+        c.configure_mesh()
+            .x_desc(chart.x_label)
+            .y_desc(chart.y_label)
+            .x_label_formatter(&x_tick)
+            .y_label_formatter(&y_tick)
+            .draw()
+            .map_err(err)?;
         lines(&mut c, series, chart.log_y)?;
-        legend(&mut c)?;
+        legend(&mut c, chart.legend_left)?;
     }
     root.present().map_err(err)
 }
@@ -112,13 +155,17 @@ where
     Ok(())
 }
 
-fn legend<'a, DB, CT>(c: &mut ChartContext<'a, DB, CT>) -> Result<(), String>
+fn legend<'a, DB, CT>(c: &mut ChartContext<'a, DB, CT>, left: bool) -> Result<(), String>
 where
     DB: DrawingBackend + 'a,
     CT: CoordTranslate<From = (f64, f64)>,
 {
     c.configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(if left {
+            SeriesLabelPosition::UpperLeft
+        } else {
+            SeriesLabelPosition::UpperRight
+        })
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
