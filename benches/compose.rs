@@ -140,10 +140,10 @@ fn bench_compose(c: &mut Criterion) {
         let gap = fm.iter().zip(&fq).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
         assert!(gap < 1e-3, "matrix and quaternion folds disagree by {gap}");
 
-        g.bench_with_input(BenchmarkId::new("matrix_3x3", k), &mats, |b, v| {
+        g.bench_with_input(BenchmarkId::new("matrix_product", k), &mats, |b, v| {
             b.iter(|| black_box(v[1..].iter().fold(v[0], |acc, m| mat_mul(&acc, m))))
         });
-        g.bench_with_input(BenchmarkId::new("quaternion", k), &quats, |b, v| {
+        g.bench_with_input(BenchmarkId::new("quat_product", k), &quats, |b, v| {
             b.iter(|| black_box(v[1..].iter().fold(v[0], |acc, q| quat_mul(&acc, q))))
         });
         g.bench_with_input(BenchmarkId::new("glam_mat3", k), &gm, |b, v| {

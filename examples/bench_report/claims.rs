@@ -196,8 +196,8 @@ fn composition(o: &mut String, inp: &Inputs<'_>) {
     let fold: Vec<String> = ks
         .iter()
         .filter_map(|&k| {
-            let a = m.find("compose", "matrix_3x3", None, 1, k)?;
-            let b = m.find("compose", "quaternion", None, 1, k)?;
+            let a = m.find("compose", "matrix_product", None, 1, k)?;
+            let b = m.find("compose", "quat_product", None, 1, k)?;
             Some(format!("{:.2}× at k = {k}", a.ns / b.ns))
         })
         .collect();

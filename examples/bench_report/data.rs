@@ -129,9 +129,16 @@ pub(crate) fn load(dir: &Path) -> Result<Measurements, String> {
             Err(e) => m.warnings.push(format!("{}: {e}", new_dir.display())),
         }
     }
+    // Tiers in their natural order (scalar → avx512), not alphabetically.
+    let rank = |t: &Option<String>| t.as_ref().and_then(|t| TIERS.iter().position(|x| x == t));
     m.records.sort_by(|a, b| {
-        (&a.group, &a.method, &a.tier, a.threads, a.n)
-            .cmp(&(&b.group, &b.method, &b.tier, b.threads, b.n))
+        (&a.group, &a.method, rank(&a.tier), a.threads, a.n).cmp(&(
+            &b.group,
+            &b.method,
+            rank(&b.tier),
+            b.threads,
+            b.n,
+        ))
     });
     m.warnings.sort();
     Ok(m)

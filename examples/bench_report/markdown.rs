@@ -21,18 +21,19 @@ pub(crate) const EXPECTED: [(&str, &str); 9] = [
 ];
 
 /// (group, matrix method, quaternion method, scenario) for the matrix ÷ quaternion table.
-pub(crate) const PAIRS: [(&str, &str, &str, &str); 15] = [
+pub(crate) const PAIRS: [(&str, &str, &str, &str); 16] = [
     ("axis", "matrix", "quaternion", "axis rotation: eqs. 3–5 vs eqs. 20–22"),
     ("euler", "fused_matrix", "quat_sandwich", "Euler: fused T (eq. 7) vs sandwich (eq. 24)"),
     ("euler", "three_axis_passes", "quat_sandwich", "Euler: three axis passes vs sandwich"),
     ("euler", "quat_to_matrix", "quat_sandwich", "Euler: eq. 26 then matrix vs sandwich"),
-    ("per_point", "materialized_matrices", "sandwich", "per-point rotations"),
+    ("per_point", "materialized_matrices", "sandwich", "per-point: nine matrix arrays vs sandwich"),
+    ("per_point", "matrix_in_register", "sandwich", "per-point: matrix in registers vs sandwich"),
     ("peers", "rotbatch_matrix", "rotbatch_quat", "rotbatch"),
     ("peers", "scalar_soa_matrix", "scalar_soa_quat", "plain SoA loop"),
     ("peers", "glam_mat3", "glam_quat", "glam Mat3 vs Quat"),
     ("peers", "nalgebra_rotation3", "nalgebra_unit_quaternion", "nalgebra"),
     ("peers", "ultraviolet_mat3x8", "ultraviolet_rotor3x8", "ultraviolet x8"),
-    ("compose", "matrix_3x3", "quaternion", "fold k rotations: eq. 6 vs eq. 11"),
+    ("compose", "matrix_product", "quat_product", "fold k rotations: eq. 6 vs eq. 11"),
     ("compose", "glam_mat3", "glam_quat", "fold k rotations, glam"),
     ("convert", "euler_to_matrix", "euler_to_quat", "Euler → matrix vs → quaternion"),
     ("renormalize", "matrix_gram_schmidt", "quat_normalize", "re-normalization"),
@@ -98,8 +99,15 @@ pub(crate) fn label(method: &str) -> String {
         ("rotbatch_quat", "rotbatch quaternion"),
         ("copy", "memory roof: copy"),
         ("in_place", "memory roof: in place"),
-        ("matrix_3x3", "3×3 matrix product"),
-        ("quaternion", "quaternion product"),
+        ("matrix_product", "3×3 matrix product (eq. 6)"),
+        ("quat_product", "quaternion product (eq. 11)"),
+        ("quat_sandwich", "quaternion sandwich (eq. 24)"),
+        ("quat_to_matrix", "quaternion → matrix (eq. 26), matrix kernel"),
+        ("fused_matrix", "fused matrix T (eq. 7)"),
+        ("three_axis_passes", "three axis passes (eqs. 3–5)"),
+        ("matrix", "matrix (eq. 3)"),
+        ("quaternion", "quaternion operator (eq. 20)"),
+        ("copy_engine", "memory roof: rotbatch copy"),
     ];
     known.iter().find(|k| k.0 == method).map_or_else(|| method.replace('_', " "), |k| k.1.into())
 }
@@ -151,9 +159,12 @@ fn sci(v: f64) -> String {
 /// The memory roof for `r`: the best copy (or in-place) rate at the same N with at most as
 /// many threads, Mpoints/s.
 pub(crate) fn roof(m: &Measurements, r: &Record) -> Option<f64> {
-    let kind = if r.method.contains("in_place") { "in_place" } else { "copy" };
+    // Every copy the run measured (the plain one and the engine's, which may stream) counts:
+    // the roof is the best of them.
+    let in_place = r.method.contains("in_place");
     m.group("roof")
-        .filter(|x| x.method == kind && x.n == r.n && x.threads <= r.threads)
+        .filter(|x| x.method.contains("in_place") == in_place)
+        .filter(|x| x.n == r.n && x.threads <= r.threads)
         .filter_map(Record::mega_per_s)
         .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
 }
