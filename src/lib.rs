@@ -20,3 +20,8 @@ pub mod io;
 
 pub use error::{Error, ErrorKind, Result};
 pub use real::Real;
+// rotation
+pub use rotation::{
+    Axis, DEulerAngles, DQuaternion, DRotation, DRotation2, DTransform, DTransform2, EulerAngles,
+    EulerSeq, Quaternion, Rotation, Rotation2, Transform, Transform2,
+};
