@@ -43,10 +43,6 @@ pub(crate) fn mul(a: &M3, b: &M3) -> M3 {
     m
 }
 
-pub(crate) fn apply(m: &M3, p: [f64; 3]) -> [f64; 3] {
-    [0, 1, 2].map(|i| m[i][0] * p[0] + m[i][1] * p[1] + m[i][2] * p[2])
-}
-
 pub(crate) fn transpose(m: &M3) -> M3 {
     [[m[0][0], m[1][0], m[2][0]], [m[0][1], m[1][1], m[2][1]], [m[0][2], m[1][2], m[2][2]]]
 }
