@@ -159,8 +159,8 @@ macro_rules! transform_type {
                 Ok(Self::from_mat3_translation(lin, $Vec3::new(m[3], m[7], m[11])))
             }
 
-            /// The 3×4 matrix, row-major: x′ = m[0]x + m[1]y + m[2]z + m[3],
-            /// y′ = m[4]x + m[5]y + m[6]z + m[7], z′ = m[8]x + m[9]y + m[10]z + m[11].
+            /// The 3×4 matrix, row-major: `x′ = m[0]x + m[1]y + m[2]z + m[3]`,
+            /// `y′ = m[4]x + m[5]y + m[6]z + m[7]`, `z′ = m[8]x + m[9]y + m[10]z + m[11]`.
             /// This is what the affine kernels consume.
             pub fn to_affine_coeffs(self) -> [$T; 12] {
                 let m = self.matrix3();

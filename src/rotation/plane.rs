@@ -234,7 +234,7 @@ macro_rules! plane_types {
                 Ok(Self($Aff2::from_mat2_translation(lin, $Vec2::new(m[2], m[5]))))
             }
 
-            /// The 2×3 matrix, row-major: x′ = m[0]x + m[1]y + m[2], y′ = m[3]x + m[4]y + m[5].
+            /// The 2×3 matrix, row-major: `x′ = m[0]x + m[1]y + m[2]`, `y′ = m[3]x + m[4]y + m[5]`.
             pub fn to_affine_coeffs(self) -> [$T; 6] {
                 let m = self.0.matrix2;
                 let t = self.0.translation;

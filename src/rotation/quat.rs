@@ -58,7 +58,7 @@ macro_rules! quaternion_type {
         #[doc = concat!(
             "A general ", stringify!($T), " quaternion q = w + x·i + y·j + z·k (eq. 8), not necessarily unit.\n\n",
             "This is the paper's algebra (eqs. 8–17): addition, the Hamilton product (`*`), conjugate, ",
-            "norm and inverse. A rotation is a [`", $doc_twin, "`]; build one from a quaternion with ",
+            "norm and inverse. A rotation is a [`", $doc_twin, "`](crate::", $doc_twin, "); build one from a quaternion with ",
             "its `try_from_quaternion`.\n\n",
             "Fields are named, so there is no order to get wrong; the constructors [`", stringify!($Q),
             "::from_wxyz`] (scalar first, as in the paper) and [`", stringify!($Q),

@@ -220,7 +220,7 @@ macro_rules! rotation_type {
                 $Mat4::from_mat3(self.to_matrix())
             }
 
-            /// The 3×3 matrix, row-major: x′ = m[0]x + m[1]y + m[2]z, y′ = m[3]x + …
+            /// The 3×3 matrix, row-major: `x′ = m[0]x + m[1]y + m[2]z`, `y′ = m[3]x + …`
             /// (eq. 26). This is what the matrix kernels consume.
             #[inline]
             pub fn to_matrix_coeffs(self) -> [$T; 9] {

@@ -8,7 +8,7 @@ use rotbatch::rotation::matrix;
 use rotbatch::{DQuaternion, DRotation, DRotation2, DTransform2, ErrorKind, EulerSeq, Rotation};
 
 /// Angles to try: zero, small, large, negative, beyond π.
-const ANGLES: [f64; 7] = [0.0, 0.1, 0.7853981633974483, 1.9, -2.4, PI, 4.0];
+const ANGLES: [f64; 7] = [0.0, 0.1, std::f64::consts::FRAC_PI_4, 1.9, -2.4, PI, 4.0];
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
