@@ -51,14 +51,15 @@ fn rotation() -> impl Strategy<Value = DRotation> {
 }
 
 fn in_canonical_ranges(e: &DEulerAngles) -> bool {
-    let outer = |a: f64| a > -PI && a <= PI;
-    let mid = e.angles[1];
-    let mid_ok = if e.seq.is_proper() {
-        (0.0..=PI).contains(&mid)
-    } else {
-        (-FRAC_PI_2..=FRAC_PI_2).contains(&mid)
-    };
-    outer(e.angles[0]) && outer(e.angles[2]) && mid_ok
+    in_ranges(e.angles, e.seq.is_proper(), PI)
+}
+
+/// The canonical ranges with `pi` as the working precision rounds it.
+fn in_ranges(a: [f64; 3], proper: bool, pi: f64) -> bool {
+    let outer = |v: f64| v > -pi && v <= pi;
+    let mid_ok =
+        if proper { (0.0..=pi).contains(&a[1]) } else { (-pi / 2.0..=pi / 2.0).contains(&a[1]) };
+    outer(a[0]) && outer(a[2]) && mid_ok
 }
 
 #[test]
@@ -135,6 +136,7 @@ proptest! {
 
         let f = rot.as_rotation();
         let ef = f.to_euler(seq);
+        prop_assert!(in_ranges(ef.angles.map(f64::from), seq.is_proper(), f64::from(std::f32::consts::PI)), "{ef:?}");
         let ftol = if ef.gimbal_lock { 4.0 * f64::from(EulerAngles::GIMBAL_TOLERANCE) } else { 2e-5 };
         prop_assert!(r::max_diff(&r::euler_matrix(SEQS[i], ef.angles.map(f64::from)), &rows(rot.to_matrix())) < ftol);
     }
