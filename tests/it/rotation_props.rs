@@ -344,4 +344,48 @@ proptest! {
         let pf = f.transform_point3(v3(p).as_vec3()).as_dvec3();
         prop_assert!((pf - d.transform_point3(v3(p))).length() < 1e-4);
     }
+
+    /// The quaternion of Euler angles is the product of the elemental quaternions of eqs.
+    /// (20)–(22) in the order of eq. (24), built by the reference for every convention.
+    #[test]
+    fn euler_quaternion_is_product_of_elementals(i in 0..24usize, a in prop::array::uniform3(angle())) {
+        let (axes, intrinsic) = r::parse_seq(SEQS[i]);
+        let e = [0, 1, 2].map(|k| {
+            let mut q = [(a[k] / 2.0).cos(), 0.0, 0.0, 0.0];
+            q[1 + axes[k]] = (a[k] / 2.0).sin();
+            q
+        });
+        let want = if intrinsic { r::qmul(r::qmul(e[0], e[1]), e[2]) } else { r::qmul(r::qmul(e[2], e[1]), e[0]) };
+        let got = DRotation::from_euler(SEQS[i].parse().unwrap(), a).unwrap().to_quat_coeffs();
+        let sign = if want[0] < 0.0 { -1.0 } else { 1.0 };
+        for k in 0..4 {
+            prop_assert!((got[k] - sign * want[k]).abs() < 1e-14, "{got:?} vs {want:?}");
+        }
+        prop_assert!(r::max_diff(&r::qmatrix(want), &r::euler_matrix(SEQS[i], a)) < 1e-14);
+    }
+
+    /// The plane: eq. (1) by hand, composition, inverse and the 2×3 lowering.
+    #[test]
+    fn plane_rotation_and_transform(g in angle(), h in angle(), p in prop::array::uniform2(-100.0..100.0f64), t in prop::array::uniform2(-10.0..10.0f64), s in prop::array::uniform2(0.1..3.0f64)) {
+        use glam::DVec2;
+        use rotbatch::{DRotation2, DTransform2};
+        let (x, y) = (p[0], p[1]);
+        let rg = DRotation2::from_angle(g);
+        let want = DVec2::new(x * g.cos() - y * g.sin(), x * g.sin() + y * g.cos());
+        prop_assert!((rg.transform_point2(DVec2::new(x, y)) - want).length() < 1e-12);
+        let rh = DRotation2::from_angle(h);
+        prop_assert!(((rg * rh).transform_point2(DVec2::new(x, y)) - rg.transform_point2(rh.transform_point2(DVec2::new(x, y)))).length() < 1e-11);
+        prop_assert!(((rg * rg.inverse()).angle()).abs() < 1e-15);
+        let a = rg.angle();
+        prop_assert!(a > -PI && a <= PI && (a.sin() - g.sin()).abs() < 1e-12 && (a.cos() - g.cos()).abs() < 1e-12);
+        let chain = DTransform2::from_rotation(rg).then_scale(DVec2::from_array(s)).then_translate(DVec2::from_array(t));
+        let step = rg.transform_point2(DVec2::new(x, y)) * DVec2::from_array(s) + DVec2::from_array(t);
+        prop_assert!((chain.transform_point2(DVec2::new(x, y)) - step).length() < 1e-11);
+        let c = chain.to_affine_coeffs();
+        prop_assert!((DVec2::new(c[0] * x + c[1] * y + c[2], c[3] * x + c[4] * y + c[5]) - step).length() < 1e-11);
+        let inv = chain.inverse().unwrap();
+        prop_assert!((inv.transform_point2(step) - DVec2::new(x, y)).length() < 1e-9);
+        let piv = DVec2::from_array(t);
+        prop_assert!((DTransform2::from_rotation(rg).about_pivot(piv).transform_point2(piv) - piv).length() < 1e-12);
+    }
 }
