@@ -235,6 +235,14 @@ impl EulerSeq {
     }
 }
 
+impl From<glam::EulerRot> for EulerSeq {
+    /// The sequence glam means by `rot` (see [`EulerSeq::to_glam`]).
+    fn from(rot: glam::EulerRot) -> Self {
+        // Every EulerRot is one of the 24, so the search always succeeds.
+        EulerSeq::ALL.into_iter().find(|s| s.to_glam() == rot).unwrap_or(EulerSeq::PAPER_ZYX)
+    }
+}
+
 impl FromStr for EulerSeq {
     type Err = Error;
 
@@ -430,6 +438,13 @@ euler_angles_type!(DEulerAngles, f64, DRotation, 1e-8);
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn glam_mapping_is_a_bijection() {
+        for s in EulerSeq::ALL {
+            assert_eq!(EulerSeq::from(s.to_glam()), s);
+        }
+    }
 
     #[test]
     fn all_is_24_distinct_and_round_trips_through_strings() {

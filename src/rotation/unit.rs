@@ -144,7 +144,6 @@ macro_rules! rotation_type {
 
             #[doc = concat!("From a general [`", stringify!($Q), "`]. Normalizes.")]
             ///
-            ///
             /// # Errors
             /// [`ErrorKind::InvalidQuaternion`] as [`Self::try_from_wxyz`].
             pub fn try_from_quaternion(q: $Q) -> Result<Self> {
@@ -172,8 +171,8 @@ macro_rules! rotation_type {
             /// # Errors
             /// As [`Self::try_from_matrix`].
             pub fn try_from_matrix_coeffs(m: [$T; 9]) -> Result<Self> {
-                // Entries are finite from here on, so the error below is finite too.
                 check_finite("rotation matrix (row-major)", &m)?;
+                // Finite entries give a finite error, so a plain comparison suffices.
                 let err = orthonormality_error(&m);
                 if err > Self::MATRIX_TOLERANCE {
                     return Err(Error::new(
@@ -262,6 +261,13 @@ macro_rules! rotation_type {
                     z
                 };
                 if first < 0.0 { Self(-self.0) } else { self }
+            }
+
+            /// True when the quaternion is finite. Always true except for a rotation made by
+            /// an axis constructor from a non-finite angle.
+            #[inline]
+            pub fn is_finite(self) -> bool {
+                self.0.is_finite()
             }
 
             /// The inverse rotation (the conjugate of the unit quaternion).
