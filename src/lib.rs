@@ -20,3 +20,7 @@ pub mod io;
 
 pub use error::{Error, ErrorKind, Result};
 pub use real::Real;
+
+// engine
+pub use dispatch::{Engine, SimdReal, StorePolicy, Tier};
+pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};

@@ -1,1 +1,58 @@
-//! Pure block kernels: no threads, no CPU detection, no unsafe.
+//! Pure block kernels: no threads, no CPU detection, no `unsafe`.
+//!
+//! Every kernel is written once, generically over a tier token `S: Simd<T>` and the element
+//! type `T` (f32 or f64); [`crate::dispatch`] instantiates it inside each tier's
+//! `#[target_feature]` entry point. The [`Scalar`] instantiation is the specification.
+//!
+//! # Adding a kernel
+//!
+//! 1. Write the per-element arithmetic against [`Simd`] (`splat`, `load`, `store`, `add`,
+//!    `sub`, `mul`, `mul_add`, `neg_mul_add`), every function `#[inline(always)]`. For a
+//!    per-point map of 3D points implement [`Map3`] + [`Op3`] and reuse the drivers in
+//!    [`drive`] (tails, streaming, AoS come for free); for anything else walk the slices
+//!    with `chunks_exact(S::LANES)` and finish the tail through a zero-padded
+//!    `[T; MAX_LANES]` buffer with the same vector code (bit-identical tails).
+//! 2. Wrap the arrays and coefficients in a struct implementing [`Kernel<T>`] whose
+//!    `run` is `#[inline(always)]`.
+//! 3. Call it with [`crate::dispatch::run`]`(tier, kernel)`, which picks the entry point.
+//!
+//! ```
+//! use rotbatch::dispatch::{Tier, run};
+//! use rotbatch::kernel::{Kernel, Simd};
+//!
+//! /// Scales every element of a slice by `k`.
+//! struct Scale<'a> { k: f32, v: &'a mut [f32] }
+//!
+//! impl Kernel<f32> for Scale<'_> {
+//!     type Output = ();
+//!     #[inline(always)]
+//!     fn run<S: Simd<f32>>(self, s: S) {
+//!         let k = s.splat(self.k);
+//!         let mut chunks = self.v.chunks_exact_mut(S::LANES);
+//!         for c in &mut chunks {
+//!             let r = s.mul(s.load(c), k);
+//!             s.store(c, r);
+//!         }
+//!         // Tail: same vector code on a zero-padded buffer.
+//!         let tail = chunks.into_remainder();
+//!         let mut b = [0.0; rotbatch::kernel::MAX_LANES];
+//!         b[..tail.len()].copy_from_slice(tail);
+//!         let r = s.mul(s.load(&b), k);
+//!         s.store(&mut b, r);
+//!         let n = tail.len();
+//!         tail.copy_from_slice(&b[..n]);
+//!     }
+//! }
+//!
+//! let mut v = vec![1.0_f32; 37];
+//! run(Tier::best(), Scale { k: 3.0, v: &mut v }).unwrap();
+//! assert!(v.iter().all(|&e| e == 3.0));
+//! ```
+
+pub mod drive;
+pub mod ops;
+mod simd;
+
+pub use drive::{Op2, Op3};
+pub use ops::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};
+pub use simd::{Kernel, MAX_LANES, Scalar, Simd, Wide};

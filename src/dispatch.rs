@@ -1,1 +1,0 @@
-//! SIMD tier detection (once, cached) and the `#[target_feature]` entry points.

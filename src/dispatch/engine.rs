@@ -1,0 +1,471 @@
+//! [`Engine`]: a tier and a store/thread policy, with the batch operations on top.
+
+use super::{SimdReal, Tier};
+use crate::kernel::ops::{AosInPlace3, InPlace2, InPlace3, OutOfPlace2, OutOfPlace3};
+use crate::kernel::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};
+use crate::points::{AosPoints, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
+use crate::{Error, ErrorKind, Result, par};
+
+/// Which stores out-of-place kernels use for their output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StorePolicy {
+    /// Streaming (non-temporal) stores from [`Engine::stream_threshold`] points on,
+    /// ordinary stores below (streaming is ~1.8× faster out of cache, much slower in it).
+    #[default]
+    Auto,
+    /// Always ordinary stores.
+    Ordinary,
+    /// Always streaming stores (where the tier has them: AVX2, AVX-512).
+    Streaming,
+}
+
+/// Default parallel threshold in points: below it two threads lose to one on these
+/// machines (rayon costs ~0.6 µs per call; measured crossover ~100k points, f32).
+pub const DEFAULT_PAR_THRESHOLD: usize = 1 << 17;
+
+/// Default streaming-store threshold in points (output larger than the caches).
+pub const DEFAULT_STREAM_THRESHOLD: usize = 1 << 20;
+
+/// Points per parallel chunk are a multiple of this: a multiple of every tier's lane count,
+/// and 64 points × 4 bytes keeps every chunk start 64-byte aligned in an aligned cloud.
+pub const CHUNK_QUANTUM: usize = 64;
+
+/// A SIMD tier plus store and thread policy; every batch operation runs on exactly
+/// [`Engine::tier`] (no silent fallback), so the tier that ran is always known.
+///
+/// ```
+/// use rotbatch::dispatch::{Engine, Tier};
+/// use rotbatch::points::PointCloud;
+///
+/// let mut cloud = PointCloud::from_aos(&[[1.0_f32, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+/// // 90° about z, row-major.
+/// let m = [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+/// let engine = Engine::with_tier(Tier::Scalar)?;
+/// engine.matrix_in_place(&m, &mut cloud)?;
+/// assert_eq!(cloud.to_aos(), vec![[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]);
+/// assert_eq!(engine.tier(), Tier::Scalar);
+/// # Ok::<(), rotbatch::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Engine {
+    tier: Tier,
+    stores: StorePolicy,
+    stream_threshold: usize,
+    par_threshold: usize,
+}
+
+fn check_finite<T: SimdReal>(what: &str, c: &[T]) -> Result<()> {
+    match c.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::new(
+            ErrorKind::NonFinite,
+            format!("{what} coefficient {i} is {}, expected a finite number", c[i]),
+        )
+        .at_index(i)),
+    }
+}
+
+fn check_same_len(src: usize, dst: usize) -> Result<()> {
+    if src == dst {
+        Ok(())
+    } else {
+        Err(Error::new(
+            ErrorKind::LengthMismatch,
+            format!("source has {src} points but destination has {dst}"),
+        ))
+    }
+}
+
+impl Engine {
+    /// The engine on the tier `ROTBATCH_TIER` names, or [`Tier::best`] if it is unset;
+    /// an [`ErrorKind::Tier`] error if the variable names an unknown or unsupported tier.
+    pub fn new() -> Result<Self> {
+        Ok(Self::on(Tier::from_env()?))
+    }
+
+    /// The engine on [`Tier::best`], ignoring the environment.
+    pub fn best() -> Self {
+        Self::on(Tier::best())
+    }
+
+    /// The engine on `tier`; an [`ErrorKind::Tier`] error if this CPU cannot run it.
+    pub fn with_tier(tier: Tier) -> Result<Self> {
+        Ok(Self::on(tier.check()?))
+    }
+
+    fn on(tier: Tier) -> Self {
+        Engine {
+            tier,
+            stores: StorePolicy::Auto,
+            stream_threshold: DEFAULT_STREAM_THRESHOLD,
+            par_threshold: DEFAULT_PAR_THRESHOLD,
+        }
+    }
+
+    /// The tier every operation of this engine runs on.
+    pub fn tier(&self) -> Tier {
+        self.tier
+    }
+
+    /// The same engine with store policy `p`.
+    #[must_use]
+    pub fn with_store_policy(mut self, p: StorePolicy) -> Self {
+        self.stores = p;
+        self
+    }
+
+    /// The store policy.
+    pub fn store_policy(&self) -> StorePolicy {
+        self.stores
+    }
+
+    /// The same engine with [`StorePolicy::Auto`] switching to streaming stores at `n` points.
+    #[must_use]
+    pub fn with_stream_threshold(mut self, n: usize) -> Self {
+        self.stream_threshold = n;
+        self
+    }
+
+    /// Points from which [`StorePolicy::Auto`] uses streaming stores.
+    pub fn stream_threshold(&self) -> usize {
+        self.stream_threshold
+    }
+
+    /// The same engine with `par_*` operations splitting work from `n` points on.
+    #[must_use]
+    pub fn with_par_threshold(mut self, n: usize) -> Self {
+        self.par_threshold = n;
+        self
+    }
+
+    /// Points from which `par_*` operations split work across the current rayon pool.
+    pub fn par_threshold(&self) -> usize {
+        self.par_threshold
+    }
+
+    /// Whether an out-of-place operation over `n` points uses streaming stores.
+    pub fn streams(&self, n: usize) -> bool {
+        match self.stores {
+            StorePolicy::Auto => n >= self.stream_threshold,
+            StorePolicy::Ordinary => false,
+            StorePolicy::Streaming => true,
+        }
+    }
+
+    // ---- generic over the map ----
+
+    /// Applies `map` to every point in place, on one thread.
+    pub fn map_in_place<'a, T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        check_finite("transform", map.coeffs())?;
+        self.run_in_place(map, pts.into())
+    }
+
+    pub(crate) fn run_in_place<T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        pts: SoaMut<'_, T>,
+    ) -> Result<()> {
+        super::run(self.tier, InPlace3 { map, xyz: pts.into_slices() })
+    }
+
+    /// Applies `map` to every point of `src`, writing `dst`, on one thread.
+    pub fn map<'a, 'b, T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        let (src, dst) = (src.into(), dst.into());
+        check_finite("transform", map.coeffs())?;
+        check_same_len(src.len(), dst.len())?;
+        let stream = self.streams(src.len());
+        self.run_out_of_place(map, src, dst, stream)
+    }
+
+    pub(crate) fn run_out_of_place<T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        src: SoaRef<'_, T>,
+        dst: SoaMut<'_, T>,
+        stream: bool,
+    ) -> Result<()> {
+        super::run(
+            self.tier,
+            OutOfPlace3 { map, src: src.slices(), dst: dst.into_slices(), stream },
+        )
+    }
+
+    /// [`Engine::map_in_place`] split across the current rayon pool above
+    /// [`Engine::par_threshold`]; bit-identical to the one-thread result.
+    pub fn par_map_in_place<'a, T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        check_finite("transform", map.coeffs())?;
+        par::map3_in_place(self, map, pts.into())
+    }
+
+    /// [`Engine::map`] split across the current rayon pool above [`Engine::par_threshold`].
+    pub fn par_map<'a, 'b, T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        let (src, dst) = (src.into(), dst.into());
+        check_finite("transform", map.coeffs())?;
+        check_same_len(src.len(), dst.len())?;
+        par::map3(self, map, src, dst)
+    }
+
+    /// Applies `map` to interleaved points in place (`[[T; 3]]`, `[Vec3]`, `[DVec3]`).
+    pub fn map_aos_in_place<T: SimdReal, M: Map3<T>, P: AosPoints<T> + ?Sized>(
+        &self,
+        map: M,
+        pts: &mut P,
+    ) -> Result<()> {
+        check_finite("transform", map.coeffs())?;
+        self.run_aos(map, pts.as_arrays_mut())
+    }
+
+    pub(crate) fn run_aos<T: SimdReal, M: Map3<T>>(
+        &self,
+        map: M,
+        pts: &mut [[T; 3]],
+    ) -> Result<()> {
+        super::run(self.tier, AosInPlace3 { map, pts })
+    }
+
+    /// [`Engine::map_aos_in_place`] split across the current rayon pool.
+    pub fn par_map_aos_in_place<T: SimdReal, M: Map3<T>, P: AosPoints<T> + ?Sized>(
+        &self,
+        map: M,
+        pts: &mut P,
+    ) -> Result<()> {
+        check_finite("transform", map.coeffs())?;
+        par::map3_aos_in_place(self, map, pts.as_arrays_mut())
+    }
+
+    /// Applies a planar `map` to every point in place.
+    pub fn map2_in_place<'a, T: SimdReal, M: Map2<T>>(
+        &self,
+        map: M,
+        pts: impl Into<Soa2Mut<'a, T>>,
+    ) -> Result<()> {
+        check_finite("planar transform", map.coeffs())?;
+        super::run(self.tier, InPlace2 { map, xy: pts.into().into_slices() })
+    }
+
+    /// Applies a planar `map` to every point of `src`, writing `dst`.
+    pub fn map2<'a, 'b, T: SimdReal, M: Map2<T>>(
+        &self,
+        map: M,
+        src: impl Into<Soa2Ref<'a, T>>,
+        dst: impl Into<Soa2Mut<'b, T>>,
+    ) -> Result<()> {
+        let (src, dst) = (src.into(), dst.into());
+        check_finite("planar transform", map.coeffs())?;
+        check_same_len(src.len(), dst.len())?;
+        super::run(self.tier, OutOfPlace2 { map, src: src.slices(), dst: dst.into_slices() })
+    }
+
+    // ---- named operations ----
+
+    /// Rotates (or linearly maps) every point in place by the row-major 3×3 matrix `m`.
+    pub fn matrix_in_place<'a, T: SimdReal>(
+        &self,
+        m: &[T; 9],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        self.map_in_place(Matrix(*m), pts)
+    }
+
+    /// `dst = m · src` for the row-major 3×3 matrix `m`.
+    pub fn matrix<'a, 'b, T: SimdReal>(
+        &self,
+        m: &[T; 9],
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.map(Matrix(*m), src, dst)
+    }
+
+    /// [`Engine::matrix_in_place`] across the current rayon pool.
+    pub fn par_matrix_in_place<'a, T: SimdReal>(
+        &self,
+        m: &[T; 9],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        self.par_map_in_place(Matrix(*m), pts)
+    }
+
+    /// [`Engine::matrix`] across the current rayon pool.
+    pub fn par_matrix<'a, 'b, T: SimdReal>(
+        &self,
+        m: &[T; 9],
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.par_map(Matrix(*m), src, dst)
+    }
+
+    /// Applies the row-major 3×4 affine `a` (rotation, scale, translation fused) in place.
+    pub fn affine_in_place<'a, T: SimdReal>(
+        &self,
+        a: &[T; 12],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        self.map_in_place(Affine(*a), pts)
+    }
+
+    /// `dst = A · [src; 1]` for the row-major 3×4 affine `a`.
+    pub fn affine<'a, 'b, T: SimdReal>(
+        &self,
+        a: &[T; 12],
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.map(Affine(*a), src, dst)
+    }
+
+    /// [`Engine::affine_in_place`] across the current rayon pool.
+    pub fn par_affine_in_place<'a, T: SimdReal>(
+        &self,
+        a: &[T; 12],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        self.par_map_in_place(Affine(*a), pts)
+    }
+
+    /// [`Engine::affine`] across the current rayon pool.
+    pub fn par_affine<'a, 'b, T: SimdReal>(
+        &self,
+        a: &[T; 12],
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.par_map(Affine(*a), src, dst)
+    }
+
+    /// Rotates every point in place by the 3×3 matrix `m` about the pivot `c`, in one pass
+    /// (the pivot is folded into an affine map, see [`Affine::about_pivot`]).
+    pub fn matrix_about_in_place<'a, T: SimdReal>(
+        &self,
+        m: &[T; 9],
+        c: [T; 3],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        check_finite("pivot", &c)?;
+        self.map_in_place(Affine::about_pivot(m, c), pts)
+    }
+
+    /// Quaternion sandwich `q p q̄` in place, `q = [w, x, y, z]` (unit for a rotation).
+    /// Kept for comparison and per-call use: for one rotation applied to many points the
+    /// matrix kernel is faster (convert once, then [`Engine::matrix_in_place`]).
+    pub fn quat_in_place<'a, T: SimdReal>(
+        &self,
+        q: &[T; 4],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        self.map_in_place(QuatSandwich(*q), pts)
+    }
+
+    /// Quaternion sandwich `dst = q src q̄`, `q = [w, x, y, z]`.
+    pub fn quat<'a, 'b, T: SimdReal>(
+        &self,
+        q: &[T; 4],
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.map(QuatSandwich(*q), src, dst)
+    }
+
+    /// [`Engine::quat_in_place`] across the current rayon pool.
+    pub fn par_quat_in_place<'a, T: SimdReal>(
+        &self,
+        q: &[T; 4],
+        pts: impl Into<SoaMut<'a, T>>,
+    ) -> Result<()> {
+        self.par_map_in_place(QuatSandwich(*q), pts)
+    }
+
+    /// [`Engine::quat`] across the current rayon pool.
+    pub fn par_quat<'a, 'b, T: SimdReal>(
+        &self,
+        q: &[T; 4],
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.par_map(QuatSandwich(*q), src, dst)
+    }
+
+    /// Rotates interleaved points in place by the 3×3 matrix `m`.
+    pub fn aos_matrix_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        m: &[T; 9],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.map_aos_in_place(Matrix(*m), pts)
+    }
+
+    /// Applies the 3×4 affine `a` to interleaved points in place.
+    pub fn aos_affine_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        a: &[T; 12],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.map_aos_in_place(Affine(*a), pts)
+    }
+
+    /// [`Engine::aos_matrix_in_place`] across the current rayon pool.
+    pub fn par_aos_matrix_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        m: &[T; 9],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.par_map_aos_in_place(Matrix(*m), pts)
+    }
+
+    /// Applies the planar row-major 2×3 affine `a` in place (see [`Affine2::rotation`]).
+    pub fn affine2_in_place<'a, T: SimdReal>(
+        &self,
+        a: &[T; 6],
+        pts: impl Into<Soa2Mut<'a, T>>,
+    ) -> Result<()> {
+        self.map2_in_place(Affine2(*a), pts)
+    }
+
+    /// Planar `dst = A · [src; 1]` for the row-major 2×3 affine `a`.
+    pub fn affine2<'a, 'b, T: SimdReal>(
+        &self,
+        a: &[T; 6],
+        src: impl Into<Soa2Ref<'a, T>>,
+        dst: impl Into<Soa2Mut<'b, T>>,
+    ) -> Result<()> {
+        self.map2(Affine2(*a), src, dst)
+    }
+
+    /// The memory roof: copies x, y, z from `src` to `dst` with the same loop and store
+    /// policy as the out-of-place kernels, so "fraction of roof" compares like with like.
+    pub fn copy<'a, 'b, T: SimdReal>(
+        &self,
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.map(Identity, src, dst)
+    }
+
+    /// [`Engine::copy`] across the current rayon pool.
+    pub fn par_copy<'a, 'b, T: SimdReal>(
+        &self,
+        src: impl Into<SoaRef<'a, T>>,
+        dst: impl Into<SoaMut<'b, T>>,
+    ) -> Result<()> {
+        self.par_map(Identity, src, dst)
+    }
+}

@@ -1,0 +1,228 @@
+//! The x86-64 intrinsic tiers. A token (`Avx2`, `Avx512`) can only be obtained from
+//! `try_new`, which runs `is_x86_feature_detected!`; every `unsafe` block below is sound
+//! because the token it runs under proves the features it uses are present.
+
+use crate::Real;
+use crate::kernel::{Kernel, Simd};
+use core::arch::x86_64::*;
+
+/// Proof that this CPU has AVX2 and FMA. Obtain with [`Avx2::try_new`].
+#[derive(Debug, Clone, Copy)]
+pub struct Avx2 {
+    _private: (),
+}
+
+/// Proof that this CPU has AVX-512F (plus AVX2 and FMA). Obtain with [`Avx512::try_new`].
+#[derive(Debug, Clone, Copy)]
+pub struct Avx512 {
+    _private: (),
+}
+
+impl Avx2 {
+    /// The token, if the CPU has AVX2 and FMA (std caches the detection).
+    #[inline]
+    pub fn try_new() -> Option<Self> {
+        (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+            .then_some(Avx2 { _private: () })
+    }
+}
+
+impl Avx512 {
+    /// The token, if the CPU has AVX-512F, AVX2 and FMA (std caches the detection).
+    #[inline]
+    pub fn try_new() -> Option<Self> {
+        (is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma"))
+        .then_some(Avx512 { _private: () })
+    }
+}
+
+macro_rules! impl_x86 {
+    (
+        $tok:ty, $feat:literal, $t:ty, $v:ty, $n:literal, $align:literal,
+        $set1:ident, $loadu:ident, $storeu:ident, $stream:ident,
+        $add:ident, $sub:ident, $mul:ident, $fmadd:ident, $fnmadd:ident
+    ) => {
+        impl Simd<$t> for $tok {
+            type V = $v;
+            const LANES: usize = $n;
+            const FMA: bool = true;
+            const STREAM_ALIGN: usize = $align;
+
+            #[inline(always)]
+            fn splat(self, v: $t) -> $v {
+                // SAFETY: the token proves the CPU has the features of this tier ($feat).
+                unsafe { $set1(v) }
+            }
+            #[inline(always)]
+            fn load(self, s: &[$t]) -> $v {
+                match s.first_chunk::<$n>() {
+                    // SAFETY: `a` is $n readable elements (unaligned load is fine); the
+                    // token proves the CPU has $feat.
+                    Some(a) => unsafe { $loadu(a.as_ptr()) },
+                    None => <Self as Simd<$t>>::splat(self, 0.0),
+                }
+            }
+            #[inline(always)]
+            fn store(self, d: &mut [$t], v: $v) {
+                if let Some(a) = d.first_chunk_mut::<$n>() {
+                    // SAFETY: `a` is $n writable elements exclusively borrowed (unaligned
+                    // store is fine); the token proves the CPU has $feat.
+                    unsafe { $storeu(a.as_mut_ptr(), v) }
+                }
+            }
+            #[inline(always)]
+            fn store_stream(self, d: &mut [$t], v: $v) {
+                if let Some(a) = d.first_chunk_mut::<$n>() {
+                    if (a.as_ptr() as usize) % $align == 0 {
+                        // SAFETY: `a` is $n writable elements exclusively borrowed and
+                        // $align-byte aligned (checked just above), as the non-temporal
+                        // store requires; the token proves $feat. The caller fences
+                        // (`stream_fence`) before the data is relied on.
+                        unsafe { $stream(a.as_mut_ptr(), v) }
+                    } else {
+                        <Self as Simd<$t>>::store(self, a, v)
+                    }
+                }
+            }
+            #[inline(always)]
+            fn stream_fence(self) {
+                // SAFETY: sfence is SSE, implied by x86-64 and by the token's features.
+                unsafe { _mm_sfence() }
+            }
+            #[inline(always)]
+            fn add(self, a: $v, b: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $add(a, b) }
+            }
+            #[inline(always)]
+            fn sub(self, a: $v, b: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $sub(a, b) }
+            }
+            #[inline(always)]
+            fn mul(self, a: $v, b: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $mul(a, b) }
+            }
+            #[inline(always)]
+            fn mul_add(self, a: $v, b: $v, c: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat (FMA included).
+                unsafe { $fmadd(a, b, c) }
+            }
+            #[inline(always)]
+            fn neg_mul_add(self, a: $v, b: $v, c: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat (FMA included).
+                unsafe { $fnmadd(a, b, c) }
+            }
+        }
+    };
+}
+
+impl_x86!(
+    Avx2,
+    "avx2,fma",
+    f32,
+    __m256,
+    8,
+    32,
+    _mm256_set1_ps,
+    _mm256_loadu_ps,
+    _mm256_storeu_ps,
+    _mm256_stream_ps,
+    _mm256_add_ps,
+    _mm256_sub_ps,
+    _mm256_mul_ps,
+    _mm256_fmadd_ps,
+    _mm256_fnmadd_ps
+);
+impl_x86!(
+    Avx2,
+    "avx2,fma",
+    f64,
+    __m256d,
+    4,
+    32,
+    _mm256_set1_pd,
+    _mm256_loadu_pd,
+    _mm256_storeu_pd,
+    _mm256_stream_pd,
+    _mm256_add_pd,
+    _mm256_sub_pd,
+    _mm256_mul_pd,
+    _mm256_fmadd_pd,
+    _mm256_fnmadd_pd
+);
+impl_x86!(
+    Avx512,
+    "avx512f",
+    f32,
+    __m512,
+    16,
+    64,
+    _mm512_set1_ps,
+    _mm512_loadu_ps,
+    _mm512_storeu_ps,
+    _mm512_stream_ps,
+    _mm512_add_ps,
+    _mm512_sub_ps,
+    _mm512_mul_ps,
+    _mm512_fmadd_ps,
+    _mm512_fnmadd_ps
+);
+impl_x86!(
+    Avx512,
+    "avx512f",
+    f64,
+    __m512d,
+    8,
+    64,
+    _mm512_set1_pd,
+    _mm512_loadu_pd,
+    _mm512_storeu_pd,
+    _mm512_stream_pd,
+    _mm512_add_pd,
+    _mm512_sub_pd,
+    _mm512_mul_pd,
+    _mm512_fmadd_pd,
+    _mm512_fnmadd_pd
+);
+
+// The entry points: the generic kernel, all `#[inline(always)]`, collapses into these
+// functions and is compiled with the tier's features.
+
+#[target_feature(enable = "avx2,fma")]
+fn entry_avx2<T: Real, K: Kernel<T>>(s: Avx2, k: K) -> K::Output
+where
+    Avx2: Simd<T>,
+{
+    k.run(s)
+}
+
+#[target_feature(enable = "avx512f,avx2,fma")]
+fn entry_avx512<T: Real, K: Kernel<T>>(s: Avx512, k: K) -> K::Output
+where
+    Avx512: Simd<T>,
+{
+    k.run(s)
+}
+
+#[inline]
+pub(super) fn run_avx2<T: Real, K: Kernel<T>>(s: Avx2, k: K) -> K::Output
+where
+    Avx2: Simd<T>,
+{
+    // SAFETY: an `Avx2` token exists only if `Avx2::try_new` detected AVX2 and FMA.
+    unsafe { entry_avx2(s, k) }
+}
+
+#[inline]
+pub(super) fn run_avx512<T: Real, K: Kernel<T>>(s: Avx512, k: K) -> K::Output
+where
+    Avx512: Simd<T>,
+{
+    // SAFETY: an `Avx512` token exists only if `Avx512::try_new` detected AVX-512F, AVX2
+    // and FMA.
+    unsafe { entry_avx512(s, k) }
+}

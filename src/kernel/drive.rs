@@ -1,0 +1,251 @@
+//! Block drivers: walk SoA (or AoS) arrays a vector at a time and apply a per-point map.
+//!
+//! One tail policy everywhere: the last partial block (and, for streaming stores, the short
+//! head before the first aligned output address) is copied into zero-padded stack buffers,
+//! run through the *same* vector code, and copied back. So every point sees exactly the
+//! same instruction sequence wherever it falls — results are bit-identical whatever the
+//! chunking, alignment or thread count.
+
+use super::simd::{MAX_LANES, Simd};
+use crate::Real;
+
+/// A per-point map on (x, y, z), prepared (coefficients splatted) for one tier.
+pub trait Op3<T: Real, S: Simd<T>>: Copy {
+    /// Maps one vector of points.
+    fn apply(&self, s: S, x: S::V, y: S::V, z: S::V) -> (S::V, S::V, S::V);
+}
+
+/// A per-point map on (x, y) for planar points, prepared for one tier.
+pub trait Op2<T: Real, S: Simd<T>>: Copy {
+    /// Maps one vector of points.
+    fn apply(&self, s: S, x: S::V, y: S::V) -> (S::V, S::V);
+}
+
+/// Points per AoS block: a multiple of every tier's lane count, small enough for the stack.
+pub const AOS_BLOCK: usize = 64;
+
+#[inline(always)]
+fn common_len<T>(a: &[T], b: &[T], c: &[T]) -> usize {
+    a.len().min(b.len()).min(c.len())
+}
+
+/// Runs `op` on fewer than `LANES` points through zero-padded buffers.
+#[inline(always)]
+fn partial3<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, src: [&[T]; 3], dst: [&mut [T]; 3]) {
+    let r = src[0].len();
+    let mut b = [[T::ZERO; MAX_LANES]; 3];
+    for (buf, src) in b.iter_mut().zip(src) {
+        buf[..r].copy_from_slice(&src[..r]);
+    }
+    let (a, bb, c) = op.apply(s, s.load(&b[0]), s.load(&b[1]), s.load(&b[2]));
+    s.store(&mut b[0], a);
+    s.store(&mut b[1], bb);
+    s.store(&mut b[2], c);
+    for (buf, dst) in b.iter().zip(dst) {
+        dst[..r].copy_from_slice(&buf[..r]);
+    }
+}
+
+/// Applies `op` to every point of (x, y, z) in place. Lengths must be equal (views check
+/// that); extra elements of a longer array are left alone.
+#[inline(always)]
+pub fn map3_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(
+    s: S,
+    op: &O,
+    x: &mut [T],
+    y: &mut [T],
+    z: &mut [T],
+) {
+    let n = common_len(x, y, z);
+    let body = n - n % S::LANES;
+    let (xb, xt) = x[..n].split_at_mut(body);
+    let (yb, yt) = y[..n].split_at_mut(body);
+    let (zb, zt) = z[..n].split_at_mut(body);
+    for ((xc, yc), zc) in xb
+        .chunks_exact_mut(S::LANES)
+        .zip(yb.chunks_exact_mut(S::LANES))
+        .zip(zb.chunks_exact_mut(S::LANES))
+    {
+        let (a, b, c) = op.apply(s, s.load(xc), s.load(yc), s.load(zc));
+        s.store(xc, a);
+        s.store(yc, b);
+        s.store(zc, c);
+    }
+    if !xt.is_empty() {
+        partial3_in_place(s, op, [xt, yt, zt]);
+    }
+}
+
+/// Runs `op` in place on fewer than `LANES` points through zero-padded buffers.
+#[inline(always)]
+fn partial3_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, p: [&mut [T]; 3]) {
+    let r = p[0].len();
+    let mut b = [[T::ZERO; MAX_LANES]; 3];
+    for (buf, src) in b.iter_mut().zip(p.iter()) {
+        buf[..r].copy_from_slice(&src[..r]);
+    }
+    let (a, bb, c) = op.apply(s, s.load(&b[0]), s.load(&b[1]), s.load(&b[2]));
+    s.store(&mut b[0], a);
+    s.store(&mut b[1], bb);
+    s.store(&mut b[2], c);
+    for (buf, dst) in b.iter().zip(p) {
+        dst[..r].copy_from_slice(&buf[..r]);
+    }
+}
+
+/// Applies `op` to every point of `src`, writing `dst`. With `stream`, the body uses
+/// streaming stores from the first output address aligned for them (the head before it goes
+/// through the tail path), then fences.
+#[inline(always)]
+pub fn map3<T: Real, S: Simd<T>, O: Op3<T, S>>(
+    s: S,
+    op: &O,
+    src: [&[T]; 3],
+    dst: [&mut [T]; 3],
+    stream: bool,
+) {
+    let [sx, sy, sz] = src;
+    let [dx, dy, dz] = dst;
+    let n = common_len(sx, sy, sz).min(common_len(dx, dy, dz));
+    let (sx, sy, sz) = (&sx[..n], &sy[..n], &sz[..n]);
+    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
+    let stream = stream && S::STREAM_ALIGN > 1;
+    let head = if stream {
+        let off = dx.as_ptr().align_offset(S::STREAM_ALIGN);
+        if off < S::LANES { off.min(n) } else { 0 }
+    } else {
+        0
+    };
+    let (hsx, sx) = sx.split_at(head);
+    let (hsy, sy) = sy.split_at(head);
+    let (hsz, sz) = sz.split_at(head);
+    let (hdx, dx) = dx.split_at_mut(head);
+    let (hdy, dy) = dy.split_at_mut(head);
+    let (hdz, dz) = dz.split_at_mut(head);
+    if head > 0 {
+        partial3(s, op, [hsx, hsy, hsz], [hdx, hdy, hdz]);
+    }
+    let m = n - head;
+    let body = m - m % S::LANES;
+    let (bsx, tsx) = sx.split_at(body);
+    let (bsy, tsy) = sy.split_at(body);
+    let (bsz, tsz) = sz.split_at(body);
+    let (bdx, tdx) = dx.split_at_mut(body);
+    let (bdy, tdy) = dy.split_at_mut(body);
+    let (bdz, tdz) = dz.split_at_mut(body);
+    let l = S::LANES;
+    let it = bsx
+        .chunks_exact(l)
+        .zip(bsy.chunks_exact(l))
+        .zip(bsz.chunks_exact(l))
+        .zip(bdx.chunks_exact_mut(l))
+        .zip(bdy.chunks_exact_mut(l))
+        .zip(bdz.chunks_exact_mut(l));
+    if stream {
+        for (((((ax, ay), az), ox), oy), oz) in it {
+            let (a, b, c) = op.apply(s, s.load(ax), s.load(ay), s.load(az));
+            s.store_stream(ox, a);
+            s.store_stream(oy, b);
+            s.store_stream(oz, c);
+        }
+        s.stream_fence();
+    } else {
+        for (((((ax, ay), az), ox), oy), oz) in it {
+            let (a, b, c) = op.apply(s, s.load(ax), s.load(ay), s.load(az));
+            s.store(ox, a);
+            s.store(oy, b);
+            s.store(oz, c);
+        }
+    }
+    if !tsx.is_empty() {
+        partial3(s, op, [tsx, tsy, tsz], [tdx, tdy, tdz]);
+    }
+}
+
+/// Applies `op` to interleaved points in place: each block of [`AOS_BLOCK`] points is
+/// split into a stack SoA buffer, mapped, and interleaved back.
+#[inline(always)]
+pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &mut [[T; 3]]) {
+    let mut b = [[T::ZERO; AOS_BLOCK]; 3];
+    for block in pts.chunks_mut(AOS_BLOCK) {
+        let r = block.len();
+        for (i, p) in block.iter().enumerate() {
+            b[0][i] = p[0];
+            b[1][i] = p[1];
+            b[2][i] = p[2];
+        }
+        let [bx, by, bz] = &mut b;
+        map3_in_place(s, op, &mut bx[..r], &mut by[..r], &mut bz[..r]);
+        for (i, p) in block.iter_mut().enumerate() {
+            *p = [b[0][i], b[1][i], b[2][i]];
+        }
+    }
+}
+
+#[inline(always)]
+fn partial2<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, src: [&[T]; 2], dst: [&mut [T]; 2]) {
+    let r = src[0].len();
+    let mut b = [[T::ZERO; MAX_LANES]; 2];
+    for (buf, src) in b.iter_mut().zip(src) {
+        buf[..r].copy_from_slice(&src[..r]);
+    }
+    let (a, bb) = op.apply(s, s.load(&b[0]), s.load(&b[1]));
+    s.store(&mut b[0], a);
+    s.store(&mut b[1], bb);
+    for (buf, dst) in b.iter().zip(dst) {
+        dst[..r].copy_from_slice(&buf[..r]);
+    }
+}
+
+/// Applies a planar `op` to every point of (x, y) in place.
+#[inline(always)]
+pub fn map2_in_place<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, x: &mut [T], y: &mut [T]) {
+    let n = x.len().min(y.len());
+    let body = n - n % S::LANES;
+    let (xb, xt) = x[..n].split_at_mut(body);
+    let (yb, yt) = y[..n].split_at_mut(body);
+    for (xc, yc) in xb.chunks_exact_mut(S::LANES).zip(yb.chunks_exact_mut(S::LANES)) {
+        let (a, b) = op.apply(s, s.load(xc), s.load(yc));
+        s.store(xc, a);
+        s.store(yc, b);
+    }
+    if !xt.is_empty() {
+        let r = xt.len();
+        let mut b = [[T::ZERO; MAX_LANES]; 2];
+        b[0][..r].copy_from_slice(xt);
+        b[1][..r].copy_from_slice(yt);
+        let (a, bb) = op.apply(s, s.load(&b[0]), s.load(&b[1]));
+        s.store(&mut b[0], a);
+        s.store(&mut b[1], bb);
+        xt.copy_from_slice(&b[0][..r]);
+        yt.copy_from_slice(&b[1][..r]);
+    }
+}
+
+/// Applies a planar `op` to every point of `src`, writing `dst` (ordinary stores: planar
+/// clouds are two-thirds the traffic and the store policy is not worth a second path).
+#[inline(always)]
+pub fn map2<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, src: [&[T]; 2], dst: [&mut [T]; 2]) {
+    let [sx, sy] = src;
+    let [dx, dy] = dst;
+    let n = sx.len().min(sy.len()).min(dx.len()).min(dy.len());
+    let body = n - n % S::LANES;
+    let (bsx, tsx) = sx[..n].split_at(body);
+    let (bsy, tsy) = sy[..n].split_at(body);
+    let (bdx, tdx) = dx[..n].split_at_mut(body);
+    let (bdy, tdy) = dy[..n].split_at_mut(body);
+    let l = S::LANES;
+    for (((ax, ay), ox), oy) in bsx
+        .chunks_exact(l)
+        .zip(bsy.chunks_exact(l))
+        .zip(bdx.chunks_exact_mut(l))
+        .zip(bdy.chunks_exact_mut(l))
+    {
+        let (a, b) = op.apply(s, s.load(ax), s.load(ay));
+        s.store(ox, a);
+        s.store(oy, b);
+    }
+    if !tsx.is_empty() {
+        partial2(s, op, [tsx, tsy], [tdx, tdy]);
+    }
+}

@@ -1,0 +1,172 @@
+//! The small SIMD vocabulary every block kernel is written in, and the two safe tiers.
+//!
+//! A tier is a zero-sized *token* type implementing [`Simd<T>`] for `T = f32` and `f64`.
+//! Holding a token is the proof that the CPU can run its instructions: the safe tiers
+//! ([`Scalar`], [`Wide`]) can be built by anyone; the intrinsic tiers (`Avx2`, `Avx512` in
+//! [`crate::dispatch`]) only come out of run-time feature detection.
+
+use crate::Real;
+
+/// The widest vector any tier uses, in elements (AVX-512 f32). Tail buffers are this long.
+pub const MAX_LANES: usize = 16;
+
+/// Lanes of `T` and the handful of operations the block kernels need.
+///
+/// Every method is `#[inline(always)]` in every implementation: the kernels are only fast
+/// when the whole call tree collapses into the `#[target_feature]` entry point that
+/// instantiated them (an out-of-line call would be compiled without the tier's features).
+///
+/// `load`/`store` take slices at least [`Simd::LANES`] long and touch exactly the first
+/// `LANES` elements; shorter slices are a bug in the kernel and give zero lanes / no store
+/// rather than undefined behaviour.
+pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
+    /// The vector type.
+    type V: Copy;
+    /// Elements per vector.
+    const LANES: usize;
+    /// Whether [`Simd::mul_add`] is a fused multiply-add (one rounding) on this tier.
+    const FMA: bool;
+
+    /// All lanes set to `v`.
+    fn splat(self, v: T) -> Self::V;
+    /// Loads the first `LANES` elements of `s` (no alignment needed).
+    fn load(self, s: &[T]) -> Self::V;
+    /// Stores into the first `LANES` elements of `d` (no alignment needed).
+    fn store(self, d: &mut [T], v: Self::V);
+    /// Stores bypassing the caches when `d` is aligned to [`Simd::STREAM_ALIGN`] bytes,
+    /// an ordinary store otherwise. Call [`Simd::stream_fence`] after the last one.
+    #[inline(always)]
+    fn store_stream(self, d: &mut [T], v: Self::V) {
+        self.store(d, v);
+    }
+    /// Orders the preceding streaming stores before any later store (an `sfence` on x86).
+    #[inline(always)]
+    fn stream_fence(self) {}
+    /// Alignment in bytes [`Simd::store_stream`] needs to bypass the caches.
+    const STREAM_ALIGN: usize = 1;
+    /// `a + b`.
+    fn add(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a - b`.
+    fn sub(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a * b`.
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a * b + c`: fused (one rounding) when [`Simd::FMA`], else a multiply then an add.
+    fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+    /// `c - a * b`: fused when [`Simd::FMA`], else a multiply then a subtract.
+    fn neg_mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+}
+
+/// A kernel runnable on any tier: the unit [`crate::dispatch::run`] instantiates inside
+/// each tier's `#[target_feature]` entry point.
+///
+/// Implementations must mark `run` `#[inline(always)]` (see [`Simd`]).
+pub trait Kernel<T: Real> {
+    /// What the kernel returns.
+    type Output;
+    /// Runs the kernel with the tier token `simd`.
+    fn run<S: Simd<T>>(self, simd: S) -> Self::Output;
+}
+
+/// The scalar reference tier: one element per "vector", plain multiply then add, no FMA.
+/// This is the specification every other tier is tested against.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Scalar;
+
+impl<T: Real> Simd<T> for Scalar {
+    type V = T;
+    const LANES: usize = 1;
+    const FMA: bool = false;
+
+    #[inline(always)]
+    fn splat(self, v: T) -> T {
+        v
+    }
+    #[inline(always)]
+    fn load(self, s: &[T]) -> T {
+        s.first().copied().unwrap_or(T::ZERO)
+    }
+    #[inline(always)]
+    fn store(self, d: &mut [T], v: T) {
+        if let Some(slot) = d.first_mut() {
+            *slot = v;
+        }
+    }
+    #[inline(always)]
+    fn add(self, a: T, b: T) -> T {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(self, a: T, b: T) -> T {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(self, a: T, b: T) -> T {
+        a * b
+    }
+    #[inline(always)]
+    fn mul_add(self, a: T, b: T, c: T) -> T {
+        // Deliberately unfused: `f32::mul_add` without FMA in the build is a libm call.
+        a * b + c
+    }
+    #[inline(always)]
+    fn neg_mul_add(self, a: T, b: T, c: T) -> T {
+        c - a * b
+    }
+}
+
+/// The portable tier on the `wide` crate: `f32x8` / `f64x4`. Its instruction set is fixed
+/// when the crate is compiled (SSE2 on a default x86-64 build, NEON on aarch64, AVX with
+/// target-cpu flags), so it is never "dispatched" — it is the best a default build has
+/// without run-time detection. Multiply-add is unfused, so it matches [`Scalar`] bit for bit.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wide;
+
+macro_rules! impl_wide {
+    ($t:ty, $v:ty, $n:literal) => {
+        impl Simd<$t> for Wide {
+            type V = $v;
+            const LANES: usize = $n;
+            const FMA: bool = false;
+
+            #[inline(always)]
+            fn splat(self, v: $t) -> $v {
+                <$v>::splat(v)
+            }
+            #[inline(always)]
+            fn load(self, s: &[$t]) -> $v {
+                match s.first_chunk::<$n>() {
+                    Some(a) => <$v>::new(*a),
+                    None => <$v>::splat(0.0),
+                }
+            }
+            #[inline(always)]
+            fn store(self, d: &mut [$t], v: $v) {
+                if let Some(a) = d.first_chunk_mut::<$n>() {
+                    *a = v.to_array();
+                }
+            }
+            #[inline(always)]
+            fn add(self, a: $v, b: $v) -> $v {
+                a + b
+            }
+            #[inline(always)]
+            fn sub(self, a: $v, b: $v) -> $v {
+                a - b
+            }
+            #[inline(always)]
+            fn mul(self, a: $v, b: $v) -> $v {
+                a * b
+            }
+            #[inline(always)]
+            fn mul_add(self, a: $v, b: $v, c: $v) -> $v {
+                a * b + c
+            }
+            #[inline(always)]
+            fn neg_mul_add(self, a: $v, b: $v, c: $v) -> $v {
+                c - a * b
+            }
+        }
+    };
+}
+impl_wide!(f32, wide::f32x8, 8);
+impl_wide!(f64, wide::f64x4, 4);
