@@ -20,3 +20,12 @@ pub mod io;
 
 pub use error::{Error, ErrorKind, Result};
 pub use real::Real;
+// rotation
+pub use rotation::{
+    Axis, DEulerAngles, DQuaternion, DRotation, DRotation2, DTransform, DTransform2, EulerAngles,
+    EulerSeq, Quaternion, Rotation, Rotation2, Transform, Transform2,
+};
+
+// engine
+pub use dispatch::{Engine, SimdReal, StorePolicy, Tier};
+pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
