@@ -5,7 +5,8 @@
 //!
 //! Groups: `compose` (k = 2, 3, 10, 1000 rotations folded into one), `convert` (one call and
 //! batches of Euler triples), `renormalize` (a batch of drifted rotations made exact again).
-//! Throughput is counted in rotations, not points.
+//! Throughput is counted in rotations, not points. rotbatch's own `Rotation` (a unit
+//! quaternion that re-normalizes after every product) runs beside the plain forms.
 
 mod common;
 
@@ -146,6 +147,13 @@ fn bench_compose(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("quat_product", k), &quats, |b, v| {
             b.iter(|| black_box(v[1..].iter().fold(v[0], |acc, q| quat_mul(&acc, q))))
         });
+        let rots: Vec<rotbatch::Rotation> = quats
+            .iter()
+            .map(|q| rotbatch::Rotation::try_from_quat_coeffs(*q).expect("unit quaternions"))
+            .collect();
+        g.bench_with_input(BenchmarkId::new("rotbatch_rotation", k), &rots, |b, v| {
+            b.iter(|| black_box(v[1..].iter().fold(v[0], |acc, r| acc * *r)))
+        });
         g.bench_with_input(BenchmarkId::new("glam_mat3", k), &gm, |b, v| {
             b.iter(|| black_box(v[1..].iter().fold(v[0], |acc, m| acc * *m)))
         });
@@ -176,6 +184,16 @@ fn bench_convert(c: &mut Criterion) {
             b.iter(|| {
                 for (o, &a) in out4.iter_mut().zip(black_box(&e)) {
                     *o = euler_to_quat(a);
+                }
+            })
+        });
+        let zyx: rotbatch::EulerSeq = "ZYX".parse().expect("a valid sequence");
+        let mut out_r = vec![rotbatch::Rotation::IDENTITY; n];
+        g.bench_function(BenchmarkId::new("rotbatch_from_euler", n), |b| {
+            b.iter(|| {
+                for (o, &[a, b, g]) in out_r.iter_mut().zip(black_box(&e)) {
+                    // The paper's T is intrinsic Z-Y-X with the angles (γ, β, α).
+                    *o = rotbatch::Rotation::from_euler(zyx, [g, b, a]).unwrap();
                 }
             })
         });

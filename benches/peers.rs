@@ -1,11 +1,13 @@
 //! Peers on the same workload as rotbatch (one fixed rotation applied out of place to N
 //! f32 points), and the memory roof measured in the same run.
 //!
-//! Group `peers`: the plain scalar SoA loop, glam (`Mat3`, `Quat` on `Vec3`), nalgebra
+//! Group `peers`: rotbatch (`Engine` on its widest tier, or the one `ROTBATCH_TIER` names,
+//! matrix and quaternion kernels on a `PointCloud`), the plain scalar SoA loop, glam (`Mat3`, `Quat` on `Vec3`), nalgebra
 //! (`Rotation3`, `UnitQuaternion` on `Point3`) and ultraviolet's wide types (`Mat3x8`,
 //! `Rotor3x8` on `Vec3x8`), each in the layout its library is built for.
-//! Group `roof`: a copy of the same x, y, z arrays (out of place) and a read-modify-write of
-//! them (in place), on one and two threads: what the memory system allows.
+//! Group `roof`: a copy of the same x, y, z arrays (out of place: `copy_from_slice`, and the
+//! engine's own copy with the store policy of its kernels, `copy_engine`) and a
+//! read-modify-write of them (in place), on one and two threads: what the memory system allows.
 
 mod common;
 
@@ -37,6 +39,35 @@ fn scalar_quat(q: &[f32; 4], src: &Soa, dst: &mut Soa) {
         *oy = y + w * ty + (qz * tx - qx * tz);
         *oz = z + w * tz + (qx * ty - qy * tx);
     }
+}
+
+fn bench_rotbatch(c: &mut Criterion) {
+    let mut g = c.benchmark_group("peers");
+    let e = rotbatch::Engine::new().expect("ROTBATCH_TIER names a tier this CPU runs");
+    let (m, q) = (matrix(), quat());
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let soa = Soa::points(n);
+        let src = rotbatch::PointCloud::try_from_slices(&soa.x, &soa.y, &soa.z).unwrap();
+        let mut dst = rotbatch::PointCloud::zeros(n);
+        let back = |c: &rotbatch::PointCloud<f32>| Soa {
+            x: c.x().to_vec(),
+            y: c.y().to_vec(),
+            z: c.z().to_vec(),
+        };
+        e.matrix(&m, &src, &mut dst).unwrap();
+        check("rotbatch_matrix", &soa, &back(&dst));
+        e.quat(&q, &src, &mut dst).unwrap();
+        check("rotbatch_quat", &soa, &back(&dst));
+        g.bench_function(BenchmarkId::new("rotbatch_matrix", n), |b| {
+            b.iter(|| e.matrix(black_box(&m), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_quat", n), |b| {
+            b.iter(|| e.quat(black_box(&q), &src, &mut dst).unwrap())
+        });
+    }
+    g.finish();
 }
 
 fn bench_scalar(c: &mut Criterion) {
@@ -243,6 +274,15 @@ fn bench_roof(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("copy/1t", n), |b| {
             b.iter(|| copy(black_box(&src), &mut dst))
         });
+        let e = rotbatch::Engine::new().expect("ROTBATCH_TIER names a tier this CPU runs");
+        let esrc = rotbatch::PointCloud::try_from_slices(&src.x, &src.y, &src.z).unwrap();
+        let mut edst = rotbatch::PointCloud::zeros(n);
+        g.bench_function(BenchmarkId::new("copy_engine/1t", n), |b| {
+            b.iter(|| e.copy(black_box(&esrc), &mut edst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("copy_engine/2t", n), |b| {
+            b.iter(|| two.install(|| e.par_copy(black_box(&esrc), &mut edst)).unwrap())
+        });
         let mid = n / 2;
         let (sa, sb) = split(&src, mid);
         let (mut da, mut db) = split(&dst, mid);
@@ -276,6 +316,6 @@ fn split(s: &Soa, mid: usize) -> (Soa, Soa) {
 criterion_group! {
     name = peers;
     config = config();
-    targets = bench_roof, bench_scalar, bench_glam, bench_nalgebra, bench_ultraviolet
+    targets = bench_roof, bench_rotbatch, bench_scalar, bench_glam, bench_nalgebra, bench_ultraviolet
 }
 criterion_main!(peers);

@@ -27,6 +27,8 @@ impl Default for Sizes {
 pub(crate) struct ErrorStat {
     /// Method name as in the benchmark tables.
     pub(crate) method: String,
+    /// The SIMD tier, for rotbatch's kernels.
+    pub(crate) tier: Option<String>,
     /// Largest error.
     pub(crate) max: f64,
     /// Root-mean-square error.
@@ -138,6 +140,54 @@ pub(crate) fn measure(method: &str, kernel: &Kernel, points: usize) -> ErrorStat
     let [x, y, z] = test_points(points);
     let (mut ox, mut oy, mut oz) = (vec![0.0; points], vec![0.0; points], vec![0.0; points]);
     kernel(&x, &y, &z, &mut ox, &mut oy, &mut oz);
+    stat(method, None, [&x, &y, &z], [&ox, &oy, &oz])
+}
+
+/// rotbatch's matrix and quaternion kernels on every tier this host runs, through the public
+/// `Engine` exactly as the benches call it. A tier that fails is a warning, not a figure.
+pub(crate) fn rotbatch_errors(points: usize) -> (Vec<ErrorStat>, Vec<String>) {
+    use rotbatch::{Engine, PointCloud, Tier};
+    let (m64, q64) = reference_rotation();
+    let m = m64.as_mat3().transpose().to_cols_array();
+    let q = q64.as_quat();
+    let q = [q.w, q.x, q.y, q.z];
+    let [x, y, z] = test_points(points);
+    let (mut stats, mut warnings) = (Vec::new(), Vec::new());
+    let Ok(src) = PointCloud::try_from_slices(&x, &y, &z) else {
+        return (stats, vec!["accuracy: cannot build the test cloud".into()]);
+    };
+    for tier in Tier::available() {
+        let e = match Engine::with_tier(tier) {
+            Ok(e) => e,
+            Err(err) => {
+                warnings.push(format!("accuracy: tier {tier}: {err}"));
+                continue;
+            }
+        };
+        let mut dst = PointCloud::zeros(points);
+        for method in ["rotbatch_matrix", "rotbatch_quat"] {
+            let run = if method == "rotbatch_matrix" {
+                e.matrix(&m, &src, &mut dst)
+            } else {
+                e.quat(&q, &src, &mut dst)
+            };
+            match run {
+                Ok(()) => stats.push(stat(
+                    method,
+                    Some(tier.name().to_owned()),
+                    [&x, &y, &z],
+                    [dst.x(), dst.y(), dst.z()],
+                )),
+                Err(err) => warnings.push(format!("accuracy: {method} on {tier}: {err}")),
+            }
+        }
+    }
+    (stats, warnings)
+}
+
+fn stat(method: &str, tier: Option<String>, p: [&[f32]; 3], out: [&[f32]; 3]) -> ErrorStat {
+    let ([x, y, z], [ox, oy, oz]) = (p, out);
+    let points = x.len();
     let (m, _) = reference_rotation();
     let eps = f64::from(f32::EPSILON);
     let (mut max, mut sum) = (0.0f64, 0.0f64);
@@ -151,7 +201,7 @@ pub(crate) fn measure(method: &str, kernel: &Kernel, points: usize) -> ErrorStat
         max = max.max(e);
         sum += e * e;
     }
-    ErrorStat { method: method.to_owned(), max, rms: (sum / points.max(1) as f64).sqrt() }
+    ErrorStat { method: method.to_owned(), tier, max, rms: (sum / points.max(1) as f64).sqrt() }
 }
 
 /// One checkpoint of the drift experiment.

@@ -91,10 +91,13 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
         .map_err(|e| format!("cannot create {}: {e}", opts.out_dir.display()))?;
     let mut warnings = m.warnings.clone();
 
-    let accuracy: Vec<accuracy::ErrorStat> = accuracy::peer_kernels()
-        .iter()
-        .map(|(name, k)| accuracy::measure(name, k, opts.sizes.points))
-        .collect();
+    let (mut accuracy, acc_warnings) = accuracy::rotbatch_errors(opts.sizes.points);
+    warnings.extend(acc_warnings);
+    accuracy.extend(
+        accuracy::peer_kernels()
+            .iter()
+            .map(|(name, k)| accuracy::measure(name, k, opts.sizes.points)),
+    );
     let drift = accuracy::drift(opts.sizes);
     let gimbal = Gimbal {
         rows: [0.0, 45.0, 80.0, 89.0, 89.9, 90.0]

@@ -441,7 +441,13 @@ fn accuracy_section(o: &mut String, inp: &Inputs<'_>) {
     let rows: Vec<Vec<String>> = inp
         .accuracy
         .iter()
-        .map(|e| vec![label(&e.method), format!("{:.2}", e.max), format!("{:.2}", e.rms)])
+        .map(|e| {
+            let name = match &e.tier {
+                Some(t) => format!("{} [{t}]", label(&e.method)),
+                None => label(&e.method),
+            };
+            vec![name, format!("{:.2}", e.max), format!("{:.2}", e.rms)]
+        })
         .collect();
     table(o, &["method".into(), "max".into(), "RMS".into()], &rows);
 }

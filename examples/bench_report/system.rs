@@ -37,7 +37,15 @@ pub(crate) fn gather(manifest_dir: &Path) -> SystemInfo {
         .unwrap_or_else(|| "unknown".into());
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     let features = simd_features();
-    let tier = widest_tier(&features).to_owned();
+    // The tier the engine runs when nothing forces one (ROTBATCH_TIER is honoured by the
+    // benches; the report says which tier that variable named, if any).
+    let tier = match std::env::var(rotbatch::dispatch::TIER_ENV) {
+        Ok(v) if !v.trim().is_empty() => {
+            let env = rotbatch::dispatch::TIER_ENV;
+            format!("{} ({env}={v} forced the benches' tier)", rotbatch::Tier::best())
+        }
+        _ => rotbatch::Tier::best().name().to_owned(),
+    };
     let rustc = Command::new(std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into()))
         .arg("--version")
         .output()
@@ -75,19 +83,6 @@ fn simd_features() -> Vec<&'static str> {
     #[cfg(target_arch = "aarch64")]
     v.push("neon");
     v
-}
-
-/// The tier rule of the dispatch layer (AVX-512 needs avx512f; AVX2 needs avx2 and fma;
-/// otherwise the portable tier), restated so the report names the tier even for a build
-/// whose benches ran without the engine.
-fn widest_tier(features: &[&str]) -> &'static str {
-    if features.contains(&"avx512f") {
-        "avx512"
-    } else if features.contains(&"avx2") && features.contains(&"fma") {
-        "avx2"
-    } else {
-        "wide"
-    }
 }
 
 /// Every version of `name` in a Cargo.lock, joined by " / " (a crate can be locked at

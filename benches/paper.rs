@@ -9,20 +9,17 @@
 //!   pass each) vs the fused matrix T (eqs. 6–7, one pass) vs the compound-quaternion sandwich
 //!   (eqs. 24–25) vs quaternion → matrix (eq. 26) then the matrix kernel. The conversion from
 //!   the angles is inside the timing: it is part of what each method costs per call.
-//! - `per_point`: N points, each with its own rotation: the sandwich, the matrix built in
-//!   registers, and nine materialized matrix arrays (built inside the timing).
+//! - `per_point` (benches/pending/per_point.rs until the batch module is on main): N points,
+//!   each with its own rotation: the sandwich, the matrix built in registers, and nine
+//!   materialized matrix arrays (built inside the timing).
 //! - `layout`: SoA in place vs interleaved (AoS) in place vs AoS converted to SoA and back.
 
 mod common;
 
 use std::hint::black_box;
 
-use common::{ALPHA, BETA, GAMMA, Soa, SplitMix, check, config, pool, sampling_for, sizes};
+use common::{ALPHA, BETA, GAMMA, Soa, check, config, pool, sampling_for, sizes};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use rotbatch::batch::{
-    QuatBatch, apply_matrices, matrix_in_register_per_point, par_sandwich_per_point,
-    sandwich_per_point,
-};
 use rotbatch::rotation::matrix::{rot_x, rot_y, rot_z};
 use rotbatch::{Engine, EulerSeq, PointCloud, Rotation, Tier};
 
@@ -161,53 +158,6 @@ fn bench_euler(c: &mut Criterion) {
     g.finish();
 }
 
-/// Deterministic unit quaternions, one per point, spread over all orientations.
-fn random_quats(n: usize) -> QuatBatch<f32> {
-    let mut rng = SplitMix(0x9e37);
-    QuatBatch::from_fn(n, |_| {
-        let v = [0; 4].map(|_| rng.unit() * 2.0 - 1.0);
-        let len = v.iter().map(|c| c * c).sum::<f32>().sqrt().max(1e-3);
-        v.map(|c| c / len)
-    })
-}
-
-fn bench_per_point(c: &mut Criterion) {
-    let mut g = c.benchmark_group("per_point");
-    let two = pool(2);
-    for &n in sizes() {
-        g.throughput(Throughput::Elements(n as u64));
-        sampling_for(&mut g, n);
-        let s = Soa::points(n);
-        let q = random_quats(n);
-        let mut d = Soa::zeros(n);
-        let src = [&s.x[..], &s.y[..], &s.z[..]];
-        g.bench_function(BenchmarkId::new("sandwich", n), |b| {
-            b.iter(|| sandwich_per_point(q.as_ref(), src, [&mut d.x, &mut d.y, &mut d.z]).unwrap())
-        });
-        g.bench_function(BenchmarkId::new("matrix_in_register", n), |b| {
-            b.iter(|| {
-                matrix_in_register_per_point(q.as_ref(), src, [&mut d.x, &mut d.y, &mut d.z])
-                    .unwrap()
-            })
-        });
-        g.bench_function(BenchmarkId::new("materialized_matrices", n), |b| {
-            b.iter(|| {
-                let m = q.to_matrices();
-                apply_matrices(&m, src, [&mut d.x, &mut d.y, &mut d.z]).unwrap()
-            })
-        });
-        g.bench_function(BenchmarkId::new("sandwich/2t", n), |b| {
-            b.iter(|| {
-                two.install(|| {
-                    par_sandwich_per_point(q.as_ref(), src, [&mut d.x, &mut d.y, &mut d.z])
-                })
-                .unwrap()
-            })
-        });
-    }
-    g.finish();
-}
-
 fn bench_layout(c: &mut Criterion) {
     let mut g = c.benchmark_group("layout");
     let e = engine(Tier::best());
@@ -240,6 +190,6 @@ fn bench_layout(c: &mut Criterion) {
 criterion_group! {
     name = paper;
     config = config();
-    targets = bench_axis, bench_euler, bench_per_point, bench_layout
+    targets = bench_axis, bench_euler, bench_layout
 }
 criterion_main!(paper);
