@@ -18,8 +18,9 @@ mod common;
 
 use std::hint::black_box;
 
-use common::{ALPHA, BETA, GAMMA, Soa, check, config, pool, sampling_for, sizes};
+use common::{ALPHA, BETA, GAMMA, Soa, check, config, pool, roof_copy, sampling_for, sizes};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rotbatch::kernel::{Kernel, Simd};
 use rotbatch::rotation::matrix::{rot_x, rot_y, rot_z};
 use rotbatch::{Engine, EulerSeq, PointCloud, Rotation, Tier};
 
@@ -50,6 +51,7 @@ fn bench_axis(c: &mut Criterion) {
         sampling_for(&mut g, n);
         let src = cloud(&Soa::points(n));
         let mut dst = PointCloud::zeros(n);
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two));
         for tier in Tier::available() {
             let e = engine(tier);
             let t = tier.name();
@@ -65,16 +67,18 @@ fn bench_axis(c: &mut Criterion) {
         }
         let e = engine(best);
         let t = best.name();
+        // Two threads: the timing loop runs inside the pool, as in a rayon program.
         g.bench_function(BenchmarkId::new(format!("matrix/{t}/2t"), n), |b| {
-            b.iter(|| {
-                let m = rows(rot_z(black_box(gamma)));
-                two.install(|| e.par_matrix(&m, &src, &mut dst)).unwrap()
+            two.install(|| {
+                b.iter(|| e.par_matrix(&rows(rot_z(black_box(gamma))), &src, &mut dst).unwrap())
             })
         });
         g.bench_function(BenchmarkId::new(format!("quaternion/{t}/2t"), n), |b| {
-            b.iter(|| {
-                let q = Rotation::from_rotation_z(black_box(gamma)).to_quat_coeffs();
-                two.install(|| e.par_quat(&q, &src, &mut dst)).unwrap()
+            two.install(|| {
+                b.iter(|| {
+                    let q = Rotation::from_rotation_z(black_box(gamma)).to_quat_coeffs();
+                    e.par_quat(&q, &src, &mut dst).unwrap()
+                })
             })
         });
     }
@@ -143,6 +147,7 @@ fn bench_euler(c: &mut Criterion) {
         let points = Soa::points(n);
         let src = cloud(&points);
         let mut dst = PointCloud::zeros(n);
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two));
         for method in EULER_METHODS {
             // Every method must do the benchmark rotation before it is timed.
             euler_method(&e, method, &src, &mut dst);
@@ -151,11 +156,37 @@ fn bench_euler(c: &mut Criterion) {
                 b.iter(|| euler_method(&e, black_box(method), &src, &mut dst))
             });
             g.bench_function(BenchmarkId::new(format!("{method}/2t"), n), |b| {
-                b.iter(|| two.install(|| euler_method_par(&e, black_box(method), &src, &mut dst)))
+                two.install(|| b.iter(|| euler_method_par(&e, black_box(method), &src, &mut dst)))
             });
         }
     }
     g.finish();
+}
+
+/// The in-place memory roof on the engine's tier: every coordinate loaded, multiplied by a
+/// factor the compiler cannot see (1.0) and stored, at full vector width. (An identity map
+/// would not do: a store of the value just loaded from the same place can be optimized out.)
+struct Touch<'a> {
+    k: f32,
+    v: [&'a mut [f32]; 3],
+}
+
+impl Kernel<f32> for Touch<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Simd<f32>>(self, s: S) {
+        let k = s.splat(self.k);
+        for v in self.v {
+            let mut chunks = v.chunks_exact_mut(S::LANES);
+            for c in &mut chunks {
+                let r = s.mul(s.load(c), k);
+                s.store(c, r);
+            }
+            for t in chunks.into_remainder() {
+                *t *= self.k;
+            }
+        }
+    }
 }
 
 fn bench_layout(c: &mut Criterion) {
@@ -170,6 +201,13 @@ fn bench_layout(c: &mut Criterion) {
         let mut aos: Vec<[f32; 3]> = (0..n).map(|i| s.get(i)).collect();
         // In place, the same data is rotated again on every iteration: a rotation keeps the
         // magnitudes, so the inputs stay representative.
+        g.bench_function(BenchmarkId::new("roof_in_place/1t", n), |b| {
+            b.iter(|| {
+                let [x, y, z] = soa_cloud.as_soa_mut().into_slices();
+                rotbatch::dispatch::run(e.tier(), Touch { k: black_box(1.0), v: [x, y, z] })
+                    .unwrap()
+            })
+        });
         g.bench_function(BenchmarkId::new("soa_in_place", n), |b| {
             b.iter(|| e.matrix_in_place(black_box(&m), &mut soa_cloud).unwrap())
         });

@@ -56,6 +56,7 @@ fn bench_rotbatch(c: &mut Criterion) {
             y: c.y().to_vec(),
             z: c.z().to_vec(),
         };
+        common::roof_copy(&mut g, n, &src, &mut dst, None);
         e.matrix(&m, &src, &mut dst).unwrap();
         check("rotbatch_matrix", &soa, &back(&dst));
         e.quat(&q, &src, &mut dst).unwrap();
@@ -281,21 +282,23 @@ fn bench_roof(c: &mut Criterion) {
             b.iter(|| e.copy(black_box(&esrc), &mut edst).unwrap())
         });
         g.bench_function(BenchmarkId::new("copy_engine/2t", n), |b| {
-            b.iter(|| two.install(|| e.par_copy(black_box(&esrc), &mut edst)).unwrap())
+            two.install(|| b.iter(|| e.par_copy(black_box(&esrc), &mut edst).unwrap()))
         });
         let mid = n / 2;
         let (sa, sb) = split(&src, mid);
         let (mut da, mut db) = split(&dst, mid);
         g.bench_function(BenchmarkId::new("copy/2t", n), |b| {
-            b.iter(|| two.install(|| rayon::join(|| copy(&sa, &mut da), || copy(&sb, &mut db))))
+            two.install(|| b.iter(|| rayon::join(|| copy(&sa, &mut da), || copy(&sb, &mut db))))
         });
         g.bench_function(BenchmarkId::new("in_place/1t", n), |b| {
             b.iter(|| touch(&mut dst, black_box(1.0)))
         });
         g.bench_function(BenchmarkId::new("in_place/2t", n), |b| {
-            b.iter(|| {
-                let k = black_box(1.0);
-                two.install(|| rayon::join(|| touch(&mut da, k), || touch(&mut db, k)));
+            two.install(|| {
+                b.iter(|| {
+                    let k = black_box(1.0);
+                    rayon::join(|| touch(&mut da, k), || touch(&mut db, k));
+                })
             })
         });
     }

@@ -29,13 +29,15 @@ pub(crate) fn config() -> Criterion {
     let (warm, measure) = if quick() {
         (Duration::from_millis(50), Duration::from_millis(100))
     } else {
-        (Duration::from_millis(200), Duration::from_millis(600))
+        (Duration::from_millis(200), Duration::from_millis(800))
     };
+    // Twenty samples: the report quotes the fastest, and on a shared machine more samples
+    // mean a better chance that one ran undisturbed.
     Criterion::default()
         .without_plots()
         .warm_up_time(warm)
         .measurement_time(measure)
-        .sample_size(10)
+        .sample_size(20)
 }
 
 /// Large inputs take tens of milliseconds per iteration: flat sampling keeps criterion from
@@ -168,6 +170,29 @@ pub(crate) fn check(name: &str, input: &Soa, rotated: &Soa) {
         let got = rotated.get(i).map(f64::from);
         let err = (0..3).map(|k| (got[k] - want[k]).abs()).fold(0.0, f64::max);
         assert!(err < 1e-3, "{name}: point {i} is {got:?}, expected {want:?}");
+    }
+}
+
+/// The memory roof inside a group, timed right before the methods it is compared with:
+/// rotbatch's own copy (same loop and store policy as its out-of-place kernels) on one
+/// thread and, when `two` is given, on two. Function ids `roof_copy/1t`, `roof_copy/2t`.
+pub(crate) fn roof_copy(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    n: usize,
+    src: &rotbatch::PointCloud<f32>,
+    dst: &mut rotbatch::PointCloud<f32>,
+    two: Option<&rayon::ThreadPool>,
+) {
+    let e = rotbatch::Engine::new().expect("ROTBATCH_TIER names a tier this CPU runs");
+    g.bench_function(criterion::BenchmarkId::new("roof_copy/1t", n), |b| {
+        b.iter(|| e.copy(std::hint::black_box(src), &mut *dst).unwrap())
+    });
+    if let Some(pool) = two {
+        // The timing loop runs inside the pool, as a rayon program would: no hop from an
+        // outside thread per iteration.
+        g.bench_function(criterion::BenchmarkId::new("roof_copy/2t", n), |b| {
+            pool.install(|| b.iter(|| e.par_copy(std::hint::black_box(src), &mut *dst).unwrap()))
+        });
     }
 }
 

@@ -3,8 +3,8 @@
 
 use std::fmt::Write as _;
 
-use super::data::Record;
-use super::markdown::{Inputs, label, point_ratios, ratios, roof};
+use super::data::{Measurements, Record, TIERS};
+use super::markdown::{Inputs, PAIRS, POINT_GROUPS, label, ratios, roof};
 
 /// true for a matrix method, false for a quaternion (or rotor) method.
 fn is_matrix(method: &str) -> Option<bool> {
@@ -56,60 +56,114 @@ pub(crate) fn write(o: &mut String, inp: &Inputs<'_>) {
     accuracy(o, inp);
 }
 
+/// (group, scenario, tier, n, matrix time ÷ quaternion time) of every one-thread pair that
+/// applies one rotation to N points.
+fn one_rotation_ratios(
+    m: &Measurements,
+) -> Vec<(&'static str, &'static str, Option<String>, u64, f64)> {
+    let mut out = Vec::new();
+    for (group, mat, quat, scenario) in PAIRS {
+        if !POINT_GROUPS.contains(&group) || group == "per_point" {
+            continue;
+        }
+        for r in m.group(group).filter(|r| r.method == mat && r.threads == 1) {
+            if let Some(q) = m.find(group, quat, r.tier.as_deref(), 1, r.n) {
+                out.push((group, scenario, r.tier.clone(), r.n, r.ns / q.ns));
+            }
+        }
+    }
+    out
+}
+
 fn speed(o: &mut String, inp: &Inputs<'_>) {
     let m = inp.m;
-    let point_ratios = point_ratios(m);
+    let all = one_rotation_ratios(m);
     let _ = write!(o, "1. **Speed (one rotation, many points).** ");
-    let sizes: Vec<u64> = {
-        let mut s: Vec<u64> = point_ratios.iter().map(|r| r.1).collect();
-        s.sort_unstable();
-        s.dedup();
-        s
-    };
+    let mut sizes: Vec<u64> = all.iter().map(|r| r.3).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
     let (Some(&small), Some(&large)) = (sizes.first(), sizes.last()) else {
         let _ = writeln!(o, "No matrix/quaternion pair was {NOT_MEASURED}.\n");
         return;
     };
-    let at = |n: u64| -> Vec<f64> {
-        point_ratios.iter().filter(|r| r.1 == n).map(|r| r.2).collect::<Vec<_>>()
-    };
+    let at = |n: u64| all.iter().filter(|r| r.3 == n).map(|r| r.4).collect::<Vec<_>>();
     let (rs, rl) = (at(small), at(large));
+    let cheaper = rs.iter().filter(|&&r| r < 1.0).count();
     let _ = write!(
         o,
-        "A matrix pass takes {}× the time of the quaternion pass at N = {} ({} scenarios and \
-         implementations) and {}× at N = {}. ",
+        "On one thread, matrix time ÷ quaternion time is {} at N = {} over {} scenarios, \
+         tiers and implementations, and {} at N = {}. ",
         span(&rs, 2).unwrap_or_default(),
         size(small),
         rs.len(),
         span(&rl, 2).unwrap_or_default(),
         size(large)
     );
-    let max_small = rs.iter().copied().fold(0.0, f64::max);
-    if max_small < 1.0 {
+    let verdict = if cheaper == rs.len() {
+        "In cache the matrix is the cheaper operator in every one of them".to_string()
+    } else if 2 * cheaper > rs.len() {
+        format!("In cache the matrix is the cheaper operator in {cheaper} of {}", rs.len())
+    } else {
+        format!(
+            "In cache the quaternion is the cheaper operator in {} of {}",
+            rs.len() - cheaper,
+            rs.len()
+        )
+    };
+    let _ = write!(
+        o,
+        "{verdict}: the quaternion's advantages are as a representation (storage, composition, \
+         no lock), and the fast path for bulk points converts it once (eq. 26) and runs the \
+         matrix kernel. "
+    );
+    let pick = |group: &str, scenario_start: &str, n: u64| {
+        all.iter()
+            .filter(|r| r.0 == group && r.1.starts_with(scenario_start) && r.3 == n)
+            .max_by_key(|r| r.2.as_ref().and_then(|t| TIERS.iter().position(|x| x == t)))
+            .map(|r| (r.2.clone(), r.4))
+    };
+    if let (Some((tier, a)), Some((_, b))) =
+        (pick("axis", "axis", small), pick("axis", "axis", large))
+    {
         let _ = write!(
             o,
-            "Applying a rotation, the matrix is the cheaper operator everywhere it is not \
-             memory-bound: the quaternion wins as a representation, not as the inner loop, \
-             so the fast path converts once (eq. 26) and runs the matrix kernel. "
+            "rotbatch's own kernels on {}: an axis rotation as a matrix (eq. 3) takes {a:.2}× the \
+             time of the quaternion operator (eq. 20) at N = {} and {b:.2}× at N = {}. ",
+            tier.as_deref().unwrap_or("its tier"),
+            size(small),
+            size(large)
         );
-    } else {
-        let _ = write!(o, "In some scenario the quaternion pass is the cheaper one in cache. ");
     }
-    let fractions: Vec<f64> = m
+    if let (Some((_, f)), Some((_, t))) =
+        (pick("euler", "Euler: fused", small), pick("euler", "Euler: three", small))
+    {
+        let _ = write!(
+            o,
+            "From Euler angles at N = {}, the fused T of eq. (7) takes {f:.2}× the time of the \
+             compound-quaternion sandwich of eq. (24), three separate axis passes {t:.2}×. ",
+            size(small)
+        );
+    }
+    let fraction = |r: &Record| Some(r.mega_per_s()? / roof(m, r)?);
+    let peers: Vec<f64> = m
         .group("peers")
-        .filter(|r| r.n == large && r.threads == 1)
-        .filter_map(|r| Some(r.mega_per_s()? / roof(m, r)?))
+        .filter(|r| r.n == large && r.threads == 1 && !r.method.starts_with("rotbatch"))
+        .filter_map(fraction)
         .collect();
-    let lowest = fractions.iter().copied().fold(f64::INFINITY, f64::min);
-    if let Some(s) = span(&fractions.iter().map(|f| f * 100.0).collect::<Vec<_>>(), 0) {
+    if let Some(s) = span(&peers.iter().map(|f| f * 100.0).collect::<Vec<_>>(), 0) {
+        let ours = m.find("peers", "rotbatch_matrix", None, 1, large).and_then(fraction);
+        let lowest = peers.iter().copied().chain(ours).fold(f64::INFINITY, f64::min);
         // 80% of the roof: from there on memory, not arithmetic, sets the time.
         let verdict = if lowest >= 0.8 {
-            "so memory, not the representation, sets the time there"
+            "memory, not the representation, sets the time there"
         } else {
-            "so even there the arithmetic, and with it the representation, still counts"
+            "even there the arithmetic, and with it the representation, still counts"
         };
-        let _ =
-            write!(o, "At N = {} the peers run at {s}% of the copy roof, {verdict}.", size(large));
+        let _ = write!(o, "At N = {} the peers run at {s}% of the copy roof", size(large));
+        if let Some(f) = ours {
+            let _ = write!(o, " and rotbatch's matrix kernel at {:.0}%", 100.0 * f);
+        }
+        let _ = write!(o, ": {verdict}.");
     }
     if let Some(best) = best_in(m.group("peers").filter(|r| r.n == small && r.threads == 1)) {
         let _ = write!(
@@ -145,8 +199,11 @@ fn memory(o: &mut String, inp: &Inputs<'_>) {
         2 * point + mat,
         (2 * point + mat) as f64 / (2 * point + q) as f64
     );
-    let per_point: Vec<f64> =
-        ratios(inp.m).into_iter().filter(|r| r.0.starts_with("per-point")).map(|r| r.2).collect();
+    let per_point: Vec<f64> = ratios(inp.m)
+        .into_iter()
+        .filter(|r| r.0.starts_with("per-point: nine"))
+        .map(|r| r.2)
+        .collect();
     match span(&per_point, 2) {
         Some(s) => {
             let _ =

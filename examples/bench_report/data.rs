@@ -28,9 +28,13 @@ pub(crate) struct Record {
     pub(crate) n: u64,
     /// Elements per iteration, from criterion's throughput setting.
     pub(crate) elements: Option<u64>,
-    /// Median time per iteration, nanoseconds. The median rather than criterion's slope:
-    /// it is the estimate least moved by other jobs on a shared machine.
+    /// Time per iteration, nanoseconds: the fastest of criterion's samples (sample.json)
+    /// when it is there, else criterion's median. On a shared machine other jobs only ever
+    /// add time, so the fastest sample is the estimate they disturb least (the argument of
+    /// Chen and Revels, "Robust benchmarking in noisy environments", 2016).
     pub(crate) ns: f64,
+    /// Criterion's median time per iteration, nanoseconds.
+    pub(crate) ns_median: f64,
     /// 95% confidence interval of the median, nanoseconds.
     pub(crate) ns_ci: (f64, f64),
 }
@@ -191,5 +195,29 @@ fn read_one(new_dir: &Path) -> Result<Record, String> {
     let lo = num("/confidence_interval/lower_bound").unwrap_or(ns);
     let hi = num("/confidence_interval/upper_bound").unwrap_or(ns);
     let (method, tier, threads) = parse_function_id(&function);
-    Ok(Record { group, method, tier, threads, n, elements, ns, ns_ci: (lo, hi) })
+    let fastest = fastest_sample(&new_dir.join("sample.json")).filter(|f| *f > 0.0);
+    Ok(Record {
+        group,
+        method,
+        tier,
+        threads,
+        n,
+        elements,
+        ns: fastest.unwrap_or(ns),
+        ns_median: ns,
+        ns_ci: (lo, hi),
+    })
+}
+
+/// The fastest per-iteration time among criterion's samples, if sample.json is readable.
+fn fastest_sample(path: &Path) -> Option<f64> {
+    let v = read_json(path).ok()?;
+    let iters = v.get("iters")?.as_array()?;
+    let times = v.get("times")?.as_array()?;
+    iters
+        .iter()
+        .zip(times)
+        .filter_map(|(i, t)| Some(t.as_f64()? / i.as_f64().filter(|i| *i > 0.0)?))
+        .filter(|t| t.is_finite())
+        .reduce(f64::min)
 }

@@ -14,10 +14,14 @@ pub(crate) const EXPECTED: [(&str, &str); 9] = [
     ("compose", "benches/compose.rs"),
     ("convert", "benches/compose.rs"),
     ("renormalize", "benches/compose.rs"),
-    ("axis", "benches/paper.rs (needs the rotbatch engine)"),
-    ("euler", "benches/paper.rs (needs the rotbatch engine)"),
-    ("per_point", "benches/paper.rs (needs the rotbatch engine)"),
-    ("layout", "benches/paper.rs (needs the rotbatch engine)"),
+    ("axis", "benches/paper.rs"),
+    ("euler", "benches/paper.rs"),
+    (
+        "per_point",
+        "benches/pending/per_point.rs, which waits for the per-point batch API \
+         (`rotbatch::batch`) to reach main",
+    ),
+    ("layout", "benches/paper.rs"),
 ];
 
 /// (group, matrix method, quaternion method, scenario) for the matrix ÷ quaternion table.
@@ -108,6 +112,8 @@ pub(crate) fn label(method: &str) -> String {
         ("matrix", "matrix (eq. 3)"),
         ("quaternion", "quaternion operator (eq. 20)"),
         ("copy_engine", "memory roof: rotbatch copy"),
+        ("roof_copy", "memory roof: rotbatch copy, this group"),
+        ("roof_in_place", "memory roof: in place, this group"),
     ];
     known.iter().find(|k| k.0 == method).map_or_else(|| method.replace('_', " "), |k| k.1.into())
 }
@@ -161,12 +167,18 @@ fn sci(v: f64) -> String {
 pub(crate) fn roof(m: &Measurements, r: &Record) -> Option<f64> {
     // Every copy the run measured (the plain one and the engine's, which may stream) counts:
     // the roof is the best of them.
+    // A roof measured in the method's own group (`roof_*`, right before the methods) beats
+    // one measured minutes earlier: on a shared machine the load changes in between.
     let in_place = r.method.contains("in_place");
-    m.group("roof")
-        .filter(|x| x.method.contains("in_place") == in_place)
-        .filter(|x| x.n == r.n && x.threads <= r.threads)
-        .filter_map(Record::mega_per_s)
-        .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
+    let fits = |x: &&Record| {
+        x.method.contains("in_place") == in_place && x.n == r.n && x.threads <= r.threads
+    };
+    let best = |it: &mut dyn Iterator<Item = &Record>| {
+        it.filter_map(Record::mega_per_s)
+            .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
+    };
+    best(&mut m.group(&r.group).filter(|x| x.method.starts_with("roof_")).filter(fits))
+        .or_else(|| best(&mut m.group("roof").filter(fits)))
 }
 
 /// Every matrix ÷ quaternion time ratio: (scenario label with tier and threads, n, ratio).
@@ -238,7 +250,9 @@ fn group_table(out: &mut String, m: &Measurements, group: &str, points: bool) {
             let cell = m.find(group, &method, tier.as_deref(), threads, n).map(|r| {
                 let v = r.mega_per_s();
                 match (points, v, roof(m, r)) {
-                    (true, Some(v), Some(roof)) if group != "roof" => {
+                    (true, Some(v), Some(roof))
+                        if group != "roof" && !r.method.starts_with("roof_") =>
+                    {
                         format!("{} ({:.0}%)", rate(v), 100.0 * v / roof)
                     }
                     (true, Some(v), _) => rate(v),
@@ -276,9 +290,11 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
     let _ = writeln!(o, "## Throughput, one rotation applied to N points\n");
     let _ = writeln!(
         o,
-        "Mpoints/s (f32, out of place), median of criterion's samples; in parentheses the \
-         fraction of the memory roof (a copy of the same x, y, z arrays, same N, same run, \
-         at most as many threads).\n"
+        "Mpoints/s (f32, out of place unless the method says in place), from the fastest of \
+         criterion's samples; in parentheses the fraction of the memory roof: the best copy \
+         (or, for in-place methods, read-modify-write) of the same x, y, z arrays at the same \
+         N with at most as many threads, measured in the same group right before the \
+         methods when the group has one, else in the `roof` group.\n"
     );
     for (file, caption) in inp.figures.iter().filter(|f| f.0.starts_with("throughput")) {
         let _ = writeln!(o, "![{caption}]({file})\n");
@@ -350,7 +366,7 @@ fn present_and_missing(o: &mut String, m: &Measurements) {
     }
     let _ = writeln!(o, "## Not in this run\n");
     for (g, src) in missing {
-        let _ = writeln!(o, "- group `{g}` has no results (from {src}).");
+        let _ = writeln!(o, "- group `{g}` has no results (written in {src}).");
     }
     for w in &m.warnings {
         let _ = writeln!(o, "- skipped a damaged result: {w}");
