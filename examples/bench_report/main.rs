@@ -217,33 +217,48 @@ fn refresh_readme(readme: &Path, m: &data::Measurements) -> Result<(), String> {
     Ok(())
 }
 
-/// The headline table: Mpoints/s of the `peers` group, one thread, by N.
+/// The headline table: Mpoints/s of the `peers` group, one thread, by N, and the roof.
 pub(crate) fn headline(m: &data::Measurements) -> String {
     let sizes = m.sizes("peers");
     let mut s = String::from("| Mpoints/s, f32, 1 thread |");
-    for n in &sizes {
-        s.push_str(&format!(" N = {n} |"));
+    for &n in &sizes {
+        s.push_str(&format!(" N = {} |", markdown::size(n)));
     }
     s.push_str("\n|---|");
     s.push_str(&"---:|".repeat(sizes.len()));
     s.push('\n');
     let mut methods: Vec<&str> = Vec::new();
-    for r in m.group("peers").filter(|r| r.threads == 1) {
+    for r in m.group("peers").filter(|r| r.threads == 1 && !r.method.starts_with("roof_")) {
         if !methods.contains(&r.method.as_str()) {
             methods.push(&r.method);
         }
     }
     methods.sort_by_key(|x| !x.starts_with("rotbatch"));
-    for method in methods.iter().copied().chain(std::iter::once("copy")) {
-        let group = if method == "copy" { "roof" } else { "peers" };
+    for method in methods {
         s.push_str(&format!("| {} |", markdown::label(method)));
         for &n in &sizes {
-            let v = m.find(group, method, None, 1, n).and_then(data::Record::mega_per_s);
+            let v = m.find("peers", method, None, 1, n).and_then(data::Record::mega_per_s);
             s.push_str(&format!(" {} |", v.map_or_else(|| "–".into(), markdown::rate)));
         }
         s.push('\n');
     }
-    s.push_str("\nFull report: [docs/benchmarks.md](docs/benchmarks.md).\n");
+    s.push_str("| memory roof (best copy of the same arrays) |");
+    for &n in &sizes {
+        let probe = data::Record {
+            group: "peers".into(),
+            method: "probe".into(),
+            tier: None,
+            threads: 1,
+            n,
+            elements: Some(n),
+            ns: 1.0,
+            ns_median: 1.0,
+            ns_ci: (1.0, 1.0),
+        };
+        let v = markdown::roof(m, &probe);
+        s.push_str(&format!(" {} |", v.map_or_else(|| "–".into(), markdown::rate)));
+    }
+    s.push_str("\n\nFull report: [docs/benchmarks.md](docs/benchmarks.md).\n");
     s
 }
 
