@@ -68,6 +68,12 @@ macro_rules! transform_type {
                 Self($Aff::from_scale(s))
             }
 
+            /// Scale first, then rotate, then translate: p ↦ R·(s ⊙ p) + t.
+            #[inline]
+            pub fn from_scale_rotation_translation(s: $Vec3, r: $Rot, t: $Vec3) -> Self {
+                Self($Aff::from_scale_rotation_translation(s, r.0, t))
+            }
+
             /// From the linear part (any 3×3) and the translation.
             #[inline]
             pub fn from_mat3_translation(m: $Mat3, t: $Vec3) -> Self {
@@ -267,3 +273,19 @@ macro_rules! transform_type {
 
 transform_type!(Transform, f32, Affine3A, Mat3, Mat4, Vec3, Vec4, Rotation, 1e-6);
 transform_type!(DTransform, f64, DAffine3, DMat3, DMat4, DVec3, DVec4, DRotation, 1e-12);
+
+impl Transform {
+    /// The same transform in f64.
+    #[inline]
+    pub fn as_dtransform(self) -> DTransform {
+        DTransform(self.0.as_daffine3())
+    }
+}
+
+impl DTransform {
+    /// The same transform in f32 (rounded).
+    #[inline]
+    pub fn as_transform(self) -> Transform {
+        Transform(self.0.as_affine3a())
+    }
+}

@@ -393,8 +393,12 @@ macro_rules! euler_angles_type {
             }
 
             /// The rotation these angles describe.
-            pub fn to_rotation(&self) -> $Rot {
-                $Rot::from_unit_array(euler_to_quat(self.seq, self.angles))
+            ///
+            /// # Errors
+            /// [`ErrorKind::NonFinite`] when an angle is NaN or infinite (the fields are
+            /// public, so the value may not come from `to_euler`).
+            pub fn to_rotation(&self) -> Result<$Rot> {
+                $Rot::from_euler(self.seq, self.angles)
             }
         }
 

@@ -97,6 +97,23 @@ fn paper_t_is_intrinsic_zyx_and_extrinsic_xyz() {
     assert_eq!(EulerSeq::PAPER_ZYX.to_string(), "ZYX");
 }
 
+#[test]
+fn long_chains_stay_unit() {
+    let step = DRotation::from_euler("zxz".parse().unwrap(), [0.1, 0.7, -0.3]).unwrap();
+    let fstep = step.as_rotation();
+    let (mut d, mut f) = (DRotation::IDENTITY, Rotation::IDENTITY);
+    for _ in 0..10_000 {
+        d *= step;
+        f = f.then(fstep);
+    }
+    let n = |q: [f64; 4]| q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!((n(d.to_quat_coeffs()) - 1.0).abs() < 1e-15);
+    assert!((n(f.to_quat_coeffs().map(f64::from)) - 1.0).abs() < 1e-6);
+    let m = rows(d.to_matrix());
+    let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    assert!(r::max_diff(&r::mul(&r::transpose(&m), &m), &id) < 1e-14);
+}
+
 proptest! {
     #![proptest_config(config())]
 
@@ -129,7 +146,7 @@ proptest! {
         let back = r::euler_matrix(SEQS[i], e.angles);
         let tol = if e.gimbal_lock { 4.0 * DEulerAngles::GIMBAL_TOLERANCE } else { 1e-13 };
         prop_assert!(r::max_diff(&back, &rows(rot.to_matrix())) < tol, "{e:?}");
-        prop_assert!(e.to_rotation().angle_to(rot) < tol);
+        prop_assert!(e.to_rotation().unwrap().angle_to(rot) < tol);
         // From a matrix, the same angles.
         let m = DRotation::try_from_matrix(rot.to_matrix()).unwrap().to_euler(seq);
         prop_assert!(r::max_diff(&r::euler_matrix(SEQS[i], m.angles), &back) < tol.max(1e-12));
@@ -328,6 +345,9 @@ proptest! {
         prop_assert!((pivot - about.transform_point3(pivot)).length() < 1e-10);
         prop_assert_eq!((DTransform::from_rotation(rot) * DTransform::from_translation(t)).to_affine_coeffs(),
             DTransform::from_translation(t).then(DTransform::from_rotation(rot)).to_affine_coeffs());
+        let srt = DTransform::from_scale_rotation_translation(s, rot, t);
+        prop_assert!((srt.transform_point3(p) - rot.transform_point3(p * s) - t).length() < 1e-10);
+        prop_assert!((chain.as_transform().as_dtransform().transform_point3(p) - step).length() < 1e-3);
         // The f32 chain agrees.
         let fr = rot.as_rotation();
         let fchain = Transform::IDENTITY.then_rotate(fr).then_scale(s.as_vec3()).then_translate(t.as_vec3());
