@@ -10,6 +10,8 @@ pub mod error;
 pub mod real;
 pub mod rotation;
 
+pub mod apply;
+
 pub mod dispatch;
 pub mod kernel;
 pub mod par;
@@ -18,6 +20,7 @@ pub mod points;
 pub mod batch;
 pub mod io;
 
+pub use apply::{ToAffine3, ToMatrix3};
 pub use error::{Error, ErrorKind, Result};
 pub use real::Real;
 // rotation
