@@ -188,7 +188,7 @@ impl<T: SimdReal> PointCloud<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{DMat3, DQuat, DVec3, Mat3, Quat, Vec3};
+    use glam::{DMat3, DQuat, DVec3, Mat3, Vec3};
 
     #[test]
     fn glam_and_crate_types_lower_to_the_same_rows() {
@@ -223,7 +223,7 @@ mod tests {
         let mut by_quat = cloud.clone();
         by_quat.rotate(&r.to_quat()).unwrap();
         let mut by_mat = cloud.clone();
-        by_mat.rotate(&Mat3::from_quat(Quat::from(r.to_quat()))).unwrap();
+        by_mat.rotate(&Mat3::from_quat(r.to_quat())).unwrap();
         for (i, p) in pts.iter().enumerate() {
             let p = Vec3::from(*p);
             let want = r.transform_point3(p);
