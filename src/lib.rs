@@ -32,3 +32,8 @@ pub use rotation::{
 // engine
 pub use dispatch::{Engine, SimdReal, StorePolicy, Tier};
 pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
