@@ -77,7 +77,10 @@ fn one_rotation_ratios(
 
 fn speed(o: &mut String, inp: &Inputs<'_>) {
     let m = inp.m;
-    let all = one_rotation_ratios(m);
+    // Three axis passes do three times the memory traffic of either one-pass method: they
+    // are quoted on their own below, not mixed into the matrix-versus-quaternion span.
+    let passes = one_rotation_ratios(m);
+    let all: Vec<_> = passes.iter().filter(|r| !r.1.starts_with("Euler: three")).cloned().collect();
     let _ = write!(o, "1. **Speed (one rotation, many points).** ");
     let mut sizes: Vec<u64> = all.iter().map(|r| r.3).collect();
     sizes.sort_unstable();
@@ -117,7 +120,8 @@ fn speed(o: &mut String, inp: &Inputs<'_>) {
          matrix kernel. "
     );
     let pick = |group: &str, scenario_start: &str, n: u64| {
-        all.iter()
+        passes
+            .iter()
             .filter(|r| r.0 == group && r.1.starts_with(scenario_start) && r.3 == n)
             .max_by_key(|r| r.2.as_ref().and_then(|t| TIERS.iter().position(|x| x == t)))
             .map(|r| (r.2.clone(), r.4))
