@@ -122,6 +122,10 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
     let mut figures = Vec::new();
     let mut written = Vec::new();
     let mut figure = |file: &str, caption: &str, chart: Chart<'_>, series: Vec<Series>| {
+        // No data, no figure: the report already names the groups that are missing.
+        if series.iter().all(|s| s.points.is_empty()) {
+            return;
+        }
         let path = opts.out_dir.join(file);
         match plots::draw(&path, &chart, &series) {
             Ok(()) => {
@@ -131,9 +135,10 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             Err(e) => warnings.push(format!("figure not drawn: {e}")),
         }
     };
+    let one_thread = |r: &data::Record| r.threads == 1;
     figure(
         "throughput.svg",
-        "Throughput against N, one thread, peers and the memory roof",
+        "Throughput against N, one thread: rotbatch, the peers and the memory roof",
         Chart {
             title: "One rotation, N points (f32, 1 thread)",
             x_label: "N points",
@@ -141,8 +146,32 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             log_y: true,
             legend_left: false,
         },
-        throughput_series(&m),
+        throughput_series(&m, &["peers", "roof"], |r| {
+            one_thread(r) && (r.group == "peers" || r.method == "copy")
+        }),
     );
+    for (group, title) in [
+        ("axis", "Axis rotation: matrix (eq. 3) vs quaternion (eq. 20), every tier"),
+        ("euler", "From Euler angles: four ways (f32)"),
+        ("per_point", "A rotation per point (f32)"),
+        ("layout", "SoA vs AoS, in place (f32, 1 thread)"),
+    ] {
+        if m.group(group).next().is_none() {
+            continue;
+        }
+        figure(
+            &format!("throughput_{group}.svg"),
+            &format!("Throughput against N, group `{group}`"),
+            Chart {
+                title,
+                x_label: "N points",
+                y_label: "Mpoints/s",
+                log_y: true,
+                legend_left: false,
+            },
+            throughput_series(&m, &[group], |_| true),
+        );
+    }
     figure(
         "ratio.svg",
         "Matrix time ÷ quaternion time against N, every point scenario",
@@ -262,16 +291,21 @@ pub(crate) fn headline(m: &data::Measurements) -> String {
     s
 }
 
-fn throughput_series(m: &data::Measurements) -> Vec<Series> {
+/// One line per method (with tier and threads) of `groups`, for the records `keep` accepts;
+/// roofs dashed.
+fn throughput_series(
+    m: &data::Measurements,
+    groups: &[&str],
+    keep: impl Fn(&data::Record) -> bool,
+) -> Vec<Series> {
     let mut out: Vec<Series> = Vec::new();
-    for r in m.group("peers").chain(m.group("roof")).filter(|r| r.threads == 1) {
-        let name = markdown::label(&r.method);
+    for r in groups.iter().flat_map(|g| m.group(g)).filter(|r| keep(r)) {
+        let name = markdown::row_label(r);
         let Some(v) = r.mega_per_s() else { continue };
+        let roof = r.group == "roof" || r.method.starts_with("roof_");
         match out.iter_mut().find(|s| s.name == name) {
             Some(s) => s.points.push((r.n as f64, v)),
-            None => {
-                out.push(Series { name, points: vec![(r.n as f64, v)], dashed: r.group == "roof" })
-            }
+            None => out.push(Series { name, points: vec![(r.n as f64, v)], dashed: roof }),
         }
     }
     for s in &mut out {

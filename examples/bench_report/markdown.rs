@@ -118,7 +118,7 @@ pub(crate) fn label(method: &str) -> String {
     known.iter().find(|k| k.0 == method).map_or_else(|| method.replace('_', " "), |k| k.1.into())
 }
 
-fn row_label(r: &Record) -> String {
+pub(crate) fn row_label(r: &Record) -> String {
     let mut s = label(&r.method);
     if let Some(t) = &r.tier {
         let _ = write!(s, " [{t}]");
@@ -296,12 +296,17 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
          N with at most as many threads, measured in the same group right before the \
          methods when the group has one, else in the `roof` group.\n"
     );
-    for (file, caption) in inp.figures.iter().filter(|f| f.0.starts_with("throughput")) {
-        let _ = writeln!(o, "![{caption}]({file})\n");
-    }
     for group in ["peers", "roof", "axis", "euler", "per_point", "layout"] {
         if m.group(group).next().is_some() {
             let _ = writeln!(o, "### `{group}`\n");
+            let file = if group == "peers" {
+                "throughput.svg".into()
+            } else {
+                format!("throughput_{group}.svg")
+            };
+            for (f, caption) in inp.figures.iter().filter(|f| f.0 == file) {
+                let _ = writeln!(o, "![{caption}]({f})\n");
+            }
             group_table(&mut o, m, group, true);
         }
     }

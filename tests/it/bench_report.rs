@@ -130,3 +130,31 @@ fn readme_headline_block_is_refreshed_between_markers_only() {
     );
     assert!(!text.contains("\nold\n") && text.contains("| glam Mat3 | 2000 |"), "{text}");
 }
+
+#[test]
+fn tiers_and_threads_keep_their_own_rows_and_ratios() {
+    let tmp = tempfile::tempdir().unwrap();
+    let crit = tmp.path().join("criterion");
+    let out = tmp.path().join("docs");
+    bench(&crit, "axis", "matrix/scalar", 1_000, 1_000.0);
+    bench(&crit, "axis", "quaternion/scalar", 1_000, 2_000.0);
+    bench(&crit, "axis", "matrix/avx512", 1_000, 250.0);
+    bench(&crit, "axis", "quaternion/avx512", 1_000, 200.0);
+    bench(&crit, "axis", "matrix/avx512/2t", 1_000, 300.0);
+    // The group's own roof is the one its fractions use (1000 points in 100 ns).
+    bench(&crit, "axis", "roof_copy/1t", 1_000, 100.0);
+    let outcome = run(&options(&crit, &out)).unwrap();
+    assert!(outcome.warnings.is_empty(), "{:?}", outcome.warnings);
+    let md = fs::read_to_string(out.join("benchmarks.md")).unwrap();
+    assert!(md.contains("| matrix (eq. 3) [scalar] | 1000 (10%) |"), "{md}");
+    assert!(md.contains("| matrix (eq. 3) [avx512], 2 threads | 3333 (33%) |"), "{md}");
+    assert!(md.contains("| axis rotation: eqs. 3–5 vs eqs. 20–22 [scalar] | 0.50 |"), "{md}");
+    assert!(md.contains("| axis rotation: eqs. 3–5 vs eqs. 20–22 [avx512] | 1.25 |"), "{md}");
+    // No quaternion partner on two threads: no ratio row for it.
+    assert!(!md.contains("20–22 [avx512], 2 threads"), "{md}");
+    // Scalar rows come before avx512 rows (tier order, not alphabetical).
+    let (s, a) =
+        (md.find("matrix (eq. 3) [scalar]").unwrap(), md.find("matrix (eq. 3) [avx512]").unwrap());
+    assert!(s < a);
+    assert!(out.join("throughput_axis.svg").is_file());
+}
