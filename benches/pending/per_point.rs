@@ -1,7 +1,7 @@
 //! Not built yet: the `per_point` group of benches/paper.rs, written against the batch
-//! module (`rotbatch::batch`), which is not on main. When it is, these two items move into
-//! benches/paper.rs (with `bench_per_point` in its `criterion_group!` targets and the imports
-//! below), and the report's `per_point` tables and per-point ratio fill in by themselves.
+//! module (`rotbatch::batch`), which is not on main. When it is, the items below move into
+//! benches/paper.rs (with `bench_per_point` in its `criterion_group!` targets and these
+//! imports), and the report's `per_point` tables, plot and ratios fill in by themselves.
 //! Cargo only builds `benches/*.rs` and `benches/*/main.rs`, so this file is inert.
 //!
 //! use common::SplitMix;
@@ -26,34 +26,31 @@ fn bench_per_point(c: &mut Criterion) {
     for &n in sizes() {
         g.throughput(Throughput::Elements(n as u64));
         sampling_for(&mut g, n);
-        let s = Soa::points(n);
+        let src = cloud(&Soa::points(n));
+        let mut dst = PointCloud::zeros(n);
         let q = random_quats(n);
-        let mut d = Soa::zeros(n);
-        let src = [&s.x[..], &s.y[..], &s.z[..]];
-        g.bench_function(BenchmarkId::new("sandwich", n), |b| {
-            b.iter(|| sandwich_per_point(q.as_ref(), src, [&mut d.x, &mut d.y, &mut d.z]).unwrap())
-        });
-        g.bench_function(BenchmarkId::new("matrix_in_register", n), |b| {
-            b.iter(|| {
-                matrix_in_register_per_point(q.as_ref(), src, [&mut d.x, &mut d.y, &mut d.z])
-                    .unwrap()
-            })
-        });
-        g.bench_function(BenchmarkId::new("materialized_matrices", n), |b| {
-            b.iter(|| {
-                let m = q.to_matrices();
-                apply_matrices(&m, src, [&mut d.x, &mut d.y, &mut d.z]).unwrap()
-            })
-        });
-        g.bench_function(BenchmarkId::new("sandwich/2t", n), |b| {
-            b.iter(|| {
-                two.install(|| {
-                    par_sandwich_per_point(q.as_ref(), src, [&mut d.x, &mut d.y, &mut d.z])
-                })
-                .unwrap()
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two));
+        for tier in Tier::available() {
+            let e = engine(tier);
+            let t = tier.name();
+            g.bench_function(BenchmarkId::new(format!("sandwich/{t}"), n), |b| {
+                b.iter(|| sandwich_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
+            });
+            g.bench_function(BenchmarkId::new(format!("matrix_in_register/{t}"), n), |b| {
+                b.iter(|| matrix_in_register_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
+            });
+            // The nine matrix arrays are built inside the timing: that is the method's cost.
+            g.bench_function(BenchmarkId::new(format!("materialized_matrices/{t}"), n), |b| {
+                b.iter(|| apply_matrices(&e, &q.to_matrices(), &src, &mut dst).unwrap())
+            });
+        }
+        let e = engine(Tier::best());
+        let t = Tier::best().name();
+        g.bench_function(BenchmarkId::new(format!("sandwich/{t}/2t"), n), |b| {
+            two.install(|| {
+                b.iter(|| par_sandwich_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
             })
         });
     }
     g.finish();
 }
-
