@@ -43,7 +43,11 @@ pub(crate) fn config() -> Criterion {
 /// Large inputs take tens of milliseconds per iteration: flat sampling keeps criterion from
 /// asking for 55 iterations per sample.
 pub(crate) fn sampling_for(group: &mut BenchmarkGroup<'_, WallTime>, n: usize) {
-    group.sampling_mode(if n >= 1_000_000 { SamplingMode::Flat } else { SamplingMode::Auto });
+    let large = n >= 1_000_000;
+    group.sampling_mode(if large { SamplingMode::Flat } else { SamplingMode::Auto });
+    // Out of cache an iteration is long and memory-bound (little run-to-run spread): ten
+    // samples keep the suite inside its time budget.
+    group.sample_size(if large { 10 } else { 20 });
 }
 
 /// The fixed rotation of every benchmark: intrinsic Z-Y-X Euler angles (yaw γ, pitch β,

@@ -39,13 +39,14 @@ fn bench_per_point(c: &mut Criterion) {
             g.bench_function(BenchmarkId::new(format!("matrix_in_register/{t}"), n), |b| {
                 b.iter(|| matrix_in_register_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
             });
-            // The nine matrix arrays are built inside the timing: that is the method's cost.
-            g.bench_function(BenchmarkId::new(format!("materialized_matrices/{t}"), n), |b| {
-                b.iter(|| apply_matrices(&e, &q.to_matrices(), &src, &mut dst).unwrap())
-            });
         }
         let e = engine(Tier::best());
         let t = Tier::best().name();
+        // The nine matrix arrays are built inside the timing: that is the method's cost. At
+        // 10M that is 360 MB a call, so only the widest tier runs it.
+        g.bench_function(BenchmarkId::new(format!("materialized_matrices/{t}"), n), |b| {
+            b.iter(|| apply_matrices(&e, &q.to_matrices(), &src, &mut dst).unwrap())
+        });
         g.bench_function(BenchmarkId::new(format!("sandwich/{t}/2t"), n), |b| {
             two.install(|| {
                 b.iter(|| par_sandwich_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
