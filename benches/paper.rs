@@ -51,7 +51,7 @@ fn bench_axis(c: &mut Criterion) {
         sampling_for(&mut g, n);
         let src = cloud(&Soa::points(n));
         let mut dst = PointCloud::zeros(n);
-        roof_copy(&mut g, n, &src, &mut dst, Some(&two));
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy");
         for tier in Tier::available() {
             let e = engine(tier);
             let t = tier.name();
@@ -81,6 +81,7 @@ fn bench_axis(c: &mut Criterion) {
                 })
             })
         });
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy_after");
     }
     g.finish();
 }
@@ -147,7 +148,7 @@ fn bench_euler(c: &mut Criterion) {
         let points = Soa::points(n);
         let src = cloud(&points);
         let mut dst = PointCloud::zeros(n);
-        roof_copy(&mut g, n, &src, &mut dst, Some(&two));
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy");
         for method in EULER_METHODS {
             // Every method must do the benchmark rotation before it is timed.
             euler_method(&e, method, &src, &mut dst);
@@ -159,6 +160,7 @@ fn bench_euler(c: &mut Criterion) {
                 two.install(|| b.iter(|| euler_method_par(&e, black_box(method), &src, &mut dst)))
             });
         }
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy_after");
     }
     g.finish();
 }

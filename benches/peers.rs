@@ -14,7 +14,10 @@ mod common;
 use std::hint::black_box;
 
 use common::{Soa, check, config, matrix, pool, quat, sampling_for, sizes};
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{
+    BenchmarkGroup, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main,
+};
 
 fn scalar_matrix(m: &[f32; 9], src: &Soa, dst: &mut Soa) {
     let out = dst.x.iter_mut().zip(dst.y.iter_mut()).zip(dst.z.iter_mut());
@@ -41,56 +44,43 @@ fn scalar_quat(q: &[f32; 4], src: &Soa, dst: &mut Soa) {
     }
 }
 
-fn bench_rotbatch(c: &mut Criterion) {
-    let mut g = c.benchmark_group("peers");
+fn rotbatch_at(g: &mut BenchmarkGroup<'_, WallTime>, n: usize) {
     let e = rotbatch::Engine::new().expect("ROTBATCH_TIER names a tier this CPU runs");
     let (m, q) = (matrix(), quat());
-    for &n in sizes() {
-        g.throughput(Throughput::Elements(n as u64));
-        sampling_for(&mut g, n);
-        let soa = Soa::points(n);
-        let src = rotbatch::PointCloud::try_from_slices(&soa.x, &soa.y, &soa.z).unwrap();
-        let mut dst = rotbatch::PointCloud::zeros(n);
-        let back = |c: &rotbatch::PointCloud<f32>| Soa {
-            x: c.x().to_vec(),
-            y: c.y().to_vec(),
-            z: c.z().to_vec(),
-        };
-        common::roof_copy(&mut g, n, &src, &mut dst, None);
-        e.matrix(&m, &src, &mut dst).unwrap();
-        check("rotbatch_matrix", &soa, &back(&dst));
-        e.quat(&q, &src, &mut dst).unwrap();
-        check("rotbatch_quat", &soa, &back(&dst));
-        g.bench_function(BenchmarkId::new("rotbatch_matrix", n), |b| {
-            b.iter(|| e.matrix(black_box(&m), &src, &mut dst).unwrap())
-        });
-        g.bench_function(BenchmarkId::new("rotbatch_quat", n), |b| {
-            b.iter(|| e.quat(black_box(&q), &src, &mut dst).unwrap())
-        });
-    }
-    g.finish();
+    let soa = Soa::points(n);
+    let src = rotbatch::PointCloud::try_from_slices(&soa.x, &soa.y, &soa.z).unwrap();
+    let mut dst = rotbatch::PointCloud::zeros(n);
+    let back = |c: &rotbatch::PointCloud<f32>| Soa {
+        x: c.x().to_vec(),
+        y: c.y().to_vec(),
+        z: c.z().to_vec(),
+    };
+    e.matrix(&m, &src, &mut dst).unwrap();
+    check("rotbatch_matrix", &soa, &back(&dst));
+    e.quat(&q, &src, &mut dst).unwrap();
+    check("rotbatch_quat", &soa, &back(&dst));
+    g.bench_function(BenchmarkId::new("rotbatch_matrix", n), |b| {
+        b.iter(|| e.matrix(black_box(&m), &src, &mut dst).unwrap())
+    });
+    g.bench_function(BenchmarkId::new("rotbatch_quat", n), |b| {
+        b.iter(|| e.quat(black_box(&q), &src, &mut dst).unwrap())
+    });
 }
 
-fn bench_scalar(c: &mut Criterion) {
-    let mut g = c.benchmark_group("peers");
+fn scalar_at(g: &mut BenchmarkGroup<'_, WallTime>, n: usize) {
     let (m, q) = (matrix(), quat());
-    for &n in sizes() {
-        g.throughput(Throughput::Elements(n as u64));
-        sampling_for(&mut g, n);
-        let src = Soa::points(n);
-        let mut dst = Soa::zeros(n);
-        scalar_matrix(&m, &src, &mut dst);
-        check("scalar_soa_matrix", &src, &dst);
-        scalar_quat(&q, &src, &mut dst);
-        check("scalar_soa_quat", &src, &dst);
-        g.bench_function(BenchmarkId::new("scalar_soa_matrix", n), |b| {
-            b.iter(|| scalar_matrix(black_box(&m), black_box(&src), &mut dst))
-        });
-        g.bench_function(BenchmarkId::new("scalar_soa_quat", n), |b| {
-            b.iter(|| scalar_quat(black_box(&q), black_box(&src), &mut dst))
-        });
-    }
-    g.finish();
+    let src = Soa::points(n);
+    let mut dst = Soa::zeros(n);
+    scalar_matrix(&m, &src, &mut dst);
+    check("scalar_soa_matrix", &src, &dst);
+    scalar_quat(&q, &src, &mut dst);
+    check("scalar_soa_quat", &src, &dst);
+    g.bench_function(BenchmarkId::new("scalar_soa_matrix", n), |b| {
+        b.iter(|| scalar_matrix(black_box(&m), black_box(&src), &mut dst))
+    });
+    g.bench_function(BenchmarkId::new("scalar_soa_quat", n), |b| {
+        b.iter(|| scalar_quat(black_box(&q), black_box(&src), &mut dst))
+    });
 }
 
 fn to_glam(s: &Soa) -> Vec<glam::Vec3> {
@@ -105,86 +95,73 @@ fn from_glam(v: &[glam::Vec3]) -> Soa {
     }
 }
 
-fn bench_glam(c: &mut Criterion) {
-    let mut g = c.benchmark_group("peers");
+fn glam_at(g: &mut BenchmarkGroup<'_, WallTime>, n: usize) {
     // glam is column-major: transpose the row-major contract array.
     let m = glam::Mat3::from_cols_array(&matrix()).transpose();
     let [w, x, y, z] = quat();
     let q = glam::Quat::from_xyzw(x, y, z, w);
-    for &n in sizes() {
-        g.throughput(Throughput::Elements(n as u64));
-        sampling_for(&mut g, n);
-        let soa = Soa::points(n);
-        let src = to_glam(&soa);
-        let mut dst = vec![glam::Vec3::ZERO; n];
-        let run_m = |m: glam::Mat3, src: &[glam::Vec3], dst: &mut [glam::Vec3]| {
-            for (o, p) in dst.iter_mut().zip(src) {
-                *o = m * *p;
-            }
-        };
-        let run_q = |q: glam::Quat, src: &[glam::Vec3], dst: &mut [glam::Vec3]| {
-            for (o, p) in dst.iter_mut().zip(src) {
-                *o = q * *p;
-            }
-        };
-        run_m(m, &src, &mut dst);
-        check("glam_mat3", &soa, &from_glam(&dst));
-        run_q(q, &src, &mut dst);
-        check("glam_quat", &soa, &from_glam(&dst));
-        g.bench_function(BenchmarkId::new("glam_mat3", n), |b| {
-            b.iter(|| run_m(black_box(m), black_box(&src), &mut dst))
-        });
-        g.bench_function(BenchmarkId::new("glam_quat", n), |b| {
-            b.iter(|| run_q(black_box(q), black_box(&src), &mut dst))
-        });
-    }
-    g.finish();
+    let soa = Soa::points(n);
+    let src = to_glam(&soa);
+    let mut dst = vec![glam::Vec3::ZERO; n];
+    let run_m = |m: glam::Mat3, src: &[glam::Vec3], dst: &mut [glam::Vec3]| {
+        for (o, p) in dst.iter_mut().zip(src) {
+            *o = m * *p;
+        }
+    };
+    let run_q = |q: glam::Quat, src: &[glam::Vec3], dst: &mut [glam::Vec3]| {
+        for (o, p) in dst.iter_mut().zip(src) {
+            *o = q * *p;
+        }
+    };
+    run_m(m, &src, &mut dst);
+    check("glam_mat3", &soa, &from_glam(&dst));
+    run_q(q, &src, &mut dst);
+    check("glam_quat", &soa, &from_glam(&dst));
+    g.bench_function(BenchmarkId::new("glam_mat3", n), |b| {
+        b.iter(|| run_m(black_box(m), black_box(&src), &mut dst))
+    });
+    g.bench_function(BenchmarkId::new("glam_quat", n), |b| {
+        b.iter(|| run_q(black_box(q), black_box(&src), &mut dst))
+    });
 }
 
-fn bench_nalgebra(c: &mut Criterion) {
+fn nalgebra_at(g: &mut BenchmarkGroup<'_, WallTime>, n: usize) {
     use nalgebra::{Matrix3, Point3, Quaternion, Rotation3, UnitQuaternion};
-    let mut g = c.benchmark_group("peers");
     let r = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(&matrix()));
     let [w, x, y, z] = quat();
     let q = UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z));
-    for &n in sizes() {
-        g.throughput(Throughput::Elements(n as u64));
-        sampling_for(&mut g, n);
-        let soa = Soa::points(n);
-        let src: Vec<Point3<f32>> = (0..n).map(|i| Point3::from(soa.get(i))).collect();
-        let mut dst = vec![Point3::origin(); n];
-        let back = |v: &[Point3<f32>]| Soa {
-            x: v.iter().map(|p| p.x).collect(),
-            y: v.iter().map(|p| p.y).collect(),
-            z: v.iter().map(|p| p.z).collect(),
-        };
-        let run_r = |r: &Rotation3<f32>, src: &[Point3<f32>], dst: &mut [Point3<f32>]| {
-            for (o, p) in dst.iter_mut().zip(src) {
-                *o = r * p;
-            }
-        };
-        let run_q = |q: &UnitQuaternion<f32>, src: &[Point3<f32>], dst: &mut [Point3<f32>]| {
-            for (o, p) in dst.iter_mut().zip(src) {
-                *o = q * p;
-            }
-        };
-        run_r(&r, &src, &mut dst);
-        check("nalgebra_rotation3", &soa, &back(&dst));
-        run_q(&q, &src, &mut dst);
-        check("nalgebra_unit_quaternion", &soa, &back(&dst));
-        g.bench_function(BenchmarkId::new("nalgebra_rotation3", n), |b| {
-            b.iter(|| run_r(black_box(&r), black_box(&src), &mut dst))
-        });
-        g.bench_function(BenchmarkId::new("nalgebra_unit_quaternion", n), |b| {
-            b.iter(|| run_q(black_box(&q), black_box(&src), &mut dst))
-        });
-    }
-    g.finish();
+    let soa = Soa::points(n);
+    let src: Vec<Point3<f32>> = (0..n).map(|i| Point3::from(soa.get(i))).collect();
+    let mut dst = vec![Point3::origin(); n];
+    let back = |v: &[Point3<f32>]| Soa {
+        x: v.iter().map(|p| p.x).collect(),
+        y: v.iter().map(|p| p.y).collect(),
+        z: v.iter().map(|p| p.z).collect(),
+    };
+    let run_r = |r: &Rotation3<f32>, src: &[Point3<f32>], dst: &mut [Point3<f32>]| {
+        for (o, p) in dst.iter_mut().zip(src) {
+            *o = r * p;
+        }
+    };
+    let run_q = |q: &UnitQuaternion<f32>, src: &[Point3<f32>], dst: &mut [Point3<f32>]| {
+        for (o, p) in dst.iter_mut().zip(src) {
+            *o = q * p;
+        }
+    };
+    run_r(&r, &src, &mut dst);
+    check("nalgebra_rotation3", &soa, &back(&dst));
+    run_q(&q, &src, &mut dst);
+    check("nalgebra_unit_quaternion", &soa, &back(&dst));
+    g.bench_function(BenchmarkId::new("nalgebra_rotation3", n), |b| {
+        b.iter(|| run_r(black_box(&r), black_box(&src), &mut dst))
+    });
+    g.bench_function(BenchmarkId::new("nalgebra_unit_quaternion", n), |b| {
+        b.iter(|| run_q(black_box(&q), black_box(&src), &mut dst))
+    });
 }
 
-fn bench_ultraviolet(c: &mut Criterion) {
+fn ultraviolet_at(g: &mut BenchmarkGroup<'_, WallTime>, n: usize) {
     use ultraviolet::{Bivec3x8, Mat3x8, Rotor3x8, Vec3x8, f32x8};
-    let mut g = c.benchmark_group("peers");
     let a = matrix();
     // Columns of the row-major contract array.
     let col =
@@ -197,54 +174,49 @@ fn bench_ultraviolet(c: &mut Criterion) {
         f32x8::splat(w),
         Bivec3x8::new(f32x8::splat(-z), f32x8::splat(y), f32x8::splat(-x)),
     );
-    for &n in sizes() {
-        g.throughput(Throughput::Elements(n as u64));
-        sampling_for(&mut g, n);
-        let soa = Soa::points(n);
-        let lanes = |v: &[f32], i: usize| {
-            let mut l = [0.0f32; 8];
-            for (k, out) in l.iter_mut().enumerate() {
-                *out = v.get(8 * i + k).copied().unwrap_or(0.0);
-            }
-            f32x8::from(l)
-        };
-        let blocks = n.div_ceil(8);
-        let src: Vec<Vec3x8> = (0..blocks)
-            .map(|i| Vec3x8::new(lanes(&soa.x, i), lanes(&soa.y, i), lanes(&soa.z, i)))
-            .collect();
-        let mut dst = vec![Vec3x8::zero(); blocks];
-        let back = |v: &[Vec3x8]| {
-            let mut s = Soa::zeros(n);
-            for i in 0..n {
-                let p = &v[i / 8];
-                s.x[i] = p.x.as_array_ref()[i % 8];
-                s.y[i] = p.y.as_array_ref()[i % 8];
-                s.z[i] = p.z.as_array_ref()[i % 8];
-            }
-            s
-        };
-        let run_m = |m: Mat3x8, src: &[Vec3x8], dst: &mut [Vec3x8]| {
-            for (o, p) in dst.iter_mut().zip(src) {
-                *o = m * *p;
-            }
-        };
-        let run_r = |r: Rotor3x8, src: &[Vec3x8], dst: &mut [Vec3x8]| {
-            for (o, p) in dst.iter_mut().zip(src) {
-                *o = r * *p;
-            }
-        };
-        run_m(m, &src, &mut dst);
-        check("ultraviolet_mat3x8", &soa, &back(&dst));
-        run_r(r, &src, &mut dst);
-        check("ultraviolet_rotor3x8", &soa, &back(&dst));
-        g.bench_function(BenchmarkId::new("ultraviolet_mat3x8", n), |b| {
-            b.iter(|| run_m(black_box(m), black_box(&src), &mut dst))
-        });
-        g.bench_function(BenchmarkId::new("ultraviolet_rotor3x8", n), |b| {
-            b.iter(|| run_r(black_box(r), black_box(&src), &mut dst))
-        });
-    }
-    g.finish();
+    let soa = Soa::points(n);
+    let lanes = |v: &[f32], i: usize| {
+        let mut l = [0.0f32; 8];
+        for (k, out) in l.iter_mut().enumerate() {
+            *out = v.get(8 * i + k).copied().unwrap_or(0.0);
+        }
+        f32x8::from(l)
+    };
+    let blocks = n.div_ceil(8);
+    let src: Vec<Vec3x8> = (0..blocks)
+        .map(|i| Vec3x8::new(lanes(&soa.x, i), lanes(&soa.y, i), lanes(&soa.z, i)))
+        .collect();
+    let mut dst = vec![Vec3x8::zero(); blocks];
+    let back = |v: &[Vec3x8]| {
+        let mut s = Soa::zeros(n);
+        for i in 0..n {
+            let p = &v[i / 8];
+            s.x[i] = p.x.as_array_ref()[i % 8];
+            s.y[i] = p.y.as_array_ref()[i % 8];
+            s.z[i] = p.z.as_array_ref()[i % 8];
+        }
+        s
+    };
+    let run_m = |m: Mat3x8, src: &[Vec3x8], dst: &mut [Vec3x8]| {
+        for (o, p) in dst.iter_mut().zip(src) {
+            *o = m * *p;
+        }
+    };
+    let run_r = |r: Rotor3x8, src: &[Vec3x8], dst: &mut [Vec3x8]| {
+        for (o, p) in dst.iter_mut().zip(src) {
+            *o = r * *p;
+        }
+    };
+    run_m(m, &src, &mut dst);
+    check("ultraviolet_mat3x8", &soa, &back(&dst));
+    run_r(r, &src, &mut dst);
+    check("ultraviolet_rotor3x8", &soa, &back(&dst));
+    g.bench_function(BenchmarkId::new("ultraviolet_mat3x8", n), |b| {
+        b.iter(|| run_m(black_box(m), black_box(&src), &mut dst))
+    });
+    g.bench_function(BenchmarkId::new("ultraviolet_rotor3x8", n), |b| {
+        b.iter(|| run_r(black_box(r), black_box(&src), &mut dst))
+    });
 }
 
 fn copy(src: &Soa, dst: &mut Soa) {
@@ -316,9 +288,30 @@ fn split(s: &Soa, mid: usize) -> (Soa, Soa) {
     (half(0, mid), half(mid, s.len()))
 }
 
+/// All peers at one size before the next size: methods compared with each other are timed
+/// seconds apart, not minutes, so a change in the machine's load moves them together.
+fn bench_peers(c: &mut Criterion) {
+    let mut g = c.benchmark_group("peers");
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let soa = Soa::points(n);
+        let src = rotbatch::PointCloud::try_from_slices(&soa.x, &soa.y, &soa.z).unwrap();
+        let mut dst = rotbatch::PointCloud::zeros(n);
+        common::roof_copy(&mut g, n, &src, &mut dst, None, "roof_copy");
+        rotbatch_at(&mut g, n);
+        scalar_at(&mut g, n);
+        glam_at(&mut g, n);
+        nalgebra_at(&mut g, n);
+        ultraviolet_at(&mut g, n);
+        common::roof_copy(&mut g, n, &src, &mut dst, None, "roof_copy_after");
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = peers;
     config = config();
-    targets = bench_roof, bench_rotbatch, bench_scalar, bench_glam, bench_nalgebra, bench_ultraviolet
+    targets = bench_roof, bench_peers
 }
 criterion_main!(peers);

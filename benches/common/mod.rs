@@ -179,22 +179,25 @@ pub(crate) fn check(name: &str, input: &Soa, rotated: &Soa) {
 
 /// The memory roof inside a group, timed right before the methods it is compared with:
 /// rotbatch's own copy (same loop and store policy as its out-of-place kernels) on one
-/// thread and, when `two` is given, on two. Function ids `roof_copy/1t`, `roof_copy/2t`.
+/// thread and, when `two` is given, on two. Function ids `<name>/1t`, `<name>/2t`; the report
+/// takes the best of every `roof_*` in a group, so timing it before and after the methods
+/// (`roof_copy`, `roof_copy_after`) brackets them.
 pub(crate) fn roof_copy(
     g: &mut BenchmarkGroup<'_, WallTime>,
     n: usize,
     src: &rotbatch::PointCloud<f32>,
     dst: &mut rotbatch::PointCloud<f32>,
     two: Option<&rayon::ThreadPool>,
+    name: &str,
 ) {
     let e = rotbatch::Engine::new().expect("ROTBATCH_TIER names a tier this CPU runs");
-    g.bench_function(criterion::BenchmarkId::new("roof_copy/1t", n), |b| {
+    g.bench_function(criterion::BenchmarkId::new(format!("{name}/1t"), n), |b| {
         b.iter(|| e.copy(std::hint::black_box(src), &mut *dst).unwrap())
     });
     if let Some(pool) = two {
         // The timing loop runs inside the pool, as a rayon program would: no hop from an
         // outside thread per iteration.
-        g.bench_function(criterion::BenchmarkId::new("roof_copy/2t", n), |b| {
+        g.bench_function(criterion::BenchmarkId::new(format!("{name}/2t"), n), |b| {
             pool.install(|| b.iter(|| e.par_copy(std::hint::black_box(src), &mut *dst).unwrap()))
         });
     }

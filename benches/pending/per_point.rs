@@ -29,7 +29,7 @@ fn bench_per_point(c: &mut Criterion) {
         let src = cloud(&Soa::points(n));
         let mut dst = PointCloud::zeros(n);
         let q = random_quats(n);
-        roof_copy(&mut g, n, &src, &mut dst, Some(&two));
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy");
         for tier in Tier::available() {
             let e = engine(tier);
             let t = tier.name();
@@ -52,6 +52,7 @@ fn bench_per_point(c: &mut Criterion) {
                 b.iter(|| par_sandwich_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
             })
         });
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy_after");
     }
     g.finish();
 }

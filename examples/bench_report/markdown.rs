@@ -113,6 +113,7 @@ pub(crate) fn label(method: &str) -> String {
         ("quaternion", "quaternion operator (eq. 20)"),
         ("copy_engine", "memory roof: rotbatch copy"),
         ("roof_copy", "memory roof: rotbatch copy, this group"),
+        ("roof_copy_after", "memory roof: rotbatch copy, this group, after the methods"),
         ("roof_in_place", "memory roof: in place, this group"),
     ];
     known.iter().find(|k| k.0 == method).map_or_else(|| method.replace('_', " "), |k| k.1.into())
