@@ -117,6 +117,8 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
         ("Euler angles (α, β, γ), f32", size_of::<[f32; 3]>()),
         ("glam Quat", size_of::<glam::Quat>()),
         ("glam Mat3", size_of::<glam::Mat3>()),
+        ("rotbatch Rotation", size_of::<rotbatch::Rotation>()),
+        ("rotbatch Transform", size_of::<rotbatch::Transform>()),
     ];
 
     let mut figures = Vec::new();

@@ -309,6 +309,19 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
                 let _ = writeln!(o, "![{caption}]({f})\n");
             }
             group_table(&mut o, m, group, true);
+            if group == "per_point" {
+                // Per-point methods read a quaternion per point besides the coordinates, so
+                // their own traffic roof is below the copy roof by this factor.
+                let coords = 2 * 3 * size_of::<f32>();
+                let quat = 4 * size_of::<f32>();
+                let _ = writeln!(
+                    o,
+                    "Each point here also reads its own quaternion ({quat} B besides {coords} B \
+                     of coordinates in and out), so these methods' own traffic roof is {:.0}% \
+                     of the copy roof they are divided by.\n",
+                    100.0 * coords as f64 / (coords + quat) as f64
+                );
+            }
         }
     }
 
