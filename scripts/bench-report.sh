@@ -18,8 +18,11 @@ fi
 [[ "${1:-}" == "--" ]] && shift
 
 if [[ $report_only == 0 ]]; then
-    # Old results of benches that no longer exist would otherwise reappear in the report.
-    rm -rf target/criterion
+    # A full run starts clean: results of benches that no longer exist would otherwise
+    # reappear in the report. A filtered run (`-- peers`) keeps the other saved results.
+    if [[ $# -eq 0 ]]; then
+        rm -rf "${CARGO_TARGET_DIR:-target}/criterion"
+    fi
     for b in peers compose paper; do
         if [[ -f "benches/$b.rs" ]]; then
             echo "=== cargo bench --bench $b"
