@@ -151,25 +151,35 @@ fn speed(o: &mut String, inp: &Inputs<'_>) {
     let fraction = |r: &Record| Some(r.mega_per_s()? / roof(m, r)?);
     let peers: Vec<f64> = m
         .group("peers")
-        .filter(|r| r.n == large && r.threads == 1 && !r.method.starts_with("rotbatch"))
+        .filter(|r| r.n == large && r.threads == 1)
+        .filter(|r| !r.method.starts_with("rotbatch") && !r.method.starts_with("roof_"))
         .filter_map(fraction)
         .collect();
+    let ours = |method: &str| m.find("peers", method, None, 1, large).and_then(fraction);
     if let Some(s) = span(&peers.iter().map(|f| f * 100.0).collect::<Vec<_>>(), 0) {
-        let ours = m.find("peers", "rotbatch_matrix", None, 1, large).and_then(fraction);
-        let lowest = peers.iter().copied().chain(ours).fold(f64::INFINITY, f64::min);
-        // 80% of the roof: from there on memory, not arithmetic, sets the time.
-        let verdict = if lowest >= 0.8 {
-            "memory, not the representation, sets the time there"
-        } else {
-            "even there the arithmetic, and with it the representation, still counts"
-        };
         let _ = write!(o, "At N = {} the peers run at {s}% of the copy roof", size(large));
-        if let Some(f) = ours {
-            let _ = write!(o, " and rotbatch's matrix kernel at {:.0}%", 100.0 * f);
+        if let (Some(a), Some(b)) = (ours("rotbatch_matrix"), ours("rotbatch_quat")) {
+            let _ = write!(
+                o,
+                ", rotbatch's matrix and quaternion kernels at {:.0}% and {:.0}%",
+                100.0 * a,
+                100.0 * b
+            );
+            // 80% of the roof: from there on memory, not arithmetic, sets the time.
+            if a.min(b) >= 0.8 {
+                let _ = write!(
+                    o,
+                    ": out of cache, memory sets rotbatch's time whichever representation it \
+                     applies"
+                );
+            }
         }
-        let _ = write!(o, ": {verdict}.");
+        o.push('.');
     }
-    if let Some(best) = best_in(m.group("peers").filter(|r| r.n == small && r.threads == 1)) {
+    let fastest = m
+        .group("peers")
+        .filter(|r| r.n == small && r.threads == 1 && !r.method.starts_with("roof_"));
+    if let Some(best) = best_in(fastest) {
         let _ = write!(
             o,
             " Fastest at N = {}: {} at {:.0} Mpoints/s.",
