@@ -293,22 +293,59 @@ pub(crate) fn headline(m: &data::Measurements) -> String {
     s
 }
 
-/// One line per method (with tier and threads) of `groups`, for the records `keep` accepts;
-/// roofs dashed.
+/// One line per method (with tier and threads) of `groups`, for the records `keep` accepts,
+/// and one dashed line per thread count for the best memory roof of the first group.
 fn throughput_series(
     m: &data::Measurements,
     groups: &[&str],
     keep: impl Fn(&data::Record) -> bool,
 ) -> Vec<Series> {
+    let is_roof = |r: &data::Record| r.group == "roof" || r.method.starts_with("roof_");
     let mut out: Vec<Series> = Vec::new();
+    // (threads, in place) of every roof measured in these groups.
+    let mut roof_threads: Vec<(usize, bool)> = Vec::new();
     for r in groups.iter().flat_map(|g| m.group(g)).filter(|r| keep(r)) {
+        if is_roof(r) {
+            let kind = (r.threads, r.method.contains("in_place"));
+            if !roof_threads.contains(&kind) {
+                roof_threads.push(kind);
+            }
+            continue;
+        }
         let name = markdown::row_label(r);
         let Some(v) = r.mega_per_s() else { continue };
-        let roof = r.group == "roof" || r.method.starts_with("roof_");
         match out.iter_mut().find(|s| s.name == name) {
             Some(s) => s.points.push((r.n as f64, v)),
-            None => out.push(Series { name, points: vec![(r.n as f64, v)], dashed: roof }),
+            None => out.push(Series { name, points: vec![(r.n as f64, v)], dashed: false }),
         }
+    }
+    roof_threads.sort_unstable();
+    let sizes = groups.first().map(|g| m.sizes(g)).unwrap_or_default();
+    for (t, in_place) in roof_threads {
+        let points: Vec<(f64, f64)> = sizes
+            .iter()
+            .filter_map(|&n| {
+                let probe = data::Record {
+                    group: groups[0].into(),
+                    method: if in_place { "probe_in_place" } else { "probe" }.into(),
+                    tier: None,
+                    threads: t,
+                    n,
+                    elements: Some(n),
+                    ns: 1.0,
+                    ns_median: 1.0,
+                    ns_ci: (1.0, 1.0),
+                };
+                Some((n as f64, markdown::roof(m, &probe)?))
+            })
+            .collect();
+        let what = if in_place { "in place" } else { "best copy" };
+        let name = if t == 1 {
+            format!("memory roof ({what})")
+        } else {
+            format!("memory roof ({what}), {t} threads")
+        };
+        out.push(Series { name, points, dashed: true });
     }
     for s in &mut out {
         s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
