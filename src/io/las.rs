@@ -1,0 +1,425 @@
+//! LAS and LAZ through the `las` crate.
+//!
+//! A LAS → LAS/LAZ rewrite patches the three scaled-integer coordinates of each raw point
+//! record and copies every other byte (all point fields, extra bytes) unchanged; the header
+//! keeps version, point format and VLRs, with new offsets so the transformed cloud fits the
+//! 32-bit integer range at the original scale.
+
+use super::convert::{Chunk, Column, Field, Kind, Sink, Source, Stats};
+use super::output;
+use super::ply::header::Scalar;
+use super::transform::{ChunkTransform, apply_checked};
+use crate::{Error, ErrorKind, Result};
+use las::{Builder, PointDataBuilder, Reader, Transform, Vector, Writer};
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+fn las_err(what: &str, e: las::Error) -> Error {
+    Error::new(ErrorKind::Parse, format!("{what}: {e}"))
+}
+
+fn open(path: &Path) -> Result<Reader> {
+    // The header parser of the `las` crate returns errors for malformed input; the guard
+    // keeps an unexpected panic in it from escaping as a crash.
+    let path = path.to_path_buf();
+    std::panic::catch_unwind(move || Reader::from_path(&path))
+        .map_err(|_| Error::new(ErrorKind::Parse, "malformed LAS/LAZ header"))?
+        .map_err(|e| las_err("not a readable LAS/LAZ file", e))
+}
+
+/// The transformed extent of a box: the bounding box of its eight transformed corners.
+fn transformed_box(m: &[f64; 12], lo: [f64; 3], hi: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let (mut a, mut b) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for corner in 0..8 {
+        let p = [0, 1, 2].map(|k| if corner >> k & 1 == 0 { lo[k] } else { hi[k] });
+        for r in 0..3 {
+            let v = m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3];
+            a[r] = a[r].min(v);
+            b[r] = b[r].max(v);
+        }
+    }
+    (a, b)
+}
+
+/// An offset for `[lo, hi]` at `scale`: the middle, on the scale grid, so the whole range is
+/// within ±2³¹ steps. Errors when the range itself is too wide for 32-bit integers.
+fn offset_for(axis: char, lo: f64, hi: f64, scale: f64) -> Result<f64> {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Ok(0.0);
+    }
+    let mid = ((lo + hi) / 2.0 / scale).round() * scale;
+    let steps = ((hi - lo) / 2.0 / scale).ceil();
+    if steps >= f64::from(i32::MAX) - 1.0 {
+        return Err(Error::new(
+            ErrorKind::OutOfRange,
+            format!(
+                "transformed {axis} range [{lo}, {hi}] needs more than 32 bits at the file's scale \
+                 {scale}; LAS cannot hold it"
+            ),
+        ));
+    }
+    Ok(mid)
+}
+
+fn werr(e: impl std::fmt::Display) -> Error {
+    Error::new(ErrorKind::Io, format!("writing LAS: {e}"))
+}
+
+/// Rewrites a LAS/LAZ file; returns the point count.
+pub(crate) fn transform(
+    input: &Path,
+    file: File,
+    compress: bool,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let mut reader = open(input)?;
+    let header = reader.header().clone();
+    let total = header.number_of_points();
+    let old = *header.transforms();
+    let b = header.bounds();
+    let m = t.affine();
+    let (lo, hi) = transformed_box(&m, [b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]);
+    let new = Vector {
+        x: Transform { scale: old.x.scale, offset: offset_for('x', lo[0], hi[0], old.x.scale)? },
+        y: Transform { scale: old.y.scale, offset: offset_for('y', lo[1], hi[1], old.y.scale)? },
+        z: Transform { scale: old.z.scale, offset: offset_for('z', lo[2], hi[2], old.z.scale)? },
+    };
+    let mut builder = Builder::from(header);
+    builder.transforms = new;
+    builder.point_format.is_compressed = compress;
+    // The writer adds its own laszip VLR when compressing; a copied one would be stale.
+    builder.vlrs.retain(|v| !las::laz::is_laszip_vlr(v));
+    builder.evlrs.retain(|v| !las::laz::is_laszip_vlr(v));
+    let out_header = builder.into_header().map_err(werr)?;
+    let mut writer = Writer::new(output::buffered(file), out_header).map_err(werr)?;
+    let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+    let mut done = 0u64;
+    while done < total {
+        let want = (total - done).min(chunk as u64);
+        let pd = reader.read_points(want).map_err(|e| las_err(&format!("point {done}"), e))?;
+        let n = pd.len();
+        if n == 0 {
+            return Err(Error::new(
+                ErrorKind::Parse,
+                format!("file ends after {done} points; the header declares {total}"),
+            ));
+        }
+        x.clear();
+        y.clear();
+        z.clear();
+        x.extend(pd.x());
+        y.extend(pd.y());
+        z.extend(pd.z());
+        apply_checked(t, false, done, &mut x, &mut y, &mut z)?;
+        let rl = pd.record_len();
+        let mut bytes = pd.raw_bytes().to_vec();
+        for i in 0..n {
+            for (k, (v, tr)) in [(x[i], new.x), (y[i], new.y), (z[i], new.z)].into_iter().enumerate() {
+                let q = tr.inverse(v).map_err(|_| {
+                    Error::new(
+                        ErrorKind::OutOfRange,
+                        format!(
+                            "point {}: transformed {} = {v} does not fit a 32-bit integer at \
+                             scale {} and offset {} (the header bounds are wrong)",
+                            done + i as u64,
+                            ['x', 'y', 'z'][k],
+                            tr.scale,
+                            tr.offset
+                        ),
+                    )
+                })?;
+                let at = i * rl + 4 * k;
+                bytes[at..at + 4].copy_from_slice(&q.to_le_bytes());
+            }
+        }
+        let out = PointDataBuilder::new()
+            .with_format(*pd.format())
+            .with_transforms(new)
+            .build_from_bytes(bytes)
+            .map_err(werr)?;
+        writer.write_points(&out).map_err(werr)?;
+        done += n as u64;
+        progress(done);
+    }
+    finish(writer)?;
+    Ok(done)
+}
+
+fn finish(mut writer: Writer<BufWriter<File>>) -> Result<()> {
+    writer.close().map_err(werr)?;
+    let mut w = writer.into_inner().map_err(werr)?;
+    w.seek(std::io::SeekFrom::End(0)).map_err(|e| Error::io("writing LAS", e))?;
+    w.flush().map_err(|e| Error::io("writing LAS", e))
+}
+
+/// The LAS point fields carried to other formats, by name and type.
+const FIELDS: &[(&str, Scalar)] = &[
+    ("intensity", Scalar::U16),
+    ("return_number", Scalar::U8),
+    ("number_of_returns", Scalar::U8),
+    ("classification", Scalar::U8),
+    ("scan_angle", Scalar::F32),
+    ("user_data", Scalar::U8),
+    ("point_source_id", Scalar::U16),
+    ("gps_time", Scalar::F64),
+    ("red", Scalar::U16),
+    ("green", Scalar::U16),
+    ("blue", Scalar::U16),
+    ("nir", Scalar::U16),
+];
+
+/// LAS in the neutral model.
+pub(crate) struct LasSource {
+    reader: Reader,
+    fields: Vec<Field>,
+    total: u64,
+    done: u64,
+    detail: String,
+    extra_bytes: u16,
+}
+
+impl LasSource {
+    pub(crate) fn open(path: &Path) -> Result<Self> {
+        let reader = open(path)?;
+        let h = reader.header();
+        let f = h.point_format();
+        let fields = FIELDS
+            .iter()
+            .filter(|(n, _)| match *n {
+                "gps_time" => f.has_gps_time,
+                "red" | "green" | "blue" => f.has_color,
+                "nir" => f.has_nir,
+                _ => true,
+            })
+            .map(|(n, t)| Field { name: (*n).into(), kind: Kind::Num(*t) })
+            .collect();
+        let detail = format!(
+            "{} {}, point format {}{}",
+            if f.is_compressed { "LAZ" } else { "LAS" },
+            h.version(),
+            f.to_u8().map(|v| v.to_string()).unwrap_or_else(|_| "?".into()),
+            if f.extra_bytes > 0 { format!(" + {} extra bytes", f.extra_bytes) } else { String::new() }
+        );
+        Ok(Self { total: h.number_of_points(), extra_bytes: f.extra_bytes, reader, fields, done: 0, detail })
+    }
+}
+
+impl Source for LasSource {
+    fn fields(&self) -> &[Field] {
+        &self.fields
+    }
+    fn coord_type(&self) -> Scalar {
+        Scalar::F64
+    }
+    fn count(&self) -> Option<u64> {
+        Some(self.total)
+    }
+    fn next_chunk(&mut self, max: usize, c: &mut Chunk) -> Result<usize> {
+        c.clear();
+        let want = (self.total - self.done).min(max as u64);
+        if want == 0 {
+            return Ok(0);
+        }
+        let pd = self.reader.read_points(want).map_err(|e| las_err(&format!("point {}", self.done), e))?;
+        if pd.is_empty() {
+            return Err(Error::new(
+                ErrorKind::Parse,
+                format!("file ends after {} points; the header declares {}", self.done, self.total),
+            ));
+        }
+        for (i, p) in pd.points().enumerate() {
+            let p = p.map_err(|e| las_err(&format!("point {}", self.done + i as u64), e))?;
+            c.x.push(p.x);
+            c.y.push(p.y);
+            c.z.push(p.z);
+            for (f, col) in self.fields.iter().zip(c.cols.iter_mut()) {
+                let Column::Num(v) = col else { continue };
+                let color = p.color.unwrap_or_default();
+                v.push(match f.name.as_str() {
+                    "intensity" => p.intensity.into(),
+                    "return_number" => p.return_number.into(),
+                    "number_of_returns" => p.number_of_returns.into(),
+                    "classification" => u8::from(p.classification).into(),
+                    "scan_angle" => p.scan_angle.into(),
+                    "user_data" => p.user_data.into(),
+                    "point_source_id" => p.point_source_id.into(),
+                    "gps_time" => p.gps_time.unwrap_or(0.0),
+                    "red" => color.red.into(),
+                    "green" => color.green.into(),
+                    "blue" => color.blue.into(),
+                    _ => p.nir.unwrap_or(0).into(),
+                });
+            }
+        }
+        self.done += pd.len() as u64;
+        Ok(pd.len())
+    }
+    fn not_carried(&self) -> Vec<String> {
+        let mut w = vec![
+            "dropped LAS flags (scan direction, edge of flight line, synthetic/key-point/withheld/overlap)"
+                .to_string(),
+        ];
+        if self.extra_bytes > 0 {
+            w.push(format!("dropped {} extra bytes per point", self.extra_bytes));
+        }
+        if !self.reader.header().vlrs().is_empty() || !self.reader.header().evlrs().is_empty() {
+            w.push("dropped VLRs (coordinate system and other metadata)".into());
+        }
+        w
+    }
+    fn describe(&self) -> String {
+        self.detail.clone()
+    }
+    fn properties(&self) -> Vec<(String, String)> {
+        let mut p: Vec<(String, String)> = ["x", "y", "z"]
+            .iter()
+            .zip([self.reader.header().transforms().x, self.reader.header().transforms().y, self.reader.header().transforms().z])
+            .map(|(n, t)| (n.to_string(), format!("i32 × {} + {}", t.scale, t.offset)))
+            .collect();
+        p.extend(self.fields.iter().map(|f| {
+            let Kind::Num(t) = f.kind else { unreachable!("LAS fields are numeric") };
+            (f.name.clone(), t.name().to_string())
+        }));
+        if self.extra_bytes > 0 {
+            p.push(("extra_bytes".into(), format!("{} bytes", self.extra_bytes)));
+        }
+        p
+    }
+}
+
+/// Writes points from the neutral model as LAS 1.2 (formats 0–3) or LAZ.
+pub(crate) struct LasSink {
+    writer: Writer<BufWriter<File>>,
+    /// For each LAS field, the source column it comes from.
+    map: Vec<(usize, usize)>,
+    names: Vec<String>,
+    done: u64,
+}
+
+impl LasSink {
+    pub(crate) fn new(
+        file: File,
+        compress: bool,
+        fields: &[Field],
+        stats: Stats,
+        coord: Scalar,
+        warnings: &mut Vec<String>,
+    ) -> Result<Self> {
+        let find = |n: &str| fields.iter().position(|f| f.name.eq_ignore_ascii_case(n));
+        let mut map = Vec::new();
+        for (k, (n, _)) in FIELDS.iter().enumerate() {
+            if let Some(i) = find(n) {
+                map.push((k, i));
+            }
+        }
+        let has = |n: &str| map.iter().any(|&(k, _)| FIELDS[k].0 == n);
+        let color = has("red") && has("green") && has("blue");
+        let gps = has("gps_time");
+        for f in fields {
+            let known = FIELDS.iter().any(|(n, _)| f.name.eq_ignore_ascii_case(n));
+            let colour = ["red", "green", "blue"].iter().any(|n| f.name.eq_ignore_ascii_case(n));
+            if !known || f.name.eq_ignore_ascii_case("nir") || (colour && !color) {
+                warnings.push(format!("dropped `{}`: LAS has no such point field", f.name));
+            }
+        }
+        map.retain(|&(k, _)| FIELDS[k].0 != "nir" && (color || !["red", "green", "blue"].contains(&FIELDS[k].0)));
+        let fmt = match (gps, color) {
+            (false, false) => 0,
+            (true, false) => 1,
+            (false, true) => 2,
+            (true, true) => 3,
+        };
+        let mut b = Builder::from((1, 2));
+        b.point_format = las::point::Format::new(fmt).map_err(werr)?;
+        b.point_format.is_compressed = compress;
+        b.generating_software = "rotbatch".into();
+        // The finest power-of-ten grid on which the whole extent fits in 32-bit integers.
+        let half = (0..3)
+            .map(|k| (stats.max[k] - stats.min[k]) / 2.0)
+            .filter(|h| h.is_finite())
+            .fold(0.0f64, f64::max);
+        let scale = 10f64.powf((half.max(1e-9) / 1e9).log10().ceil()).max(1e-9);
+        let t = |k: usize, axis| -> Result<Transform> {
+            Ok(Transform { scale, offset: offset_for(axis, stats.min[k], stats.max[k], scale)? })
+        };
+        b.transforms = Vector { x: t(0, 'x')?, y: t(1, 'y')?, z: t(2, 'z')? };
+        warnings.push(format!(
+            "LAS stores coordinates as 32-bit integers: {} values quantized to steps of {scale}",
+            coord.name()
+        ));
+        let header = b.into_header().map_err(werr)?;
+        let writer = Writer::new(output::buffered(file), header).map_err(werr)?;
+        Ok(Self { writer, map, names: fields.iter().map(|f| f.name.clone()).collect(), done: 0 })
+    }
+}
+
+fn int_field<T: TryFrom<i64>>(v: f64, name: &str, i: u64) -> Result<T> {
+    let bad = || {
+        Error::new(
+            ErrorKind::OutOfRange,
+            format!("point {i}: `{name}` = {v} does not fit the LAS field ({})", std::any::type_name::<T>()),
+        )
+    };
+    if v.fract() != 0.0 || !v.is_finite() {
+        return Err(bad());
+    }
+    T::try_from(v as i64).map_err(|_| bad())
+}
+
+impl Sink for LasSink {
+    fn write(&mut self, c: &Chunk) -> Result<()> {
+        for i in 0..c.len() {
+            let idx = self.done + i as u64;
+            let mut p = las::Point { x: c.x[i], y: c.y[i], z: c.z[i], ..Default::default() };
+            let fmt = *self.writer.header().point_format();
+            if fmt.has_gps_time {
+                p.gps_time = Some(0.0);
+            }
+            let mut color = las::Color::default();
+            for &(k, col) in &self.map {
+                let name = &self.names[col];
+                let v = match &c.cols[col] {
+                    Column::Num(v) => v[i],
+                    Column::Text(t) => t[i].trim().parse::<f64>().map_err(|_| {
+                        Error::new(
+                            ErrorKind::Parse,
+                            format!("point {idx}: `{name}` value {:?} is not a number", t[i]),
+                        )
+                    })?,
+                };
+                match FIELDS[k].0 {
+                    "intensity" => p.intensity = int_field(v, name, idx)?,
+                    "return_number" => p.return_number = int_field(v, name, idx)?,
+                    "number_of_returns" => p.number_of_returns = int_field(v, name, idx)?,
+                    "classification" => {
+                        p.classification =
+                            las::point::Classification::new(int_field(v, name, idx)?).map_err(|e| {
+                                Error::new(ErrorKind::OutOfRange, format!("point {idx}: {e}"))
+                            })?
+                    }
+                    "scan_angle" => p.scan_angle = v as f32,
+                    "user_data" => p.user_data = int_field(v, name, idx)?,
+                    "point_source_id" => p.point_source_id = int_field(v, name, idx)?,
+                    "gps_time" => p.gps_time = Some(v),
+                    "red" => color.red = int_field(v, name, idx)?,
+                    "green" => color.green = int_field(v, name, idx)?,
+                    _ => color.blue = int_field(v, name, idx)?,
+                }
+            }
+            if fmt.has_color {
+                p.color = Some(color);
+            }
+            self.writer.write_point(p).map_err(|e| {
+                Error::new(ErrorKind::OutOfRange, format!("point {idx}: cannot be written as LAS: {e}"))
+            })?;
+        }
+        self.done += c.len() as u64;
+        Ok(())
+    }
+    fn finish(self: Box<Self>) -> Result<()> {
+        finish(self.writer)
+    }
+}

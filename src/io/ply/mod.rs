@@ -1,0 +1,296 @@
+//! PLY, streamed.
+//!
+//! Written here rather than taken from a crate: the Rust PLY readers available (ply-rs and
+//! its forks) load the whole file into memory, are no longer maintained, and drop
+//! information this tool must carry through (comments, `obj_info`, exact header bytes).
+//! This one reads the header, then walks the body element by element in bounded chunks.
+//! Elements other than `vertex`, and every vertex property other than the positions and
+//! normals, are copied byte for byte (binary) or token for token (ascii).
+
+pub(crate) mod body;
+pub(crate) mod header;
+mod source;
+
+pub(crate) use source::{PlySink, PlySource};
+
+use super::output;
+use super::transform::{ChunkTransform, Coord, apply_checked};
+use crate::{Error, ErrorKind, Result};
+use body::{Body, Records};
+use header::{Element, Encoding, Header, Scalar};
+use std::fmt::Display;
+use std::fs::File;
+use std::io::{BufReader, Write};
+use std::path::Path;
+
+/// Which vertex properties are transformed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct VertexPlan {
+    pub(crate) pos: [usize; 3],
+    pub(crate) ty: Scalar,
+    pub(crate) normals: Option<([usize; 3], Scalar)>,
+}
+
+/// Finds x y z (and nx ny nz) and checks they are floating-point, of one type per triple.
+pub(crate) fn plan(el: &Element) -> Result<VertexPlan> {
+    let triple = |names: [&str; 3]| -> Result<Option<([usize; 3], Scalar)>> {
+        let found = names.map(|n| el.find(n));
+        if found.iter().all(Option::is_none) {
+            return Ok(None);
+        }
+        let mut idx = [0; 3];
+        for (k, f) in found.iter().enumerate() {
+            idx[k] = f.ok_or_else(|| {
+                Error::new(
+                    ErrorKind::Unsupported,
+                    format!(
+                        "element `vertex` has {} but no `{}`; expected all of {}",
+                        names.iter().zip(&found).filter(|(_, f)| f.is_some()).map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+                        names[k],
+                        names.join(", ")
+                    ),
+                )
+            })?;
+        }
+        let props = idx.map(|i| &el.props[i]);
+        let ty = props[0].ty;
+        for p in props {
+            if p.count.is_some() || !p.ty.is_float() || p.ty != ty {
+                return Err(Error::new(
+                    ErrorKind::Unsupported,
+                    format!(
+                        "vertex properties {} are {}; expected all float or all double",
+                        names.join(", "),
+                        props.map(|p| p.type_name()).join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(Some((idx, ty)))
+    };
+    let (pos, ty) = triple(["x", "y", "z"])?.ok_or_else(|| {
+        Error::new(ErrorKind::Unsupported, "element `vertex` has no x, y, z properties")
+    })?;
+    Ok(VertexPlan { pos, ty, normals: triple(["nx", "ny", "nz"])? })
+}
+
+/// The `vertex` element, which every point cloud has.
+pub(crate) fn vertex_element(h: &Header) -> Result<&Element> {
+    h.elements.iter().find(|e| e.name == "vertex").ok_or_else(|| {
+        Error::new(ErrorKind::Unsupported, "no `vertex` element in the header; not a point cloud")
+    })
+}
+
+/// Reads one coordinate value from a record and writes it back.
+pub(crate) trait PlyCoord: Coord + Display {
+    fn get(recs: &Records, enc: Encoding, i: usize, j: usize) -> Self;
+    fn put(self, buf: &mut [u8], big: bool);
+}
+
+macro_rules! ply_coord {
+    ($t:ty) => {
+        impl PlyCoord for $t {
+            #[inline]
+            fn get(recs: &Records, enc: Encoding, i: usize, j: usize) -> Self {
+                match enc {
+                    // Validated when read.
+                    Encoding::Ascii => recs.tok(i, j).parse().unwrap_or(<$t>::NAN),
+                    _ => {
+                        let p = recs.pos(i, j);
+                        let a = recs.buf[p..p + size_of::<$t>()].try_into().unwrap_or_default();
+                        if enc == Encoding::BinaryBe {
+                            <$t>::from_be_bytes(a)
+                        } else {
+                            <$t>::from_le_bytes(a)
+                        }
+                    }
+                }
+            }
+            #[inline]
+            fn put(self, buf: &mut [u8], big: bool) {
+                let b = if big { self.to_be_bytes() } else { self.to_le_bytes() };
+                buf[..size_of::<$t>()].copy_from_slice(&b);
+            }
+        }
+    };
+}
+ply_coord!(f32);
+ply_coord!(f64);
+
+/// SoA scratch arrays for one triple.
+struct Soa<T>([Vec<T>; 3]);
+
+impl<T: PlyCoord> Soa<T> {
+    fn new() -> Self {
+        Self([Vec::new(), Vec::new(), Vec::new()])
+    }
+
+    fn gather(&mut self, recs: &Records, enc: Encoding, idx: [usize; 3]) {
+        for (k, v) in self.0.iter_mut().enumerate() {
+            v.clear();
+            v.extend((0..recs.n).map(|i| T::get(recs, enc, i, idx[k])));
+        }
+    }
+
+    fn apply(&mut self, t: &dyn ChunkTransform, normals: bool, base: u64) -> Result<()> {
+        let [x, y, z] = &mut self.0;
+        apply_checked(t, normals, base, x, y, z)
+    }
+
+    fn scatter(&self, recs: &mut Records, big: bool, idx: [usize; 3]) {
+        for (k, v) in self.0.iter().enumerate() {
+            for (i, &c) in v.iter().enumerate() {
+                let p = recs.pos(i, idx[k]);
+                c.put(&mut recs.buf[p..], big);
+            }
+        }
+    }
+}
+
+/// Rewrites a PLY file with positions and normals transformed; returns the vertex count.
+pub(crate) fn transform(
+    input: &Path,
+    file: File,
+    temp: &Path,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let f = File::open(input).map_err(|e| Error::io("opening", e))?;
+    let mut r = BufReader::with_capacity(1 << 20, f);
+    let h = Header::read(&mut r)?;
+    let vertex = vertex_element(&h)?;
+    let plan = plan(vertex)?;
+    let mut w = output::buffered(file);
+    let werr = |e| Error::io(format!("writing {}", temp.display()), e);
+    w.write_all(&h.raw).map_err(werr)?;
+    let mut body = Body::new(r, h.encoding, h.raw.len() as u64, h.lines);
+    let mut recs = Records::default();
+    for el in &h.elements {
+        if el.name != "vertex" {
+            body.copy(el, &mut w, &mut recs, chunk).map_err(|e| io_name(e, temp))?;
+            continue;
+        }
+        let normal_ty = plan.normals.map(|n| n.1);
+        match (plan.ty, normal_ty) {
+            (Scalar::F32, None | Some(Scalar::F32)) => {
+                vertices::<f32, f32>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress)
+            }
+            (Scalar::F32, _) => {
+                vertices::<f32, f64>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress)
+            }
+            (_, None | Some(Scalar::F64)) => {
+                vertices::<f64, f64>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress)
+            }
+            _ => vertices::<f64, f32>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress),
+        }
+        .map_err(|e| io_name(e, temp))?;
+    }
+    body.expect_end()?;
+    output::finish(w, temp)?;
+    Ok(vertex.count)
+}
+
+/// Write errors carry the temp path already; read errors get none (the caller adds the input).
+fn io_name(e: Error, _temp: &Path) -> Error {
+    e
+}
+
+#[allow(clippy::too_many_arguments)]
+fn vertices<T: PlyCoord, U: PlyCoord>(
+    body: &mut Body<BufReader<File>>,
+    el: &Element,
+    plan: &VertexPlan,
+    recs: &mut Records,
+    w: &mut impl Write,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<()> {
+    let enc = body.encoding;
+    let big = enc == Encoding::BinaryBe;
+    let (mut pos, mut nrm) = (Soa::<T>::new(), Soa::<U>::new());
+    let werr = |e| Error::io("writing the output", e);
+    let mut done = 0u64;
+    while done < el.count {
+        let n = (el.count - done).min(chunk as u64) as usize;
+        body.read(el, done, n, recs)?;
+        pos.gather(recs, enc, plan.pos);
+        pos.apply(t, false, done).map_err(|e| locate(e, recs, done))?;
+        if let Some((idx, _)) = plan.normals {
+            nrm.gather(recs, enc, idx);
+            nrm.apply(t, true, done).map_err(|e| locate(e, recs, done))?;
+        }
+        if enc == Encoding::Ascii {
+            write_ascii(recs, w, plan, &pos, &nrm).map_err(werr)?;
+        } else {
+            pos.scatter(recs, big, plan.pos);
+            if let Some((idx, _)) = plan.normals {
+                nrm.scatter(recs, big, idx);
+            }
+            w.write_all(&recs.buf).map_err(werr)?;
+        }
+        done += n as u64;
+        progress(done);
+    }
+    Ok(())
+}
+
+/// Adds the line (ascii) or the byte offset (binary) of the point an error names.
+fn locate(e: Error, recs: &Records, base: u64) -> Error {
+    let Some(i) = point_index(&e).and_then(|p| p.checked_sub(base)).map(|i| i as usize) else {
+        return e;
+    };
+    if i >= recs.n {
+        return e;
+    }
+    if let Some(l) = recs.line_no.get(i).filter(|_| !recs.lines.is_empty()) {
+        e.context(format_args!("line {l}"))
+    } else {
+        e.context(format_args!("byte {}", recs.offset + recs.pos(i, 0) as u64))
+    }
+}
+
+/// The point index in a "point N: …" message.
+fn point_index(e: &Error) -> Option<u64> {
+    e.message().strip_prefix("point ")?.split(':').next()?.parse().ok()
+}
+
+fn write_ascii<T: PlyCoord, U: PlyCoord>(
+    recs: &Records,
+    w: &mut impl Write,
+    plan: &VertexPlan,
+    pos: &Soa<T>,
+    nrm: &Soa<U>,
+) -> std::io::Result<()> {
+    // (token index, which array, which component) for the replaced tokens of a record.
+    let mut line = String::new();
+    for i in 0..recs.n {
+        let mut subst: [(usize, u8, usize); 6] = [(usize::MAX, 0, 0); 6];
+        for k in 0..3 {
+            subst[k] = (recs.pos(i, plan.pos[k]), 0, k);
+            if let Some((idx, _)) = plan.normals {
+                subst[3 + k] = (recs.pos(i, idx[k]), 1, k);
+            }
+        }
+        line.clear();
+        for (ti, &(a, b)) in recs.toks[i].iter().enumerate() {
+            if ti > 0 {
+                line.push(' ');
+            }
+            use std::fmt::Write as _;
+            match subst.iter().find(|s| s.0 == ti) {
+                Some(&(_, 0, k)) => {
+                    let _ = write!(line, "{}", pos.0[k][i]);
+                }
+                Some(&(_, _, k)) => {
+                    let _ = write!(line, "{}", nrm.0[k][i]);
+                }
+                None => line.push_str(&recs.lines[i][a..b]),
+            }
+        }
+        line.push('\n');
+        w.write_all(line.as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,679 @@
+//! XYZ and CSV text point clouds.
+//!
+//! A rewrite changes only the coordinate fields of each data line: separators, extra
+//! columns, comment lines and line endings are copied verbatim. Coordinates are read as f64
+//! and printed in the shortest form that reads back to the same f64.
+
+use super::convert::{Chunk, Column, Field, Kind, Sink, Source};
+use super::output;
+use super::ply::header::Scalar;
+use super::transform::{ChunkTransform, apply_checked};
+use crate::{Error, ErrorKind, Result};
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Writes `v` so that it parses back to exactly `v`: `{}` (shortest round-trip digits) in
+/// the everyday range, scientific notation outside it so 1e300 is not 301 characters.
+pub(crate) fn push_f64(s: &mut String, v: f64) {
+    let a = v.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        let _ = write!(s, "{v}");
+    } else {
+        let _ = write!(s, "{v:e}");
+    }
+}
+
+fn parse_err(line: u64, msg: impl std::fmt::Display) -> Error {
+    Error::new(ErrorKind::Parse, format!("line {line}: {msg}"))
+}
+
+/// Reads lines, counting them, with their terminators kept.
+struct Lines {
+    r: BufReader<File>,
+    line: u64,
+    raw: Vec<u8>,
+}
+
+impl Lines {
+    fn open(path: &Path) -> Result<Self> {
+        let f = File::open(path).map_err(|e| Error::io("opening", e))?;
+        Ok(Self { r: BufReader::with_capacity(1 << 20, f), line: 0, raw: Vec::new() })
+    }
+
+    /// The next line with its terminator, or None at the end.
+    fn next(&mut self, out: &mut String) -> Result<bool> {
+        self.raw.clear();
+        let n = self
+            .r
+            .read_until(b'\n', &mut self.raw)
+            .map_err(|e| Error::io(format!("reading line {}", self.line + 1), e))?;
+        if n == 0 {
+            return Ok(false);
+        }
+        self.line += 1;
+        out.clear();
+        out.push_str(
+            std::str::from_utf8(&self.raw)
+                .map_err(|_| parse_err(self.line, "not UTF-8 text"))?,
+        );
+        Ok(true)
+    }
+}
+
+fn body(line: &str) -> &str {
+    line.trim_end_matches(['\n', '\r'])
+}
+
+/// Comment and blank lines are carried through and hold no point.
+fn is_comment(line: &str) -> bool {
+    let t = line.trim_start();
+    t.is_empty() || t.starts_with('#') || t.starts_with("//")
+}
+
+/// Byte ranges of whitespace-separated tokens.
+fn tokens(line: &str) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let base = line.as_ptr() as usize;
+    line.split_ascii_whitespace().map(move |t| {
+        let a = t.as_ptr() as usize - base;
+        (a, a + t.len())
+    })
+}
+
+/// Byte ranges of the fields of a CSV row (double quotes may enclose delimiters; `""`
+/// inside quotes is a quote). None for an unterminated quote.
+fn csv_fields(line: &str, delim: u8) -> Option<Vec<(usize, usize)>> {
+    let b = line.as_bytes();
+    let mut out = Vec::new();
+    let mut start = 0;
+    let mut i = 0;
+    let mut quoted = false;
+    while i < b.len() {
+        let c = b[i];
+        if quoted {
+            if c == b'"' {
+                if b.get(i + 1) == Some(&b'"') {
+                    i += 1;
+                } else {
+                    quoted = false;
+                }
+            }
+        } else if c == b'"' {
+            quoted = true;
+        } else if c == delim {
+            out.push((start, i));
+            start = i + 1;
+        }
+        i += 1;
+    }
+    if quoted {
+        return None;
+    }
+    out.push((start, b.len()));
+    Some(out)
+}
+
+/// A CSV field's value: trimmed and unquoted.
+fn unquote(f: &str) -> String {
+    let t = f.trim();
+    match t.strip_prefix('"').and_then(|t| t.strip_suffix('"')) {
+        Some(inner) => inner.replace("\"\"", "\""),
+        None => t.to_string(),
+    }
+}
+
+fn quote(s: &str, delim: char) -> String {
+    if s.contains([delim, '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn parse_coord(line: u64, name: &str, tok: &str) -> Result<f64> {
+    let t = unquote(tok);
+    t.parse::<f64>().map_err(|_| parse_err(line, format!("{name} value {t:?} is not a number")))
+}
+
+/// One line of a chunk: its text, and for a data line where its target fields are.
+struct LineRec {
+    text: String,
+    /// (start, end, target slot) of each transformed field; empty for verbatim lines.
+    targets: Vec<(usize, usize, usize)>,
+}
+
+/// The six target arrays of a chunk: x y z, then the normals.
+#[derive(Default)]
+struct Targets {
+    v: [Vec<f64>; 6],
+    lines: Vec<u64>,
+}
+
+/// Shared driver of the XYZ and CSV rewrites: `parse` turns a data line into target
+/// ranges and values; everything else is verbatim.
+#[allow(clippy::type_complexity)]
+fn rewrite(
+    mut lines: Lines,
+    mut first: Option<String>,
+    file: File,
+    temp: &Path,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+    normals: bool,
+    parse: &dyn Fn(u64, &str, &mut Vec<(usize, usize, usize)>, &mut [f64; 6]) -> Result<bool>,
+) -> Result<u64> {
+    let mut w = output::buffered(file);
+    let werr = |e| Error::io(format!("writing {}", temp.display()), e);
+    if let Some(h) = first.take() {
+        w.write_all(h.as_bytes()).map_err(werr)?;
+    }
+    let mut recs: Vec<LineRec> = Vec::new();
+    let mut tg = Targets::default();
+    let mut done = 0u64;
+    let mut out = String::new();
+    let mut eof = false;
+    while !eof {
+        let mut used = 0;
+        tg.v.iter_mut().for_each(Vec::clear);
+        tg.lines.clear();
+        let mut n = 0;
+        while n < chunk {
+            if used == recs.len() {
+                recs.push(LineRec { text: String::new(), targets: Vec::new() });
+            }
+            let r = &mut recs[used];
+            if !lines.next(&mut r.text)? {
+                eof = true;
+                break;
+            }
+            used += 1;
+            r.targets.clear();
+            let mut vals = [0.0; 6];
+            if parse(lines.line, &r.text, &mut r.targets, &mut vals)? {
+                for (k, v) in vals.iter().enumerate() {
+                    tg.v[k].push(*v);
+                }
+                tg.lines.push(lines.line);
+                n += 1;
+            }
+        }
+        let [x, y, z, nx, ny, nz] = &mut tg.v;
+        let at = |e: Error, lines: &[u64]| match e
+            .message()
+            .strip_prefix("point ")
+            .and_then(|m| m.split(':').next())
+            .and_then(|i| i.parse::<u64>().ok())
+        {
+            Some(i) => e.context(format_args!("line {}", lines[(i - done) as usize])),
+            None => e,
+        };
+        apply_checked(t, false, done, x, y, z).map_err(|e| at(e, &tg.lines))?;
+        if normals {
+            apply_checked(t, true, done, nx, ny, nz).map_err(|e| at(e, &tg.lines))?;
+        }
+        let mut p = 0;
+        for r in &mut recs[..used] {
+            if r.targets.is_empty() {
+                w.write_all(r.text.as_bytes()).map_err(werr)?;
+                continue;
+            }
+            r.targets.sort_unstable();
+            out.clear();
+            let mut last = 0;
+            for &(a, b, slot) in &r.targets {
+                out.push_str(&r.text[last..a]);
+                push_f64(&mut out, tg.v[slot][p]);
+                last = b;
+            }
+            out.push_str(&r.text[last..]);
+            w.write_all(out.as_bytes()).map_err(werr)?;
+            p += 1;
+        }
+        done += n as u64;
+        progress(done);
+    }
+    output::finish(w, temp)?;
+    Ok(done)
+}
+
+/// Rewrites an XYZ file.
+pub(crate) fn transform_xyz(
+    input: &Path,
+    file: File,
+    temp: &Path,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let lines = Lines::open(input)?;
+    let parse = |ln: u64, text: &str, tgt: &mut Vec<(usize, usize, usize)>, v: &mut [f64; 6]| {
+        parse_xyz_line(ln, text, tgt, v)
+    };
+    rewrite(lines, None, file, temp, t, chunk, progress, false, &parse)
+}
+
+fn parse_xyz_line(
+    ln: u64,
+    text: &str,
+    tgt: &mut Vec<(usize, usize, usize)>,
+    v: &mut [f64; 6],
+) -> Result<bool> {
+    if is_comment(text) {
+        return Ok(false);
+    }
+    let b = body(text);
+    for (k, (a, e)) in tokens(b).take(3).enumerate() {
+        let tok = &b[a..e];
+        v[k] = tok.parse::<f64>().map_err(|_| {
+            parse_err(
+                ln,
+                format!(
+                    "column {} value {tok:?} is not a number; expected x y z as the first three columns",
+                    k + 1
+                ),
+            )
+        })?;
+        tgt.push((a, e, k));
+    }
+    if tgt.len() < 3 {
+        return Err(parse_err(
+            ln,
+            format!("{} column(s); expected at least three (x y z)", tgt.len()),
+        ));
+    }
+    Ok(true)
+}
+
+/// The header row of a CSV file: delimiter, column names, where x y z (and normals) are.
+struct CsvHeader {
+    delim: u8,
+    names: Vec<String>,
+    xyz: [usize; 3],
+    normals: Option<[usize; 3]>,
+}
+
+impl CsvHeader {
+    fn read(lines: &mut Lines, text: &mut String) -> Result<Self> {
+        loop {
+            if !lines.next(text)? {
+                return Err(parse_err(
+                    lines.line + 1,
+                    "no header row; expected a row naming the x, y, z columns",
+                ));
+            }
+            if !body(text).trim().is_empty() {
+                break;
+            }
+        }
+        let b = body(text);
+        let delim = if b.contains(',') {
+            b','
+        } else if b.contains(';') {
+            b';'
+        } else if b.contains('\t') {
+            b'\t'
+        } else {
+            b','
+        };
+        let ln = lines.line;
+        let names: Vec<String> = csv_fields(b, delim)
+            .ok_or_else(|| parse_err(ln, "unterminated quote in the header row"))?
+            .into_iter()
+            .map(|(a, e)| unquote(&b[a..e]))
+            .collect();
+        let find = |n: &str| names.iter().position(|c| c.eq_ignore_ascii_case(n));
+        let col = |n: &str| {
+            find(n).ok_or_else(|| {
+                parse_err(
+                    ln,
+                    format!(
+                        "header row has no `{n}` column; expected columns named x, y, z (found {})",
+                        names.join(", ")
+                    ),
+                )
+            })
+        };
+        let xyz = [col("x")?, col("y")?, col("z")?];
+        let normals = match (find("nx"), find("ny"), find("nz")) {
+            (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+            (None, None, None) => None,
+            _ => {
+                return Err(Error::new(
+                    ErrorKind::Unsupported,
+                    format!("line {ln}: only some of the normal columns nx, ny, nz are present"),
+                ));
+            }
+        };
+        Ok(Self { delim, names, xyz, normals })
+    }
+
+    fn targets(&self) -> Vec<(usize, usize)> {
+        let mut t: Vec<(usize, usize)> = self.xyz.iter().enumerate().map(|(s, &c)| (c, s)).collect();
+        if let Some(n) = self.normals {
+            t.extend(n.iter().enumerate().map(|(s, &c)| (c, 3 + s)));
+        }
+        t
+    }
+
+    /// Splits a data row, checking the field count.
+    fn split(&self, ln: u64, b: &str) -> Result<Vec<(usize, usize)>> {
+        let f = csv_fields(b, self.delim).ok_or_else(|| parse_err(ln, "unterminated quote"))?;
+        if f.len() != self.names.len() {
+            return Err(parse_err(
+                ln,
+                format!("{} fields; expected {} as in the header row", f.len(), self.names.len()),
+            ));
+        }
+        Ok(f)
+    }
+}
+
+/// Rewrites a CSV file.
+pub(crate) fn transform_csv(
+    input: &Path,
+    file: File,
+    temp: &Path,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let mut lines = Lines::open(input)?;
+    let mut head = String::new();
+    let h = CsvHeader::read(&mut lines, &mut head)?;
+    let targets = h.targets();
+    let parse = |ln: u64, text: &str, tgt: &mut Vec<(usize, usize, usize)>, v: &mut [f64; 6]| {
+        if is_comment(text) {
+            return Ok(false);
+        }
+        let b = body(text);
+        let f = h.split(ln, b)?;
+        for &(c, slot) in &targets {
+            let (a, e) = f[c];
+            v[slot] = parse_coord(ln, &h.names[c], &b[a..e])?;
+            tgt.push((a, e, slot));
+        }
+        Ok(true)
+    };
+    rewrite(lines, Some(head), file, temp, t, chunk, progress, h.normals.is_some(), &parse)
+}
+
+/// XYZ in the neutral model: extra columns as text, named `col4`, `col5`, ….
+pub(crate) struct XyzSource {
+    lines: Lines,
+    fields: Vec<Field>,
+    pending: Option<String>,
+    comments: u64,
+    text: String,
+}
+
+impl XyzSource {
+    pub(crate) fn open(path: &Path) -> Result<Self> {
+        let mut lines = Lines::open(path)?;
+        let mut text = String::new();
+        let mut comments = 0;
+        let mut pending = None;
+        let mut extra = 0;
+        while lines.next(&mut text)? {
+            if is_comment(&text) {
+                comments += u64::from(!body(&text).trim().is_empty());
+                continue;
+            }
+            extra = tokens(body(&text)).count().saturating_sub(3);
+            pending = Some(std::mem::take(&mut text));
+            break;
+        }
+        let fields =
+            (0..extra).map(|k| Field { name: format!("col{}", k + 4), kind: Kind::Text }).collect();
+        Ok(Self { lines, fields, pending, comments, text })
+    }
+}
+
+impl Source for XyzSource {
+    fn fields(&self) -> &[Field] {
+        &self.fields
+    }
+    fn coord_type(&self) -> Scalar {
+        Scalar::F64
+    }
+    fn count(&self) -> Option<u64> {
+        None
+    }
+    fn next_chunk(&mut self, max: usize, c: &mut Chunk) -> Result<usize> {
+        c.clear();
+        let mut tgt = Vec::new();
+        while c.len() < max {
+            let ln;
+            if let Some(p) = self.pending.take() {
+                self.text = p;
+                ln = self.lines.line;
+            } else {
+                if !self.lines.next(&mut self.text)? {
+                    break;
+                }
+                ln = self.lines.line;
+            }
+            tgt.clear();
+            let mut v = [0.0; 6];
+            if !parse_xyz_line(ln, &self.text, &mut tgt, &mut v)? {
+                self.comments += u64::from(!body(&self.text).trim().is_empty());
+                continue;
+            }
+            let b = body(&self.text);
+            let extra: Vec<(usize, usize)> = tokens(b).skip(3).collect();
+            if extra.len() != self.fields.len() {
+                return Err(parse_err(
+                    ln,
+                    format!(
+                        "{} columns; expected {} like the first data line (columns must be \
+                         consistent to convert to another format)",
+                        extra.len() + 3,
+                        self.fields.len() + 3
+                    ),
+                ));
+            }
+            c.x.push(v[0]);
+            c.y.push(v[1]);
+            c.z.push(v[2]);
+            c.lines.push(ln);
+            for (col, (a, e)) in c.cols.iter_mut().zip(extra) {
+                if let Column::Text(t) = col {
+                    t.push(b[a..e].to_string());
+                }
+            }
+        }
+        Ok(c.len())
+    }
+    fn not_carried(&self) -> Vec<String> {
+        if self.comments > 0 {
+            vec![format!("dropped {} comment line(s)", self.comments)]
+        } else {
+            Vec::new()
+        }
+    }
+    fn describe(&self) -> String {
+        "XYZ text".into()
+    }
+    fn properties(&self) -> Vec<(String, String)> {
+        let mut p: Vec<(String, String)> =
+            ["x", "y", "z"].iter().map(|n| (n.to_string(), "f64 text".to_string())).collect();
+        p.extend(self.fields.iter().map(|f| (f.name.clone(), "text".to_string())));
+        p
+    }
+}
+
+/// CSV in the neutral model: normals as numbers, other columns as text.
+pub(crate) struct CsvSource {
+    lines: Lines,
+    h: CsvHeader,
+    /// Column index of each field.
+    cols: Vec<usize>,
+    fields: Vec<Field>,
+    text: String,
+    comments: u64,
+}
+
+impl CsvSource {
+    pub(crate) fn open(path: &Path) -> Result<Self> {
+        let mut lines = Lines::open(path)?;
+        let mut text = String::new();
+        let h = CsvHeader::read(&mut lines, &mut text)?;
+        let mut cols = Vec::new();
+        let mut fields = Vec::new();
+        for (c, name) in h.names.iter().enumerate() {
+            if h.xyz.contains(&c) {
+                continue;
+            }
+            let normal = h.normals.is_some_and(|n| n.contains(&c));
+            cols.push(c);
+            fields.push(Field {
+                name: name.clone(),
+                kind: if normal { Kind::Num(Scalar::F64) } else { Kind::Text },
+            });
+        }
+        Ok(Self { lines, h, cols, fields, text, comments: 0 })
+    }
+}
+
+impl Source for CsvSource {
+    fn fields(&self) -> &[Field] {
+        &self.fields
+    }
+    fn coord_type(&self) -> Scalar {
+        Scalar::F64
+    }
+    fn count(&self) -> Option<u64> {
+        None
+    }
+    fn next_chunk(&mut self, max: usize, c: &mut Chunk) -> Result<usize> {
+        c.clear();
+        while c.len() < max {
+            if !self.lines.next(&mut self.text)? {
+                break;
+            }
+            let ln = self.lines.line;
+            if is_comment(&self.text) {
+                self.comments += u64::from(!body(&self.text).trim().is_empty());
+                continue;
+            }
+            let b = body(&self.text);
+            let f = self.h.split(ln, b)?;
+            for (k, v) in [&mut c.x, &mut c.y, &mut c.z].into_iter().enumerate() {
+                let col = self.h.xyz[k];
+                let (a, e) = f[col];
+                v.push(parse_coord(ln, &self.h.names[col], &b[a..e])?);
+            }
+            c.lines.push(ln);
+            for (dst, &col) in c.cols.iter_mut().zip(&self.cols) {
+                let (a, e) = f[col];
+                match dst {
+                    Column::Num(v) => v.push(parse_coord(ln, &self.h.names[col], &b[a..e])?),
+                    Column::Text(v) => v.push(unquote(&b[a..e])),
+                }
+            }
+        }
+        Ok(c.len())
+    }
+    fn not_carried(&self) -> Vec<String> {
+        if self.comments > 0 {
+            vec![format!("dropped {} comment line(s)", self.comments)]
+        } else {
+            Vec::new()
+        }
+    }
+    fn describe(&self) -> String {
+        format!("CSV text (delimiter {:?})", self.h.delim as char)
+    }
+    fn properties(&self) -> Vec<(String, String)> {
+        self.h
+            .names
+            .iter()
+            .enumerate()
+            .map(|(c, n)| {
+                let numeric = self.h.xyz.contains(&c) || self.h.normals.is_some_and(|v| v.contains(&c));
+                (n.clone(), if numeric { "f64 text" } else { "text" }.to_string())
+            })
+            .collect()
+    }
+}
+
+/// Writes text rows: XYZ (space-separated, a `#` comment naming the columns first) or CSV.
+pub(crate) struct TextSink {
+    w: BufWriter<File>,
+    temp: PathBuf,
+    delim: char,
+    line: String,
+}
+
+/// XYZ output.
+pub(crate) struct XyzSink;
+/// CSV output.
+pub(crate) struct CsvSink;
+
+impl XyzSink {
+    #[allow(clippy::new_ret_no_self)]
+    pub(crate) fn new(file: File, temp: &Path, fields: &[Field]) -> Result<TextSink> {
+        TextSink::new(file, temp, fields, ' ')
+    }
+}
+
+impl CsvSink {
+    #[allow(clippy::new_ret_no_self)]
+    pub(crate) fn new(file: File, temp: &Path, fields: &[Field]) -> Result<TextSink> {
+        TextSink::new(file, temp, fields, ',')
+    }
+}
+
+impl TextSink {
+    fn new(file: File, temp: &Path, fields: &[Field], delim: char) -> Result<Self> {
+        let mut w = output::buffered(file);
+        let mut head = String::new();
+        if delim == ' ' {
+            head.push_str("# x y z");
+            for f in fields {
+                head.push(' ');
+                head.push_str(&f.name.replace(char::is_whitespace, "_"));
+            }
+        } else {
+            head.push_str("x,y,z");
+            for f in fields {
+                head.push(',');
+                head.push_str(&quote(&f.name, delim));
+            }
+        }
+        head.push('\n');
+        w.write_all(head.as_bytes()).map_err(|e| Error::io(format!("writing {}", temp.display()), e))?;
+        Ok(Self { w, temp: temp.to_path_buf(), delim, line: String::new() })
+    }
+}
+
+impl Sink for TextSink {
+    fn write(&mut self, c: &Chunk) -> Result<()> {
+        for i in 0..c.len() {
+            let s = &mut self.line;
+            s.clear();
+            push_f64(s, c.x[i]);
+            s.push(self.delim);
+            push_f64(s, c.y[i]);
+            s.push(self.delim);
+            push_f64(s, c.z[i]);
+            for col in &c.cols {
+                s.push(self.delim);
+                match col {
+                    Column::Num(v) => push_f64(s, v[i]),
+                    Column::Text(v) if self.delim == ' ' => s.push_str(&v[i]),
+                    Column::Text(v) => s.push_str(&quote(&v[i], self.delim)),
+                }
+            }
+            s.push('\n');
+            self.w
+                .write_all(s.as_bytes())
+                .map_err(|e| Error::io(format!("writing {}", self.temp.display()), e))?;
+        }
+        Ok(())
+    }
+    fn finish(self: Box<Self>) -> Result<()> {
+        output::finish(self.w, &self.temp)
+    }
+}

@@ -1,0 +1,283 @@
+//! The seam between the file formats and the numeric kernels: whatever turns coordinates
+//! in place, chunk by chunk.
+
+use crate::{Error, ErrorKind, Result};
+use rayon::prelude::*;
+
+/// Below this many points a chunk is transformed on the calling thread: splitting costs
+/// more than it saves (DESIGN.md: two threads lose below ~100k points).
+const PAR_MIN: usize = 1 << 17;
+/// Block handed to one rayon task.
+const PAR_BLOCK: usize = 1 << 16;
+
+/// A transform applied in place to structure-of-arrays coordinate chunks.
+///
+/// The readers hand every chunk of positions (and, separately, of normals) to one of these,
+/// so the numeric engine can be swapped without touching the file formats. `float` file
+/// properties go through the `f32` methods, `double` ones (and all text and LAS
+/// coordinates) through the `f64` methods.
+pub trait ChunkTransform: Sync {
+    /// Transforms positions `(x[i], y[i], z[i])` in place.
+    fn apply_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()>;
+    /// Transforms positions in place, in double precision.
+    fn apply_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()>;
+    /// Transforms normal vectors in place (no translation; for a non-rigid transform, by the
+    /// inverse transpose and re-normalized).
+    fn apply_normals_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()>;
+    /// Transforms normal vectors in place, in double precision.
+    fn apply_normals_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()>;
+    /// The transform as a row-major 3×4 affine matrix (used for LAS bounds and reports).
+    fn affine(&self) -> [f64; 12];
+}
+
+/// A [`ChunkTransform`] from a row-major 3×4 affine matrix, evaluated with plain scalar
+/// loops (split across the current rayon pool for large chunks).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AffineTransform {
+    m: [f64; 12],
+    /// Inverse transpose of the 3×3 part: what normals are multiplied by.
+    n: [f64; 9],
+    /// Normals need re-normalizing only when the 3×3 part is not orthonormal.
+    renormalize: bool,
+}
+
+/// How far from orthonormal a 3×3 part may be and still count as a rotation: a few f32 ulps,
+/// so matrices printed with 7–9 significant digits are accepted.
+pub const ORTHONORMAL_TOLERANCE: f64 = 1e-6;
+
+impl AffineTransform {
+    /// The identity transform.
+    pub const IDENTITY: Self = Self {
+        m: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        n: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        renormalize: false,
+    };
+
+    /// Builds the transform from a row-major 3×4 matrix.
+    ///
+    /// Fails with [`ErrorKind::NonFinite`] for a non-finite coefficient and
+    /// [`ErrorKind::NotARotation`] for a singular 3×3 part (normals would have no image).
+    pub fn try_from_affine(m: [f64; 12]) -> Result<Self> {
+        if let Some(i) = m.iter().position(|v| !v.is_finite()) {
+            return Err(Error::new(ErrorKind::NonFinite, "transform coefficient is not finite")
+                .at_index(i));
+        }
+        let a = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
+        let c = cofactors(&a);
+        let det = a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
+        let scale = a.iter().fold(0.0f64, |s, v| s.max(v.abs())).max(f64::MIN_POSITIVE);
+        if det.abs() <= 1e-12 * scale * scale * scale {
+            return Err(Error::new(
+                ErrorKind::NotARotation,
+                format!("the 3×3 part is singular (determinant {det}); it maps space onto a plane"),
+            ));
+        }
+        // inverse = adjugate / det = cofactorᵀ / det, so inverse transpose = cofactor / det.
+        let n = c.map(|v| v / det);
+        Ok(Self { m, n, renormalize: !is_orthonormal(&a, ORTHONORMAL_TOLERANCE) })
+    }
+
+    /// The row-major 3×4 matrix.
+    pub fn to_affine_coeffs(&self) -> [f64; 12] {
+        self.m
+    }
+}
+
+/// Cofactor matrix of a row-major 3×3.
+fn cofactors(a: &[f64; 9]) -> [f64; 9] {
+    [
+        a[4] * a[8] - a[5] * a[7],
+        a[5] * a[6] - a[3] * a[8],
+        a[3] * a[7] - a[4] * a[6],
+        a[2] * a[7] - a[1] * a[8],
+        a[0] * a[8] - a[2] * a[6],
+        a[1] * a[6] - a[0] * a[7],
+        a[1] * a[5] - a[2] * a[4],
+        a[2] * a[3] - a[0] * a[5],
+        a[0] * a[4] - a[1] * a[3],
+    ]
+}
+
+/// True when `a·aᵀ` is the identity within `tol` (entry-wise).
+pub(crate) fn is_orthonormal(a: &[f64; 9], tol: f64) -> bool {
+    (0..3).all(|i| {
+        (0..3).all(|j| {
+            let d: f64 = (0..3).map(|k| a[3 * i + k] * a[3 * j + k]).sum();
+            (d - if i == j { 1.0 } else { 0.0 }).abs() <= tol
+        })
+    })
+}
+
+/// Runs `f` over matching blocks of three equal-length slices, in parallel when large.
+fn for_blocks<T: Send>(
+    x: &mut [T],
+    y: &mut [T],
+    z: &mut [T],
+    f: impl Fn(&mut [T], &mut [T], &mut [T]) + Sync,
+) -> Result<()> {
+    if x.len() != y.len() || x.len() != z.len() {
+        return Err(Error::new(
+            ErrorKind::LengthMismatch,
+            format!("coordinate arrays differ in length: {}, {}, {}", x.len(), y.len(), z.len()),
+        ));
+    }
+    if x.len() < PAR_MIN {
+        f(x, y, z);
+    } else {
+        x.par_chunks_mut(PAR_BLOCK)
+            .zip(y.par_chunks_mut(PAR_BLOCK))
+            .zip(z.par_chunks_mut(PAR_BLOCK))
+            .for_each(|((x, y), z)| f(x, y, z));
+    }
+    Ok(())
+}
+
+macro_rules! affine_loop {
+    ($t:ty, $m:expr, $x:expr, $y:expr, $z:expr) => {{
+        let m: [$t; 12] = $m.map(|v| v as $t);
+        for ((x, y), z) in $x.iter_mut().zip($y.iter_mut()).zip($z.iter_mut()) {
+            let (px, py, pz) = (*x, *y, *z);
+            *x = m[0] * px + m[1] * py + m[2] * pz + m[3];
+            *y = m[4] * px + m[5] * py + m[6] * pz + m[7];
+            *z = m[8] * px + m[9] * py + m[10] * pz + m[11];
+        }
+    }};
+}
+
+macro_rules! normal_loop {
+    ($t:ty, $n:expr, $renorm:expr, $x:expr, $y:expr, $z:expr) => {{
+        let n: [$t; 9] = $n.map(|v| v as $t);
+        for ((x, y), z) in $x.iter_mut().zip($y.iter_mut()).zip($z.iter_mut()) {
+            let (px, py, pz) = (*x, *y, *z);
+            let mut qx = n[0] * px + n[1] * py + n[2] * pz;
+            let mut qy = n[3] * px + n[4] * py + n[5] * pz;
+            let mut qz = n[6] * px + n[7] * py + n[8] * pz;
+            if $renorm {
+                let len = (qx * qx + qy * qy + qz * qz).sqrt();
+                // A zero normal (an "unknown" marker in many files) stays zero.
+                if len > 0.0 {
+                    qx /= len;
+                    qy /= len;
+                    qz /= len;
+                }
+            }
+            *x = qx;
+            *y = qy;
+            *z = qz;
+        }
+    }};
+}
+
+impl ChunkTransform for AffineTransform {
+    fn apply_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()> {
+        for_blocks(x, y, z, |x, y, z| affine_loop!(f32, self.m, x, y, z))
+    }
+    fn apply_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()> {
+        for_blocks(x, y, z, |x, y, z| affine_loop!(f64, self.m, x, y, z))
+    }
+    fn apply_normals_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()> {
+        for_blocks(x, y, z, |x, y, z| normal_loop!(f32, self.n, self.renormalize, x, y, z))
+    }
+    fn apply_normals_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()> {
+        for_blocks(x, y, z, |x, y, z| normal_loop!(f64, self.n, self.renormalize, x, y, z))
+    }
+    fn affine(&self) -> [f64; 12] {
+        self.m
+    }
+}
+
+/// The two coordinate types of the files, routed to the matching [`ChunkTransform`] method.
+pub(crate) trait Coord: crate::Real {
+    /// Calls `apply_f32`/`apply_f64` (or the normal variants).
+    fn apply(t: &dyn ChunkTransform, normals: bool, x: &mut [Self], y: &mut [Self], z: &mut [Self])
+    -> Result<()>;
+}
+
+impl Coord for f32 {
+    fn apply(t: &dyn ChunkTransform, normals: bool, x: &mut [f32], y: &mut [f32], z: &mut [f32])
+    -> Result<()> {
+        if normals { t.apply_normals_f32(x, y, z) } else { t.apply_f32(x, y, z) }
+    }
+}
+
+impl Coord for f64 {
+    fn apply(t: &dyn ChunkTransform, normals: bool, x: &mut [f64], y: &mut [f64], z: &mut [f64])
+    -> Result<()> {
+        if normals { t.apply_normals_f64(x, y, z) } else { t.apply_f64(x, y, z) }
+    }
+}
+
+/// Applies the transform to a chunk after checking the input is finite, and checks the
+/// output is finite too: an overflow to infinity is an error naming the point, never a
+/// silent inf/NaN in the output file. `base` is the index of the chunk's first point.
+pub(crate) fn apply_checked<T: Coord>(
+    t: &dyn ChunkTransform,
+    normals: bool,
+    base: u64,
+    x: &mut [T],
+    y: &mut [T],
+    z: &mut [T],
+) -> Result<()> {
+    let what = if normals { "normal" } else { "coordinate" };
+    check_finite(x, y, z, base).map_err(|i| {
+        Error::new(ErrorKind::NonFinite, format!("point {i}: {what} is NaN or infinite"))
+    })?;
+    T::apply(t, normals, x, y, z)?;
+    check_finite(x, y, z, base).map_err(|i| {
+        Error::new(
+            ErrorKind::OutOfRange,
+            format!("point {i}: transformed {what} overflows the {} type of the file", T::NAME),
+        )
+    })
+}
+
+fn check_finite<T: crate::Real>(x: &[T], y: &[T], z: &[T], base: u64) -> Result<(), u64> {
+    // One branch-free pass; the search for the culprit only runs on failure.
+    let ok = x.iter().chain(y).chain(z).fold(true, |ok, v| ok & v.is_finite());
+    if ok {
+        return Ok(());
+    }
+    let i = (0..x.len()).find(|&i| !(x[i].is_finite() && y[i].is_finite() && z[i].is_finite()));
+    Err(base + i.unwrap_or(0) as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn affine_matches_hand_computation_and_normals_use_inverse_transpose() {
+        // Scale x by 2, translate by (1, 2, 3).
+        let m = [2.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.0, 1.0, 3.0];
+        let t = AffineTransform::try_from_affine(m).unwrap();
+        let (mut x, mut y, mut z) = (vec![1.0f64], vec![1.0], vec![1.0]);
+        t.apply_f64(&mut x, &mut y, &mut z).unwrap();
+        assert_eq!((x[0], y[0], z[0]), (3.0, 3.0, 4.0));
+        // A normal (1,1,0)/√2 on the plane x = y becomes ∝ (1/2, 1, 0), unit length.
+        let s = 0.5f64.sqrt();
+        let (mut x, mut y, mut z) = (vec![s], vec![s], vec![0.0]);
+        t.apply_normals_f64(&mut x, &mut y, &mut z).unwrap();
+        let r = 1.0 / 1.25f64.sqrt();
+        assert!((x[0] - 0.5 * r).abs() < 1e-15 && (y[0] - r).abs() < 1e-15 && z[0] == 0.0);
+    }
+
+    #[test]
+    fn singular_and_non_finite_are_errors() {
+        let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
+        m[10] = 0.0;
+        assert_eq!(AffineTransform::try_from_affine(m).unwrap_err().kind(), ErrorKind::NotARotation);
+        m[10] = f64::NAN;
+        assert_eq!(AffineTransform::try_from_affine(m).unwrap_err().kind(), ErrorKind::NonFinite);
+    }
+
+    #[test]
+    fn overflow_to_infinity_names_the_point() {
+        let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
+        m[0] = 1e30;
+        let t = AffineTransform::try_from_affine(m).unwrap();
+        let (mut x, mut y, mut z) = (vec![1.0f32, 1e20], vec![0.0; 2], vec![0.0; 2]);
+        let e = apply_checked(&t, false, 40, &mut x, &mut y, &mut z).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::OutOfRange);
+        assert!(e.to_string().contains("point 41"), "{e}");
+    }
+}
