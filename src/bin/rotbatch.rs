@@ -1,6 +1,186 @@
-//! The `rotbatch` command-line tool.
+//! The `rotbatch` command: rotate point-cloud files, or describe them.
+//!
+//! Exit status: 0 on success, 1 for bad input (unreadable or malformed files, points that
+//! cannot be stored), 2 for usage errors (missing, conflicting or malformed options).
 
-fn main() {
-    eprintln!("rotbatch: the command-line tool is not built yet");
-    std::process::exit(2);
+#[path = "rotbatch/spec.rs"]
+mod spec;
+
+use clap::{ArgGroup, Args, Parser, Subcommand};
+use rotbatch::io::{AffineTransform, TransformOptions, read_info, transform_file};
+use spec::{Center, RotationSpec, TransformSpec};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "rotbatch",
+    version,
+    about = "Rotate and transform point-cloud files (PLY, XYZ/CSV text, LAS/LAZ)",
+    after_help = "Conventions: right-handed, active rotations, angles in degrees unless --radians."
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Transform every point of INPUT and write OUTPUT (format by extension).
+    Rotate(RotateArgs),
+    /// Print the format, point count, properties, bounds and centroid of INPUT.
+    Info {
+        /// The point-cloud file.
+        input: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+#[command(group(
+    ArgGroup::new("rotation")
+        .required(true)
+        .multiple(false)
+        .args(["euler", "quat", "quat_xyzw", "axis_angle", "matrix"])
+))]
+struct RotateArgs {
+    /// The point cloud to read.
+    input: PathBuf,
+    /// Where to write the result (written to a temporary file, renamed on success).
+    output: PathBuf,
+    /// Euler angles: three axis letters (upper case intrinsic, lower case extrinsic, as
+    /// scipy), then the angles, first angle to first letter; e.g. ZYX:10,20,30.
+    #[arg(long, value_name = "SEQ:A,B,C", allow_hyphen_values = true, value_parser = spec::parse_euler)]
+    euler: Option<RotationSpec>,
+    /// Quaternion, scalar first (as in the paper); normalized if not unit.
+    #[arg(long, value_name = "W,X,Y,Z", allow_hyphen_values = true, value_parser = spec::parse_quat)]
+    quat: Option<RotationSpec>,
+    /// Quaternion, scalar last (as glam, scipy and ROS); normalized if not unit.
+    #[arg(long = "quat-xyzw", value_name = "X,Y,Z,W", allow_hyphen_values = true, value_parser = spec::parse_quat_xyzw)]
+    quat_xyzw: Option<RotationSpec>,
+    /// Rotation by ANGLE about the axis (X, Y, Z).
+    #[arg(long = "axis-angle", value_name = "X,Y,Z,ANGLE", allow_hyphen_values = true, value_parser = spec::parse_axis_angle)]
+    axis_angle: Option<RotationSpec>,
+    /// 16 numbers (row-major 4×4, translation in the last column, as PDAL's
+    /// filters.transformation) or 9 (a 3×3 rotation), separated by spaces or commas.
+    #[arg(long, value_name = "M", allow_hyphen_values = true, value_parser = spec::parse_matrix)]
+    matrix: Option<RotationSpec>,
+    /// Translation added after rotating and scaling.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true, value_parser = spec::parse_triple)]
+    translate: Option<[f64; 3]>,
+    /// Uniform scale about the center, after rotating.
+    #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = spec::parse_scale)]
+    scale: Option<f64>,
+    /// Center of rotation and scale: origin, centroid (computed in a first pass) or X,Y,Z.
+    #[arg(long, value_name = "origin|centroid|X,Y,Z", default_value = "origin", allow_hyphen_values = true, value_parser = spec::parse_center)]
+    center: Center,
+    /// Apply the inverse of the whole transform.
+    #[arg(long)]
+    inverse: bool,
+    /// Angles are in radians, not degrees.
+    #[arg(long)]
+    radians: bool,
+    /// Accept any affine --matrix (and negative --scale); normals then use the inverse
+    /// transpose and are re-normalized.
+    #[arg(long)]
+    allow_affine: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+    /// Print the effective transform as PDAL's row-major 4×4 string on stdout.
+    #[arg(long)]
+    print_matrix: bool,
+    /// Replace OUTPUT if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+/// A failure with its exit status.
+struct Fail(u8, String);
+
+impl From<rotbatch::Error> for Fail {
+    fn from(e: rotbatch::Error) -> Self {
+        Fail(1, e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        Cmd::Rotate(a) => rotate(a),
+        Cmd::Info { input } => read_info(&input).map(|i| print!("{i}")).map_err(Fail::from),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Fail(code, msg)) => {
+            eprintln!("rotbatch: error: {msg}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn rotate(a: RotateArgs) -> Result<(), Fail> {
+    let usage = |m: String| Fail(2, m);
+    let rotation = [a.euler, a.quat, a.quat_xyzw, a.axis_angle, a.matrix]
+        .into_iter()
+        .flatten()
+        .next()
+        .ok_or_else(|| usage("exactly one rotation option is required".into()))?;
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = a.threads {
+            b = b.num_threads(n.into());
+        }
+        b.build().map_err(|e| Fail(1, format!("starting worker threads: {e}")))?
+    };
+    pool.install(|| {
+        let center = match a.center {
+            Center::Origin => [0.0; 3],
+            Center::At(c) => c,
+            Center::Centroid => read_info(&a.input)?.centroid.ok_or_else(|| {
+                Fail(1, format!("{}: no points, so no centroid", a.input.display()))
+            })?,
+        };
+        let spec = TransformSpec {
+            rotation,
+            translate: a.translate.unwrap_or([0.0; 3]),
+            scale: a.scale.unwrap_or(1.0),
+            center,
+            inverse: a.inverse,
+            radians: a.radians,
+            allow_affine: a.allow_affine,
+        };
+        let mut notes = Vec::new();
+        let m = spec.to_affine(&mut notes).map_err(usage)?;
+        for n in &notes {
+            eprintln!("rotbatch: note: {n}");
+        }
+        if a.print_matrix {
+            println!("{}", spec::pdal_string(&m));
+        }
+        let t = AffineTransform::try_from_affine(m)?;
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new_spinner();
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} {human_pos} points  {per_sec}  {elapsed}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+            );
+            b
+        });
+        let progress = |done: u64| {
+            if let Some(b) = &bar {
+                b.set_position(done);
+            }
+        };
+        let opts = TransformOptions { force: a.force, progress: Some(&progress), ..Default::default() };
+        let report = transform_file(&a.input, &a.output, &t, &opts);
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        let report = report?;
+        for w in &report.warnings {
+            eprintln!("rotbatch: warning: {w}");
+        }
+        Ok(())
+    })
 }

@@ -247,7 +247,7 @@ pub(crate) fn convert(
             break;
         }
         transform_chunk(t, &mut c, normals, done).map_err(ctx)?;
-        sink.write(&c)?;
+        sink.write(&c).map_err(ctx)?;
         done += n as u64;
         progress(done);
     }
