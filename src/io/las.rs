@@ -19,6 +19,16 @@ fn las_err(what: &str, e: las::Error) -> Error {
     Error::new(ErrorKind::Parse, format!("{what}: {e}"))
 }
 
+/// Reads up to `n` points. The LAZ decoder asserts on some corrupt inputs instead of
+/// returning an error; the guard turns that into a parse error naming the point.
+fn read_points(reader: &mut Reader, n: u64, first: u64) -> Result<las::PointData> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| reader.read_points(n)))
+        .map_err(|_| {
+            Error::new(ErrorKind::Parse, format!("point {first}: corrupt compressed point data"))
+        })?
+        .map_err(|e| las_err(&format!("point {first}"), e))
+}
+
 fn open(path: &Path) -> Result<Reader> {
     // The header parser of the `las` crate returns errors for malformed input; the guard
     // keeps an unexpected panic in it from escaping as a crash.
@@ -62,6 +72,39 @@ fn offset_for(axis: char, lo: f64, hi: f64, scale: f64) -> Result<f64> {
     Ok(mid)
 }
 
+/// Owns a `las::Writer`, whose `Drop` panics when closing fails (e.g. when the header
+/// statistics of a corrupt input cannot be encoded): on an error path the writer is closed
+/// here, and forgotten if even that fails — leaking one buffer rather than aborting.
+struct Guard(Option<Writer<BufWriter<File>>>);
+
+impl Guard {
+    fn get(&mut self) -> &mut Writer<BufWriter<File>> {
+        // Only `finish` empties the guard, and it consumes it.
+        self.0.as_mut().unwrap_or_else(|| unreachable!())
+    }
+
+    fn finish(mut self) -> Result<()> {
+        let Some(mut w) = self.0.take() else { return Ok(()) };
+        if let Err(e) = w.close() {
+            std::mem::forget(w);
+            return Err(werr(e));
+        }
+        let mut inner = w.into_inner().map_err(werr)?;
+        inner.seek(std::io::SeekFrom::End(0)).map_err(|e| Error::io("writing LAS", e))?;
+        inner.flush().map_err(|e| Error::io("writing LAS", e))
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(mut w) = self.0.take() {
+            if w.close().is_err() {
+                std::mem::forget(w);
+            }
+        }
+    }
+}
+
 fn werr(e: impl std::fmt::Display) -> Error {
     Error::new(ErrorKind::Io, format!("writing LAS: {e}"))
 }
@@ -94,12 +137,12 @@ pub(crate) fn transform(
     builder.vlrs.retain(|v| !las::laz::is_laszip_vlr(v));
     builder.evlrs.retain(|v| !las::laz::is_laszip_vlr(v));
     let out_header = builder.into_header().map_err(werr)?;
-    let mut writer = Writer::new(output::buffered(file), out_header).map_err(werr)?;
+    let mut writer = Guard(Some(Writer::new(output::buffered(file), out_header).map_err(werr)?));
     let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
     let mut done = 0u64;
     while done < total {
         let want = (total - done).min(chunk as u64);
-        let pd = reader.read_points(want).map_err(|e| las_err(&format!("point {done}"), e))?;
+        let pd = read_points(&mut reader, want, done)?;
         let n = pd.len();
         if n == 0 {
             return Err(Error::new(
@@ -140,19 +183,12 @@ pub(crate) fn transform(
             .with_transforms(new)
             .build_from_bytes(bytes)
             .map_err(werr)?;
-        writer.write_points(&out).map_err(werr)?;
+        writer.get().write_points(&out).map_err(werr)?;
         done += n as u64;
         progress(done);
     }
-    finish(writer)?;
+    writer.finish()?;
     Ok(done)
-}
-
-fn finish(mut writer: Writer<BufWriter<File>>) -> Result<()> {
-    writer.close().map_err(werr)?;
-    let mut w = writer.into_inner().map_err(werr)?;
-    w.seek(std::io::SeekFrom::End(0)).map_err(|e| Error::io("writing LAS", e))?;
-    w.flush().map_err(|e| Error::io("writing LAS", e))
 }
 
 /// The LAS point fields carried to other formats, by name and type.
@@ -223,7 +259,7 @@ impl Source for LasSource {
         if want == 0 {
             return Ok(0);
         }
-        let pd = self.reader.read_points(want).map_err(|e| las_err(&format!("point {}", self.done), e))?;
+        let pd = read_points(&mut self.reader, want, self.done)?;
         if pd.is_empty() {
             return Err(Error::new(
                 ErrorKind::Parse,
@@ -292,7 +328,7 @@ impl Source for LasSource {
 
 /// Writes points from the neutral model as LAS 1.2 (formats 0–3) or LAZ.
 pub(crate) struct LasSink {
-    writer: Writer<BufWriter<File>>,
+    writer: Guard,
     /// For each LAS field, the source column it comes from.
     map: Vec<(usize, usize)>,
     names: Vec<String>,
@@ -351,7 +387,7 @@ impl LasSink {
             coord.name()
         ));
         let header = b.into_header().map_err(werr)?;
-        let writer = Writer::new(output::buffered(file), header).map_err(werr)?;
+        let writer = Guard(Some(Writer::new(output::buffered(file), header).map_err(werr)?));
         Ok(Self { writer, map, names: fields.iter().map(|f| f.name.clone()).collect(), done: 0 })
     }
 }
@@ -374,7 +410,7 @@ impl Sink for LasSink {
         for i in 0..c.len() {
             let idx = self.done + i as u64;
             let mut p = las::Point { x: c.x[i], y: c.y[i], z: c.z[i], ..Default::default() };
-            let fmt = *self.writer.header().point_format();
+            let fmt = *self.writer.get().header().point_format();
             if fmt.has_gps_time {
                 p.gps_time = Some(0.0);
             }
@@ -412,7 +448,7 @@ impl Sink for LasSink {
             if fmt.has_color {
                 p.color = Some(color);
             }
-            self.writer.write_point(p).map_err(|e| {
+            self.writer.get().write_point(p).map_err(|e| {
                 Error::new(ErrorKind::OutOfRange, format!("point {idx}: cannot be written as LAS: {e}"))
             })?;
         }
@@ -420,6 +456,6 @@ impl Sink for LasSink {
         Ok(())
     }
     fn finish(self: Box<Self>) -> Result<()> {
-        finish(self.writer)
+        self.writer.finish()
     }
 }

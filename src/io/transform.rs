@@ -65,8 +65,9 @@ impl AffineTransform {
         let a = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
         let c = cofactors(&a);
         let det = a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
-        let scale = a.iter().fold(0.0f64, |s, v| s.max(v.abs())).max(f64::MIN_POSITIVE);
-        if det.abs() <= 1e-12 * scale * scale * scale {
+        // Relative to Hadamard's bound |det| ≤ ‖r₁‖‖r₂‖‖r₃‖, so the test ignores overall scale.
+        let bound: f64 = (0..3).map(|r| (0..3).map(|k| a[3 * r + k] * a[3 * r + k]).sum::<f64>().sqrt()).product();
+        if !(det.abs() > 1e-12 * bound) {
             return Err(Error::new(
                 ErrorKind::NotARotation,
                 format!("the 3×3 part is singular (determinant {det}); it maps space onto a plane"),

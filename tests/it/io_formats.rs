@@ -454,3 +454,157 @@ fn info_reports_counts_types_bounds_and_centroid() {
     let shown = info.to_string();
     assert!(shown.contains("points:     5") && shown.contains("centroid:   0.5 1 -0.5"), "{shown}");
 }
+
+/// A LAS 1.2 point format 3 file (GPS time, colors) with 3 extra bytes per point and a
+/// VLR; point i at (1000 + i, 2000 − i, 10 + i/10) on a 0.001 grid.
+#[cfg(feature = "las")]
+pub(crate) fn write_las(path: &Path, n: usize) {
+    let mut b = las::Builder::from((1, 2));
+    b.point_format = las::point::Format::new(3).unwrap();
+    b.point_format.extra_bytes = 3;
+    b.transforms = las::Vector {
+        x: las::Transform { scale: 0.001, offset: 1000.0 },
+        y: las::Transform { scale: 0.001, offset: 2000.0 },
+        z: las::Transform { scale: 0.001, offset: 0.0 },
+    };
+    b.vlrs.push(las::Vlr {
+        user_id: "rotbatch-test".into(),
+        record_id: 42,
+        description: "kept".into(),
+        data: vec![1, 2, 3, 4],
+    });
+    let mut w = las::Writer::from_path(path, b.into_header().unwrap()).unwrap();
+    for i in 0..n {
+        w.write_point(las::Point {
+            x: 1000.0 + i as f64,
+            y: 2000.0 - i as f64,
+            z: 10.0 + i as f64 / 10.0,
+            intensity: (i * 11) as u16,
+            return_number: 1 + (i % 2) as u8,
+            number_of_returns: 2,
+            classification: las::point::Classification::new((i % 10) as u8).unwrap(),
+            is_withheld: i % 3 == 0,
+            scan_angle: -(i as f32),
+            user_data: 9,
+            point_source_id: 77,
+            gps_time: Some(1.5e5 + i as f64),
+            color: Some(las::Color { red: i as u16, green: 300, blue: 65535 }),
+            extra_bytes: vec![i as u8, 0xAB, 0xCD],
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+}
+
+#[cfg(feature = "las")]
+#[test]
+fn las_and_laz_keep_every_field_and_move_the_offsets() {
+    let d = dir();
+    let a = d.path().join("in.las");
+    write_las(&a, 50);
+    for ext in ["las", "laz"] {
+        let b = d.path().join(format!("out.{ext}"));
+        let r = transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 7, ..opts() }).unwrap();
+        assert_eq!(r.points, 50);
+        assert!(r.warnings.is_empty());
+        let mut ra = las::Reader::from_path(&a).unwrap();
+        let mut rb = las::Reader::from_path(&b).unwrap();
+        let (ha, hb) = (ra.header().clone(), rb.header().clone());
+        assert_eq!(ha.version(), hb.version());
+        assert_eq!(hb.point_format().to_u8().unwrap(), 3);
+        assert_eq!(hb.point_format().extra_bytes, 3);
+        assert_eq!(hb.point_format().is_compressed, ext == "laz");
+        assert!(hb.vlrs().iter().any(|v| v.user_id == "rotbatch-test" && v.data == [1, 2, 3, 4]));
+        assert_eq!(hb.transforms().x.scale, 0.001);
+        assert_eq!(hb.number_of_points(), 50);
+        let (pa, pb) = (ra.read_all().unwrap(), rb.read_all().unwrap());
+        for (i, (p, q)) in pa.points().zip(pb.points()).enumerate() {
+            let (p, q) = (p.unwrap(), q.unwrap());
+            let want = [10.0 - p.y, 20.0 + p.x, 30.0 + p.z];
+            for (k, (w, g)) in want.iter().zip([q.x, q.y, q.z]).enumerate() {
+                assert!((w - g).abs() <= 0.0005 + 1e-9, "{ext} point {i} axis {k}: {w} vs {g}");
+            }
+            let strip = |mut p: las::Point| {
+                (p.x, p.y, p.z) = (0.0, 0.0, 0.0);
+                p
+            };
+            assert_eq!(strip(p), strip(q), "{ext} point {i}: every other field carried");
+        }
+        let bb = hb.bounds();
+        assert!((bb.min.x - (10.0 - 2000.0)).abs() < 1e-6 && (bb.max.y - 1069.0).abs() < 1e-6, "{bb:?}");
+    }
+}
+
+#[cfg(feature = "las")]
+#[test]
+fn las_coordinates_that_do_not_fit_are_errors_not_wraparound() {
+    let d = dir();
+    let (a, b) = (d.path().join("in.las"), d.path().join("out.las"));
+    write_las(&a, 4);
+    // ×1e7: a 3-unit range becomes 3e7 units = 3e10 steps of 0.001, beyond 32 bits.
+    let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
+    m[0] = 1e7;
+    let t = AffineTransform::try_from_affine(m).unwrap();
+    let e = transform_file(&a, &b, &t, &opts()).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::OutOfRange, "{e}");
+    assert!(e.to_string().contains("in.las") && e.to_string().contains("32"), "{e}");
+    assert!(leftovers(d.path(), &[&a]).is_empty());
+}
+
+#[cfg(feature = "las")]
+#[test]
+fn las_converts_to_text_and_back_with_its_fields() {
+    let d = dir();
+    let a = d.path().join("in.laz");
+    write_las(&a, 20);
+    let csv = d.path().join("p.csv");
+    let r = transform_file(&a, &csv, &AffineTransform::IDENTITY, &opts()).unwrap();
+    assert!(r.warnings.iter().any(|w| w.contains("extra bytes")), "{:?}", r.warnings);
+    assert!(r.warnings.iter().any(|w| w.contains("flags")), "{:?}", r.warnings);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with(
+        "x,y,z,intensity,return_number,number_of_returns,classification,scan_angle,user_data,\
+         point_source_id,gps_time,red,green,blue\n1000,2000,10,0,1,2,0,0,9,77,150000,0,300,65535\n"
+    ), "{text}");
+    let back = d.path().join("q.las");
+    let r = transform_file(&csv, &back, &AffineTransform::IDENTITY, &opts()).unwrap();
+    assert!(r.warnings.iter().any(|w| w.contains("quantized")), "{:?}", r.warnings);
+    let mut rb = las::Reader::from_path(&back).unwrap();
+    assert_eq!(rb.header().point_format().to_u8().unwrap(), 3);
+    let p: Vec<las::Point> = rb.read_all().unwrap().points().map(|p| p.unwrap()).collect();
+    assert_eq!(p.len(), 20);
+    assert!((p[5].x - 1005.0).abs() < 1e-6 && (p[5].z - 10.5).abs() < 1e-6);
+    assert_eq!((p[5].intensity, p[5].gps_time, p[5].color.unwrap().red), (55, Some(150005.0), 5));
+}
+
+#[cfg(feature = "las")]
+#[test]
+fn las_and_laz_truncated_or_flipped_are_errors_never_panics() {
+    for ext in ["las", "laz"] {
+        let d = dir();
+        let src = d.path().join(format!("src.{ext}"));
+        write_las(&src, 30);
+        let full = std::fs::read(&src).unwrap();
+        let (a, b) = (d.path().join(format!("in.{ext}")), d.path().join(format!("out.{ext}")));
+        let step = (full.len() / 150).max(1);
+        for cut in (0..full.len()).step_by(step) {
+            std::fs::write(&a, &full[..cut]).unwrap();
+            let e = transform_file(&a, &b, &tf(), &opts()).expect_err(&format!("{ext} cut at {cut}"));
+            assert!(e.to_string().contains(&format!("in.{ext}")), "{e}");
+            assert!(!b.exists());
+        }
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let mut m = full.clone();
+            let i = (s % m.len() as u64) as usize;
+            m[i] ^= 1 << (s >> 40) % 8;
+            std::fs::write(&a, &m).unwrap();
+            let _ = transform_file(&a, &b, &tf(), &TransformOptions { force: true, ..opts() });
+            assert!(leftovers(d.path(), &[&src, &a, &b]).is_empty());
+        }
+    }
+}
