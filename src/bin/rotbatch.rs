@@ -28,7 +28,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Cmd {
     /// Transform every point of INPUT and write OUTPUT (format by extension).
-    Rotate(RotateArgs),
+    Rotate(Box<RotateArgs>),
     /// Print the format, point count, properties, bounds and centroid of INPUT.
     Info {
         /// The point-cloud file.
@@ -107,7 +107,7 @@ impl From<rotbatch::Error> for Fail {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
-        Cmd::Rotate(a) => rotate(a),
+        Cmd::Rotate(a) => rotate(*a),
         Cmd::Info { input } => read_info(&input).map(|i| print!("{i}")).map_err(Fail::from),
     };
     match r {
@@ -162,8 +162,10 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = indicatif::ProgressBar::new_spinner();
             b.set_style(
-                indicatif::ProgressStyle::with_template("{spinner} {human_pos} points  {per_sec}  {elapsed}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} {human_pos} points  {per_sec}  {elapsed}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
             );
             b
         });
@@ -172,7 +174,8 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
                 b.set_position(done);
             }
         };
-        let opts = TransformOptions { force: a.force, progress: Some(&progress), ..Default::default() };
+        let opts =
+            TransformOptions { force: a.force, progress: Some(&progress), ..Default::default() };
         let report = transform_file(&a.input, &a.output, &t, &opts);
         if let Some(b) = &bar {
             b.finish_and_clear();

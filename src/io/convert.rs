@@ -223,9 +223,14 @@ pub(crate) fn convert(
     let count = stats.map(|s| s.count).or(src.count()).unwrap_or(0);
     let mut warnings = Vec::new();
     let mut sink: Box<dyn Sink> = match fout {
-        Format::Ply => {
-            Box::new(super::ply::PlySink::new(file, temp, &fields, src.coord_type(), count, &mut warnings)?)
-        }
+        Format::Ply => Box::new(super::ply::PlySink::new(
+            file,
+            temp,
+            &fields,
+            src.coord_type(),
+            count,
+            &mut warnings,
+        )?),
         Format::Xyz => Box::new(text::XyzSink::new(file, temp, &fields)?),
         Format::Csv => Box::new(text::CsvSink::new(file, temp, &fields)?),
         #[cfg(feature = "las")]

@@ -46,7 +46,8 @@ pub fn read_info(path: &Path) -> Result<CloudInfo> {
     let mut origin: Option<[f64; 3]> = None;
     let mut sum = [0.0f64; 3];
     loop {
-        let k = src.next_chunk(super::DEFAULT_CHUNK_POINTS, &mut c).map_err(|e| e.context(&name))?;
+        let k =
+            src.next_chunk(super::DEFAULT_CHUNK_POINTS, &mut c).map_err(|e| e.context(&name))?;
         if k == 0 {
             break;
         }

@@ -97,10 +97,10 @@ impl Guard {
 
 impl Drop for Guard {
     fn drop(&mut self) {
-        if let Some(mut w) = self.0.take() {
-            if w.close().is_err() {
-                std::mem::forget(w);
-            }
+        if let Some(mut w) = self.0.take()
+            && w.close().is_err()
+        {
+            std::mem::forget(w);
         }
     }
 }
@@ -109,22 +109,75 @@ fn werr(e: impl std::fmt::Display) -> Error {
     Error::new(ErrorKind::Io, format!("writing LAS: {e}"))
 }
 
-/// Rewrites a LAS/LAZ file; returns the point count.
+/// Rewrites a LAS/LAZ file; returns the point count and any warning.
+///
+/// The output offsets come from the input's header bounds, transformed. When those bounds
+/// turn out not to contain the points (some writers leave them stale), the points
+/// themselves are measured in a second read and the output is written again.
 pub(crate) fn transform(
+    input: &Path,
+    mut file: File,
+    compress: bool,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(u64, Vec<String>)> {
+    let header = open(input)?.header().clone();
+    let b = header.bounds();
+    let m = t.affine();
+    let (lo, hi) = transformed_box(&m, [b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]);
+    let copy = file.try_clone().map_err(|e| Error::io("duplicating the output handle", e))?;
+    match rewrite(input, copy, compress, t, chunk, progress, lo, hi) {
+        Err(e) if e.message().contains(NO_FIT) => {
+            let (lo, hi) = measure(input, t, chunk)?;
+            file.set_len(0).map_err(|e| Error::io("truncating the output", e))?;
+            file.seek(std::io::SeekFrom::Start(0))
+                .map_err(|e| Error::io("rewinding the output", e))?;
+            let n = rewrite(input, file, compress, t, chunk, progress, lo, hi)?;
+            Ok((
+                n,
+                vec![format!(
+                    "the header bounds do not contain the points ({e}); offsets computed from the points"
+                )],
+            ))
+        }
+        r => r.map(|n| (n, Vec::new())),
+    }
+}
+
+const NO_FIT: &str = "does not fit a 32-bit integer";
+
+/// The transformed bounds of the actual points.
+fn measure(input: &Path, t: &dyn ChunkTransform, chunk: usize) -> Result<([f64; 3], [f64; 3])> {
+    let mut src = LasSource::open(input)?;
+    let mut c = Chunk::for_fields(src.fields());
+    let mut stats = Stats::new();
+    loop {
+        if src.next_chunk(chunk, &mut c)? == 0 {
+            break;
+        }
+        let Chunk { x, y, z, .. } = &mut c;
+        apply_checked(t, false, stats.count, x, y, z)?;
+        stats.add(&c);
+    }
+    Ok((stats.min, stats.max))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn rewrite(
     input: &Path,
     file: File,
     compress: bool,
     t: &dyn ChunkTransform,
     chunk: usize,
     progress: &(dyn Fn(u64) + Sync),
+    lo: [f64; 3],
+    hi: [f64; 3],
 ) -> Result<u64> {
     let mut reader = open(input)?;
     let header = reader.header().clone();
     let total = header.number_of_points();
     let old = *header.transforms();
-    let b = header.bounds();
-    let m = t.affine();
-    let (lo, hi) = transformed_box(&m, [b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]);
     let new = Vector {
         x: Transform { scale: old.x.scale, offset: offset_for('x', lo[0], hi[0], old.x.scale)? },
         y: Transform { scale: old.y.scale, offset: offset_for('y', lo[1], hi[1], old.y.scale)? },
@@ -160,13 +213,14 @@ pub(crate) fn transform(
         let rl = pd.record_len();
         let mut bytes = pd.raw_bytes().to_vec();
         for i in 0..n {
-            for (k, (v, tr)) in [(x[i], new.x), (y[i], new.y), (z[i], new.z)].into_iter().enumerate() {
+            for (k, (v, tr)) in
+                [(x[i], new.x), (y[i], new.y), (z[i], new.z)].into_iter().enumerate()
+            {
                 let q = tr.inverse(v).map_err(|_| {
                     Error::new(
                         ErrorKind::OutOfRange,
                         format!(
-                            "point {}: transformed {} = {v} does not fit a 32-bit integer at \
-                             scale {} and offset {} (the header bounds are wrong)",
+                            "point {}: transformed {} = {v} {NO_FIT} at scale {} and offset {}",
                             done + i as u64,
                             ['x', 'y', 'z'][k],
                             tr.scale,
@@ -237,9 +291,20 @@ impl LasSource {
             if f.is_compressed { "LAZ" } else { "LAS" },
             h.version(),
             f.to_u8().map(|v| v.to_string()).unwrap_or_else(|_| "?".into()),
-            if f.extra_bytes > 0 { format!(" + {} extra bytes", f.extra_bytes) } else { String::new() }
+            if f.extra_bytes > 0 {
+                format!(" + {} extra bytes", f.extra_bytes)
+            } else {
+                String::new()
+            }
         );
-        Ok(Self { total: h.number_of_points(), extra_bytes: f.extra_bytes, reader, fields, done: 0, detail })
+        Ok(Self {
+            total: h.number_of_points(),
+            extra_bytes: f.extra_bytes,
+            reader,
+            fields,
+            done: 0,
+            detail,
+        })
     }
 }
 
@@ -312,7 +377,11 @@ impl Source for LasSource {
     fn properties(&self) -> Vec<(String, String)> {
         let mut p: Vec<(String, String)> = ["x", "y", "z"]
             .iter()
-            .zip([self.reader.header().transforms().x, self.reader.header().transforms().y, self.reader.header().transforms().z])
+            .zip([
+                self.reader.header().transforms().x,
+                self.reader.header().transforms().y,
+                self.reader.header().transforms().z,
+            ])
             .map(|(n, t)| (n.to_string(), format!("i32 × {} + {}", t.scale, t.offset)))
             .collect();
         p.extend(self.fields.iter().map(|f| {
@@ -361,7 +430,9 @@ impl LasSink {
                 warnings.push(format!("dropped `{}`: LAS has no such point field", f.name));
             }
         }
-        map.retain(|&(k, _)| FIELDS[k].0 != "nir" && (color || !["red", "green", "blue"].contains(&FIELDS[k].0)));
+        map.retain(|&(k, _)| {
+            FIELDS[k].0 != "nir" && (color || !["red", "green", "blue"].contains(&FIELDS[k].0))
+        });
         let fmt = match (gps, color) {
             (false, false) => 0,
             (true, false) => 1,
@@ -396,7 +467,10 @@ fn int_field<T: TryFrom<i64>>(v: f64, name: &str, i: u64) -> Result<T> {
     let bad = || {
         Error::new(
             ErrorKind::OutOfRange,
-            format!("point {i}: `{name}` = {v} does not fit the LAS field ({})", std::any::type_name::<T>()),
+            format!(
+                "point {i}: `{name}` = {v} does not fit the LAS field ({})",
+                std::any::type_name::<T>()
+            ),
         )
     };
     if v.fract() != 0.0 || !v.is_finite() {
@@ -431,8 +505,8 @@ impl Sink for LasSink {
                     "return_number" => p.return_number = int_field(v, name, idx)?,
                     "number_of_returns" => p.number_of_returns = int_field(v, name, idx)?,
                     "classification" => {
-                        p.classification =
-                            las::point::Classification::new(int_field(v, name, idx)?).map_err(|e| {
+                        p.classification = las::point::Classification::new(int_field(v, name, idx)?)
+                            .map_err(|e| {
                                 Error::new(ErrorKind::OutOfRange, format!("point {idx}: {e}"))
                             })?
                     }
@@ -449,7 +523,10 @@ impl Sink for LasSink {
                 p.color = Some(color);
             }
             self.writer.get().write_point(p).map_err(|e| {
-                Error::new(ErrorKind::OutOfRange, format!("point {idx}: cannot be written as LAS: {e}"))
+                Error::new(
+                    ErrorKind::OutOfRange,
+                    format!("point {idx}: cannot be written as LAS: {e}"),
+                )
             })?;
         }
         self.done += c.len() as u64;

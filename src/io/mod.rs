@@ -187,11 +187,12 @@ pub fn transform_file(
             warnings: Vec::new(),
         },
         #[cfg(feature = "las")]
-        (a, b) if a.is_las() && b.is_las() => Report {
-            points: las::transform(input, file, b == Format::Laz, t, chunk, progress)
-                .map_err(|e| e.context(&name))?,
-            warnings: Vec::new(),
-        },
+        (a, b) if a.is_las() && b.is_las() => {
+            let (points, warnings) =
+                las::transform(input, file, b == Format::Laz, t, chunk, progress)
+                    .map_err(|e| e.context(&name))?;
+            Report { points, warnings }
+        }
         _ => convert::convert(input, fin, file, out.temp_path(), fout, t, chunk, progress)?,
     };
     out.commit()?;

@@ -32,7 +32,10 @@ impl AtomicOutput {
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                 Err(e) => {
-                    return Err(Error::io(format!("creating a temporary file in {}", dir.display()), e));
+                    return Err(Error::io(
+                        format!("creating a temporary file in {}", dir.display()),
+                        e,
+                    ));
                 }
             }
         }
@@ -104,6 +107,8 @@ pub(crate) fn buffered(f: File) -> BufWriter<File> {
 /// Flushes and syncs the writer, mapping failures to an IO error naming `path`.
 pub(crate) fn finish(mut w: BufWriter<File>, path: &Path) -> Result<()> {
     w.flush().map_err(|e| Error::io(format!("writing {}", path.display()), e))?;
-    let f = w.into_inner().map_err(|e| Error::io(format!("writing {}", path.display()), e.into_error()))?;
+    let f = w
+        .into_inner()
+        .map_err(|e| Error::io(format!("writing {}", path.display()), e.into_error()))?;
     f.sync_all().map_err(|e| Error::io(format!("syncing {}", path.display()), e))
 }

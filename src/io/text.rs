@@ -55,8 +55,7 @@ impl Lines {
         self.line += 1;
         out.clear();
         out.push_str(
-            std::str::from_utf8(&self.raw)
-                .map_err(|_| parse_err(self.line, "not UTF-8 text"))?,
+            std::str::from_utf8(&self.raw).map_err(|_| parse_err(self.line, "not UTF-8 text"))?,
         );
         Ok(true)
     }
@@ -152,7 +151,7 @@ struct Targets {
 
 /// Shared driver of the XYZ and CSV rewrites: `parse` turns a data line into target
 /// ranges and values; everything else is verbatim.
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn rewrite(
     mut lines: Lines,
     mut first: Option<String>,
@@ -350,7 +349,8 @@ impl CsvHeader {
     }
 
     fn targets(&self) -> Vec<(usize, usize)> {
-        let mut t: Vec<(usize, usize)> = self.xyz.iter().enumerate().map(|(s, &c)| (c, s)).collect();
+        let mut t: Vec<(usize, usize)> =
+            self.xyz.iter().enumerate().map(|(s, &c)| (c, s)).collect();
         if let Some(n) = self.normals {
             t.extend(n.iter().enumerate().map(|(s, &c)| (c, 3 + s)));
         }
@@ -591,7 +591,8 @@ impl Source for CsvSource {
             .iter()
             .enumerate()
             .map(|(c, n)| {
-                let numeric = self.h.xyz.contains(&c) || self.h.normals.is_some_and(|v| v.contains(&c));
+                let numeric =
+                    self.h.xyz.contains(&c) || self.h.normals.is_some_and(|v| v.contains(&c));
                 (n.clone(), if numeric { "f64 text" } else { "text" }.to_string())
             })
             .collect()
@@ -643,7 +644,8 @@ impl TextSink {
             }
         }
         head.push('\n');
-        w.write_all(head.as_bytes()).map_err(|e| Error::io(format!("writing {}", temp.display()), e))?;
+        w.write_all(head.as_bytes())
+            .map_err(|e| Error::io(format!("writing {}", temp.display()), e))?;
         Ok(Self { w, temp: temp.to_path_buf(), delim, line: String::new() })
     }
 }

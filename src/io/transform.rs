@@ -59,15 +59,19 @@ impl AffineTransform {
     /// [`ErrorKind::NotARotation`] for a singular 3×3 part (normals would have no image).
     pub fn try_from_affine(m: [f64; 12]) -> Result<Self> {
         if let Some(i) = m.iter().position(|v| !v.is_finite()) {
-            return Err(Error::new(ErrorKind::NonFinite, "transform coefficient is not finite")
-                .at_index(i));
+            return Err(
+                Error::new(ErrorKind::NonFinite, "transform coefficient is not finite").at_index(i)
+            );
         }
         let a = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
         let c = cofactors(&a);
         let det = a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
         // Relative to Hadamard's bound |det| ≤ ‖r₁‖‖r₂‖‖r₃‖, so the test ignores overall scale.
-        let bound: f64 = (0..3).map(|r| (0..3).map(|k| a[3 * r + k] * a[3 * r + k]).sum::<f64>().sqrt()).product();
-        if !(det.abs() > 1e-12 * bound) {
+        let bound: f64 = (0..3)
+            .map(|r| (0..3).map(|k| a[3 * r + k] * a[3 * r + k]).sum::<f64>().sqrt())
+            .product();
+        // Also catches a NaN determinant.
+        if det.abs().partial_cmp(&(1e-12 * bound)) != Some(std::cmp::Ordering::Greater) {
             return Err(Error::new(
                 ErrorKind::NotARotation,
                 format!("the 3×3 part is singular (determinant {det}); it maps space onto a plane"),
@@ -190,20 +194,35 @@ impl ChunkTransform for AffineTransform {
 /// The two coordinate types of the files, routed to the matching [`ChunkTransform`] method.
 pub(crate) trait Coord: crate::Real {
     /// Calls `apply_f32`/`apply_f64` (or the normal variants).
-    fn apply(t: &dyn ChunkTransform, normals: bool, x: &mut [Self], y: &mut [Self], z: &mut [Self])
-    -> Result<()>;
+    fn apply(
+        t: &dyn ChunkTransform,
+        normals: bool,
+        x: &mut [Self],
+        y: &mut [Self],
+        z: &mut [Self],
+    ) -> Result<()>;
 }
 
 impl Coord for f32 {
-    fn apply(t: &dyn ChunkTransform, normals: bool, x: &mut [f32], y: &mut [f32], z: &mut [f32])
-    -> Result<()> {
+    fn apply(
+        t: &dyn ChunkTransform,
+        normals: bool,
+        x: &mut [f32],
+        y: &mut [f32],
+        z: &mut [f32],
+    ) -> Result<()> {
         if normals { t.apply_normals_f32(x, y, z) } else { t.apply_f32(x, y, z) }
     }
 }
 
 impl Coord for f64 {
-    fn apply(t: &dyn ChunkTransform, normals: bool, x: &mut [f64], y: &mut [f64], z: &mut [f64])
-    -> Result<()> {
+    fn apply(
+        t: &dyn ChunkTransform,
+        normals: bool,
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
         if normals { t.apply_normals_f64(x, y, z) } else { t.apply_f64(x, y, z) }
     }
 }
@@ -266,7 +285,10 @@ mod tests {
     fn singular_and_non_finite_are_errors() {
         let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
         m[10] = 0.0;
-        assert_eq!(AffineTransform::try_from_affine(m).unwrap_err().kind(), ErrorKind::NotARotation);
+        assert_eq!(
+            AffineTransform::try_from_affine(m).unwrap_err().kind(),
+            ErrorKind::NotARotation
+        );
         m[10] = f64::NAN;
         assert_eq!(AffineTransform::try_from_affine(m).unwrap_err().kind(), ErrorKind::NonFinite);
     }

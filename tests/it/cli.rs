@@ -81,7 +81,8 @@ fn axis(c: char) -> Unit<Vector3<f64>> {
 fn euler_all_24_conventions_match_an_independent_reference() {
     let (a, b, c) = (10.0f64, -20.0f64, 135.0f64);
     let arg = format!("{a},{b},{c}");
-    for seq in ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX", "XYX", "XZX", "YXY", "YZY", "ZXZ", "ZYZ"] {
+    for seq in ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX", "XYX", "XZX", "YXY", "YZY", "ZXZ", "ZYZ"]
+    {
         for seq in [seq.to_string(), seq.to_lowercase()] {
             let l: Vec<char> = seq.chars().collect();
             let r = |k: usize, ang: f64| Rotation3::from_axis_angle(&axis(l[k]), ang.to_radians());
@@ -125,13 +126,17 @@ fn quaternions_in_both_orders_and_normalization() {
 
 #[test]
 fn axis_angle_and_matrices() {
-    let r = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(1.0, 2.0, -2.0)), 40f64.to_radians());
+    let r = Rotation3::from_axis_angle(
+        &Unit::new_normalize(Vector3::new(1.0, 2.0, -2.0)),
+        40f64.to_radians(),
+    );
     assert_maps(&rotate_xyz(&["--axis-angle", "1,2,-2,40"]), |p| r * p, 1e-12, "axis-angle");
     let rad = rotate_xyz(&["--axis-angle", "1,2,-2,0.6981317007977318", "--radians"]);
     assert_maps(&rad, |p| r * p, 1e-12, "axis-angle radians");
     // 9 numbers, comma separated; 16 numbers, whitespace separated with a translation.
     let m = r.matrix();
-    let nine: Vec<String> = (0..3).flat_map(|i| (0..3).map(move |j| m[(i, j)].to_string())).collect();
+    let nine: Vec<String> =
+        (0..3).flat_map(|i| (0..3).map(move |j| m[(i, j)].to_string())).collect();
     assert_maps(&rotate_xyz(&["--matrix", &nine.join(",")]), |p| r * p, 1e-12, "3×3");
     let mut sixteen = Vec::new();
     for i in 0..3 {
@@ -163,13 +168,27 @@ fn center_scale_translate_inverse_and_print_matrix_compose_as_documented() {
     let c = Vector3::new(1.0, -2.0, 3.0);
     let t = Vector3::new(-1.0, 2.0, -3.0);
     let f = |p: Vector3<f64>| (q * (p - c)) * 2.5 + c + t;
-    let args = ["--axis-angle", "0,0,1,30", "--center", "1,-2,3", "--scale", "2.5", "--translate", "-1,2,-3"];
+    let args = [
+        "--axis-angle",
+        "0,0,1,30",
+        "--center",
+        "1,-2,3",
+        "--scale",
+        "2.5",
+        "--translate",
+        "-1,2,-3",
+    ];
     assert_maps(&rotate_xyz(&args), f, 1e-12, "composed");
     // Centroid: the mean of PTS.
     let m = PTS.iter().fold(Vector3::zeros(), |s, p| s + Vector3::from(*p)) / PTS.len() as f64;
     let got = rotate_xyz(&["--quat", "0,0,0,1", "--center", "centroid"]);
     // 180° about z through the centroid.
-    assert_maps(&got, |p| Vector3::new(m.x - (p.x - m.x), m.y - (p.y - m.y), p.z), 1e-12, "centroid");
+    assert_maps(
+        &got,
+        |p| Vector3::new(m.x - (p.x - m.x), m.y - (p.y - m.y), p.z),
+        1e-12,
+        "centroid",
+    );
     // Inverse undoes the whole transform; print-matrix prints something other tools accept.
     let d = dir();
     let (i, o, back) = (d.path().join("i.xyz"), d.path().join("o.xyz"), d.path().join("b.xyz"));
@@ -221,7 +240,17 @@ fn usage_errors_exit_2_and_bad_input_exits_1() {
     }
     assert_eq!(code(&run(&["frobnicate"])), 2);
     // Negative numbers as option values, and a thread count.
-    ok(&["rotate", s(&i), s(&o), "--quat", "-1,0,0,0", "--translate", "-1,-2,-3", "--threads", "2"]);
+    ok(&[
+        "rotate",
+        s(&i),
+        s(&o),
+        "--quat",
+        "-1,0,0,0",
+        "--translate",
+        "-1,-2,-3",
+        "--threads",
+        "2",
+    ]);
     assert_maps(&read_xyz(&o), |p| p - Vector3::new(1.0, 2.0, 3.0), 0.0, "negative values");
     // Bad input: exit 1, the file named.
     let missing = d.path().join("nope.ply");
@@ -339,7 +368,11 @@ fn round_trips_through_every_format_preserve_every_property() {
     // LAS and LAZ: every field but x y z identical; x y z back within the grid step.
     #[cfg(feature = "las")]
     for ext in ["las", "laz"] {
-        let (i, m, b) = (d.path().join(format!("i.{ext}")), d.path().join(format!("m.{ext}")), d.path().join(format!("b.{ext}")));
+        let (i, m, b) = (
+            d.path().join(format!("i.{ext}")),
+            d.path().join(format!("m.{ext}")),
+            d.path().join(format!("b.{ext}")),
+        );
         crate::io_formats::write_las(&i, 25);
         there_and_back(&i, &m, &b);
         let pa = las::Reader::from_path(&i).unwrap().read_all().unwrap();

@@ -2,7 +2,9 @@
 //! the library API, with everything that is not a coordinate carried through.
 
 use rotbatch::ErrorKind;
-use rotbatch::io::{AffineTransform, ChunkTransform, Format, TransformOptions, read_info, transform_file};
+use rotbatch::io::{
+    AffineTransform, ChunkTransform, Format, TransformOptions, read_info, transform_file,
+};
 use std::path::{Path, PathBuf};
 
 /// 90° about z, then translate by (10, 20, 30): (x, y, z) → (10 − y, 20 + x, 30 + z).
@@ -54,8 +56,10 @@ pub(crate) fn ply_bytes(enc: Enc, n: usize) -> Vec<u8> {
     .into_bytes();
     let big = enc == Enc::Be;
     let f = |v: f32, o: &mut Vec<u8>| o.extend(if big { v.to_be_bytes() } else { v.to_le_bytes() });
-    let i32b = |v: i32, o: &mut Vec<u8>| o.extend(if big { v.to_be_bytes() } else { v.to_le_bytes() });
-    let i16b = |v: i16, o: &mut Vec<u8>| o.extend(if big { v.to_be_bytes() } else { v.to_le_bytes() });
+    let i32b =
+        |v: i32, o: &mut Vec<u8>| o.extend(if big { v.to_be_bytes() } else { v.to_le_bytes() });
+    let i16b =
+        |v: i16, o: &mut Vec<u8>| o.extend(if big { v.to_be_bytes() } else { v.to_le_bytes() });
     for i in 0..n {
         let p = [i as f32 / 4.0, 2.0 * i as f32 / 4.0, -(i as f32) / 4.0, 1.0, 0.0, 0.0];
         let tags: Vec<i16> = (0..(i % 3) as i16).map(|k| k - 7).collect();
@@ -63,7 +67,14 @@ pub(crate) fn ply_bytes(enc: Enc, n: usize) -> Vec<u8> {
             let t: Vec<String> = tags.iter().map(|t| t.to_string()).collect();
             let mut line = format!(
                 "{} {} {} {} {} {} {} {}",
-                p[0], p[1], p[2], p[3], p[4], p[5], i % 256, tags.len()
+                p[0],
+                p[1],
+                p[2],
+                p[3],
+                p[4],
+                p[5],
+                i % 256,
+                tags.len()
             );
             for s in t {
                 line.push(' ');
@@ -136,7 +147,8 @@ fn ply_every_encoding_rotates_positions_and_normals_and_keeps_everything_else() 
                 let got: Vec<f32> = t[..6].iter().map(|s| s.parse().unwrap()).collect();
                 assert_eq!(&got[..3], &p[..], "{enc:?} vertex {i}");
                 assert_eq!(&got[3..6], &nv[..], "{enc:?} normal {i}");
-                let src_line = std::str::from_utf8(split_header(&src).1).unwrap().lines().nth(i).unwrap();
+                let src_line =
+                    std::str::from_utf8(split_header(&src).1).unwrap().lines().nth(i).unwrap();
                 let s: Vec<&str> = src_line.split(' ').collect();
                 assert_eq!(t[6..], s[6..], "{enc:?}: colors and list carried");
             }
@@ -158,7 +170,11 @@ fn ply_every_encoding_rotates_positions_and_normals_and_keeps_everything_else() 
                     assert_eq!(rd(&rec[4 * k..]), p[k], "{enc:?} vertex {i} axis {k}");
                     assert_eq!(rd(&rec[12 + 4 * k..]), nv[k], "{enc:?} normal {i} axis {k}");
                 }
-                assert_eq!(rec[24..], sbody[at + 24..at + rec_len], "{enc:?}: non-coordinate bytes carried");
+                assert_eq!(
+                    rec[24..],
+                    sbody[at + 24..at + rec_len],
+                    "{enc:?}: non-coordinate bytes carried"
+                );
                 at += rec_len;
             }
             assert_eq!(body[at..], sbody[at..], "{enc:?}: faces carried byte for byte");
@@ -180,7 +196,8 @@ fn ply_double_properties_use_f64_and_affine_normals_are_renormalized() {
     }
     std::fs::write(&a, &bytes).unwrap();
     // Stretch x by 2: a normal on the plane x = y tilts towards y and stays unit length.
-    let t = AffineTransform::try_from_affine([2., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 5.]).unwrap();
+    let t =
+        AffineTransform::try_from_affine([2., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 5.]).unwrap();
     transform_file(&a, &b, &t, &opts()).unwrap();
     let out = std::fs::read(&b).unwrap();
     let body = split_header(&out).1;
@@ -202,8 +219,12 @@ fn ply_truncated_at_every_offset_is_an_error_never_a_panic_and_leaves_no_output(
             if enc == Enc::Ascii && cut == full.len() - 1 {
                 continue;
             }
-            let e = transform_file(&a, &b, &tf(), &opts()).expect_err(&format!("{enc:?} cut at {cut}"));
-            assert!(matches!(e.kind(), ErrorKind::Parse | ErrorKind::Unsupported), "{enc:?} {cut}: {e}");
+            let e =
+                transform_file(&a, &b, &tf(), &opts()).expect_err(&format!("{enc:?} cut at {cut}"));
+            assert!(
+                matches!(e.kind(), ErrorKind::Parse | ErrorKind::Unsupported),
+                "{enc:?} {cut}: {e}"
+            );
             assert!(e.to_string().contains("in.ply"), "names the file: {e}");
             assert!(
                 e.to_string().contains("line ") || e.to_string().contains("byte "),
@@ -346,7 +367,9 @@ fn text_coordinates_round_trip_exactly() {
 fn xyz_bad_lines_name_the_line() {
     let d = dir();
     let b = d.path().join("out.xyz");
-    for (src, want) in [("1 2 3\n1 2\n", "line 2: 2 column(s)"), ("# c\n1 2 x\n", "line 2: column 3 value \"x\"")] {
+    for (src, want) in
+        [("1 2 3\n1 2\n", "line 2: 2 column(s)"), ("# c\n1 2 x\n", "line 2: column 3 value \"x\"")]
+    {
         let a = d.path().join("in.xyz");
         std::fs::write(&a, src).unwrap();
         let e = transform_file(&a, &b, &tf(), &opts()).unwrap_err();
@@ -360,7 +383,11 @@ fn xyz_bad_lines_name_the_line() {
 fn csv_finds_named_columns_keeps_the_rest_and_rotates_normals() {
     let d = dir();
     let (a, b) = (d.path().join("in.csv"), d.path().join("out.csv"));
-    std::fs::write(&a, "id,\"name, quoted\",Z,Y,X,nx,ny,nz\n7,\"a,b\",3,2,1,1,0,0\n8,c,0,0,0,0,1,0\n").unwrap();
+    std::fs::write(
+        &a,
+        "id,\"name, quoted\",Z,Y,X,nx,ny,nz\n7,\"a,b\",3,2,1,1,0,0\n8,c,0,0,0,0,1,0\n",
+    )
+    .unwrap();
     transform_file(&a, &b, &tf(), &opts()).unwrap();
     let out = std::fs::read_to_string(&b).unwrap();
     assert_eq!(
@@ -373,7 +400,8 @@ fn csv_finds_named_columns_keeps_the_rest_and_rotates_normals() {
         ("x,y,z\n1,2,zz\n", "line 2: z value \"zz\" is not a number"),
     ] {
         std::fs::write(&a, src).unwrap();
-        let e = transform_file(&a, &b, &tf(), &TransformOptions { force: true, ..opts() }).unwrap_err();
+        let e =
+            transform_file(&a, &b, &tf(), &TransformOptions { force: true, ..opts() }).unwrap_err();
         assert!(e.to_string().contains(want), "{e}");
     }
 }
@@ -391,12 +419,14 @@ fn output_rules_refuse_overwrites_and_same_file() {
     assert_eq!(std::fs::read_to_string(&b).unwrap(), "8 21 33\n");
     // The same file through another spelling of its path.
     let same = d.path().join(".").join("in.xyz");
-    let e = transform_file(&a, &same, &tf(), &TransformOptions { force: true, ..opts() }).unwrap_err();
+    let e =
+        transform_file(&a, &same, &tf(), &TransformOptions { force: true, ..opts() }).unwrap_err();
     assert!(e.to_string().contains("output is the input"), "{e}");
     assert_eq!(std::fs::read_to_string(&a).unwrap(), "1 2 3\n");
     // An error mid-file leaves the old output untouched and no temporary file.
     std::fs::write(&a, "1 2 3\n4 5 six\n").unwrap();
-    transform_file(&a, &b, &tf(), &TransformOptions { force: true, chunk_points: 1, ..opts() }).unwrap_err();
+    transform_file(&a, &b, &tf(), &TransformOptions { force: true, chunk_points: 1, ..opts() })
+        .unwrap_err();
     assert_eq!(std::fs::read_to_string(&b).unwrap(), "8 21 33\n");
     assert!(leftovers(d.path(), &[&a, &b]).is_empty());
 }
@@ -435,7 +465,15 @@ fn conversions_keep_what_the_target_holds_and_report_the_rest() {
     transform_file(&ply2, &xyz, &AffineTransform::IDENTITY, &opts()).unwrap();
     let back = std::fs::read_to_string(&xyz).unwrap();
     assert!(back.starts_with("# x y z nx ny nz red green\n"), "{back}");
-    assert_eq!(back.lines().nth(4).unwrap().split(' ').map(|s| s.parse::<f64>().unwrap()).collect::<Vec<_>>(), row3);
+    assert_eq!(
+        back.lines()
+            .nth(4)
+            .unwrap()
+            .split(' ')
+            .map(|s| s.parse::<f64>().unwrap())
+            .collect::<Vec<_>>(),
+        row3
+    );
 }
 
 #[test]
@@ -505,7 +543,8 @@ fn las_and_laz_keep_every_field_and_move_the_offsets() {
     write_las(&a, 50);
     for ext in ["las", "laz"] {
         let b = d.path().join(format!("out.{ext}"));
-        let r = transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 7, ..opts() }).unwrap();
+        let r =
+            transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 7, ..opts() }).unwrap();
         assert_eq!(r.points, 50);
         assert!(r.warnings.is_empty());
         let mut ra = las::Reader::from_path(&a).unwrap();
@@ -532,7 +571,10 @@ fn las_and_laz_keep_every_field_and_move_the_offsets() {
             assert_eq!(strip(p), strip(q), "{ext} point {i}: every other field carried");
         }
         let bb = hb.bounds();
-        assert!((bb.min.x - (10.0 - 2000.0)).abs() < 1e-6 && (bb.max.y - 1069.0).abs() < 1e-6, "{bb:?}");
+        assert!(
+            (bb.min.x - (10.0 - 2000.0)).abs() < 1e-6 && (bb.max.y - 1069.0).abs() < 1e-6,
+            "{bb:?}"
+        );
     }
 }
 
@@ -563,10 +605,13 @@ fn las_converts_to_text_and_back_with_its_fields() {
     assert!(r.warnings.iter().any(|w| w.contains("extra bytes")), "{:?}", r.warnings);
     assert!(r.warnings.iter().any(|w| w.contains("flags")), "{:?}", r.warnings);
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(text.starts_with(
-        "x,y,z,intensity,return_number,number_of_returns,classification,scan_angle,user_data,\
+    assert!(
+        text.starts_with(
+            "x,y,z,intensity,return_number,number_of_returns,classification,scan_angle,user_data,\
          point_source_id,gps_time,red,green,blue\n1000,2000,10,0,1,2,0,0,9,77,150000,0,300,65535\n"
-    ), "{text}");
+        ),
+        "{text}"
+    );
     let back = d.path().join("q.las");
     let r = transform_file(&csv, &back, &AffineTransform::IDENTITY, &opts()).unwrap();
     assert!(r.warnings.iter().any(|w| w.contains("quantized")), "{:?}", r.warnings);
@@ -590,7 +635,8 @@ fn las_and_laz_truncated_or_flipped_are_errors_never_panics() {
         let step = (full.len() / 150).max(1);
         for cut in (0..full.len()).step_by(step) {
             std::fs::write(&a, &full[..cut]).unwrap();
-            let e = transform_file(&a, &b, &tf(), &opts()).expect_err(&format!("{ext} cut at {cut}"));
+            let e =
+                transform_file(&a, &b, &tf(), &opts()).expect_err(&format!("{ext} cut at {cut}"));
             assert!(e.to_string().contains(&format!("in.{ext}")), "{e}");
             assert!(!b.exists());
         }
@@ -601,7 +647,7 @@ fn las_and_laz_truncated_or_flipped_are_errors_never_panics() {
             s ^= s << 17;
             let mut m = full.clone();
             let i = (s % m.len() as u64) as usize;
-            m[i] ^= 1 << (s >> 40) % 8;
+            m[i] ^= 1 << ((s >> 40) % 8);
             std::fs::write(&a, &m).unwrap();
             let _ = transform_file(&a, &b, &tf(), &TransformOptions { force: true, ..opts() });
             assert!(leftovers(d.path(), &[&src, &a, &b]).is_empty());

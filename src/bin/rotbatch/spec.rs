@@ -32,13 +32,14 @@ pub(crate) fn numbers(s: &str) -> Result<Vec<f64>, String> {
 
 fn exactly<const N: usize>(s: &str, what: &str) -> Result<[f64; N], String> {
     let v = numbers(s)?;
-    v.as_slice().try_into().map_err(|_| format!("expected {what} ({N} numbers), got {} number(s)", v.len()))
+    v.as_slice()
+        .try_into()
+        .map_err(|_| format!("expected {what} ({N} numbers), got {} number(s)", v.len()))
 }
 
 pub(crate) fn parse_euler(s: &str) -> Result<RotationSpec, String> {
-    let (seq, angles) = s
-        .split_once(':')
-        .ok_or_else(|| format!("{s:?}: expected SEQ:A,B,C, e.g. ZYX:10,20,30"))?;
+    let (seq, angles) =
+        s.split_once(':').ok_or_else(|| format!("{s:?}: expected SEQ:A,B,C, e.g. ZYX:10,20,30"))?;
     let seq = seq.trim();
     let upper = seq.chars().all(|c| matches!(c, 'X' | 'Y' | 'Z'));
     let lower = seq.chars().all(|c| matches!(c, 'x' | 'y' | 'z'));
@@ -49,7 +50,10 @@ pub(crate) fn parse_euler(s: &str) -> Result<RotationSpec, String> {
              (intrinsic, e.g. ZYX) or all lower case (extrinsic, e.g. xyz), no letter twice in a row"
         ));
     }
-    Ok(RotationSpec::Euler { seq: seq.to_string(), angles: exactly::<3>(angles, "three angles A,B,C")? })
+    Ok(RotationSpec::Euler {
+        seq: seq.to_string(),
+        angles: exactly::<3>(angles, "three angles A,B,C")?,
+    })
 }
 
 pub(crate) fn parse_quat(s: &str) -> Result<RotationSpec, String> {
@@ -69,7 +73,9 @@ pub(crate) fn parse_axis_angle(s: &str) -> Result<RotationSpec, String> {
 pub(crate) fn parse_matrix(s: &str) -> Result<RotationSpec, String> {
     let v = numbers(s)?;
     match v.len() {
-        9 => Ok(RotationSpec::Matrix([v[0], v[1], v[2], 0., v[3], v[4], v[5], 0., v[6], v[7], v[8], 0.])),
+        9 => Ok(RotationSpec::Matrix([
+            v[0], v[1], v[2], 0., v[3], v[4], v[5], 0., v[6], v[7], v[8], 0.,
+        ])),
         16 => {
             if v[12..] != [0.0, 0.0, 0.0, 1.0] {
                 return Err(format!(
@@ -203,7 +209,7 @@ impl TransformSpec {
             }
             RotationSpec::AxisAngle { axis, angle } => {
                 let n = axis.iter().map(|v| v * v).sum::<f64>().sqrt();
-                if !(n > 0.0) {
+                if n.is_nan() || n <= 0.0 {
                     return Err("--axis-angle: the axis is zero".into());
                 }
                 let h = to_rad(*angle) / 2.0;

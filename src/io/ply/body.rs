@@ -78,7 +78,9 @@ impl<R: BufRead> Body<R> {
                 Ok(0) => break,
                 Ok(k) => got += k,
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(Error::io(format!("reading byte {}", self.pos + got as u64), e)),
+                Err(e) => {
+                    return Err(Error::io(format!("reading byte {}", self.pos + got as u64), e));
+                }
             }
         }
         self.pos += got as u64;
@@ -86,7 +88,13 @@ impl<R: BufRead> Body<R> {
     }
 
     /// Reads records `first .. first + n` of `el` into `out`.
-    pub(crate) fn read(&mut self, el: &Element, first: u64, n: usize, out: &mut Records) -> Result<()> {
+    pub(crate) fn read(
+        &mut self,
+        el: &Element,
+        first: u64,
+        n: usize,
+        out: &mut Records,
+    ) -> Result<()> {
         out.n = n;
         out.nprops = el.props.len();
         out.pos.clear();
@@ -226,7 +234,10 @@ impl<R: BufRead> Body<R> {
             let mut k = 0;
             let ln = self.line;
             let bad = |what: String| {
-                Error::new(ErrorKind::Parse, format!("line {ln}: record {rec} of element `{}`: {what}", el.name))
+                Error::new(
+                    ErrorKind::Parse,
+                    format!("line {ln}: record {rec} of element `{}`: {what}", el.name),
+                )
             };
             for p in &el.props {
                 out.pos.push(k);
@@ -264,10 +275,7 @@ impl<R: BufRead> Body<R> {
                 }
             }
             if k != toks.len() {
-                return Err(bad(format!(
-                    "{} values where the header declares {k}",
-                    toks.len()
-                )));
+                return Err(bad(format!("{} values where the header declares {k}", toks.len())));
             }
         }
         Ok(())
@@ -288,7 +296,9 @@ impl<R: BufRead> Body<R> {
             };
             return Err(Error::new(
                 ErrorKind::Parse,
-                format!("{what}: data after the last declared element; the element counts are wrong"),
+                format!(
+                    "{what}: data after the last declared element; the element counts are wrong"
+                ),
             ));
         }
         Ok(())

@@ -207,9 +207,10 @@ impl Header {
         let (mut comments, mut obj_info) = (Vec::new(), Vec::new());
         loop {
             line.clear();
-            let got = std::io::Read::take(&mut *r, (MAX_HEADER - raw.len().min(MAX_HEADER)) as u64 + 1)
-                .read_until(b'\n', &mut line)
-                .map_err(|e| Error::io("reading the PLY header", e))?;
+            let got =
+                std::io::Read::take(&mut *r, (MAX_HEADER - raw.len().min(MAX_HEADER)) as u64 + 1)
+                    .read_until(b'\n', &mut line)
+                    .map_err(|e| Error::io("reading the PLY header", e))?;
             n += 1;
             if got == 0 {
                 return Err(perr(n, "file ends inside the header; expected `end_header`"));
@@ -254,7 +255,10 @@ impl Header {
                         v => {
                             return Err(Error::new(
                                 ErrorKind::Unsupported,
-                                format!("line {n}: PLY version {:?}; expected 1.0", v.unwrap_or("")),
+                                format!(
+                                    "line {n}: PLY version {:?}; expected 1.0",
+                                    v.unwrap_or("")
+                                ),
                             ));
                         }
                     }
@@ -263,7 +267,8 @@ impl Header {
                     }
                 }
                 "element" => {
-                    let (Some(name), Some(count), None) = (words.next(), words.next(), words.next())
+                    let (Some(name), Some(count), None) =
+                        (words.next(), words.next(), words.next())
                     else {
                         return Err(perr(n, "expected `element NAME COUNT`"));
                     };

@@ -45,7 +45,13 @@ pub(crate) fn plan(el: &Element) -> Result<VertexPlan> {
                     ErrorKind::Unsupported,
                     format!(
                         "element `vertex` has {} but no `{}`; expected all of {}",
-                        names.iter().zip(&found).filter(|(_, f)| f.is_some()).map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+                        names
+                            .iter()
+                            .zip(&found)
+                            .filter(|(_, f)| f.is_some())
+                            .map(|(n, _)| *n)
+                            .collect::<Vec<_>>()
+                            .join(", "),
                         names[k],
                         names.join(", ")
                     ),

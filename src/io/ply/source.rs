@@ -124,7 +124,11 @@ impl Source for PlySource {
         let mut out = Vec::new();
         for e in &self.header.elements {
             for p in &e.props {
-                let name = if e.name == "vertex" { p.name.clone() } else { format!("{}.{}", e.name, p.name) };
+                let name = if e.name == "vertex" {
+                    p.name.clone()
+                } else {
+                    format!("{}.{}", e.name, p.name)
+                };
                 out.push((name, p.type_name()));
             }
         }
@@ -184,7 +188,16 @@ impl PlySink {
         let el = Element { name: "vertex".into(), count, props };
         write_header(&mut head, Encoding::BinaryLe, &[], std::slice::from_ref(&el));
         w.write_all(&head).map_err(|e| Error::io(format!("writing {}", temp.display()), e))?;
-        Ok(Self { w, temp: temp.to_path_buf(), coord, types, names, expected: count, written: 0, buf: Vec::new() })
+        Ok(Self {
+            w,
+            temp: temp.to_path_buf(),
+            coord,
+            types,
+            names,
+            expected: count,
+            written: 0,
+            buf: Vec::new(),
+        })
     }
 }
 
@@ -213,7 +226,9 @@ impl Sink for PlySink {
             }
         }
         self.written += c.len() as u64;
-        self.w.write_all(&self.buf).map_err(|e| Error::io(format!("writing {}", self.temp.display()), e))
+        self.w
+            .write_all(&self.buf)
+            .map_err(|e| Error::io(format!("writing {}", self.temp.display()), e))
     }
 
     fn finish(self: Box<Self>) -> Result<()> {
