@@ -54,7 +54,7 @@ use std::path::Path;
 
 /// Points per chunk unless [`TransformOptions::chunk_points`] says otherwise: large enough
 /// that per-chunk costs vanish, small enough (tens of MB) to stay far from any memory limit.
-pub const DEFAULT_CHUNK_POINTS: usize = 1 << 20;
+pub const DEFAULT_CHUNK_POINTS: usize = 1 << 16;
 
 /// A point-cloud file format, as chosen by file extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -101,7 +101,7 @@ fn canonical_target(target: &Path) -> Option<PathBuf> {
 
 /// A buffered writer that counts bytes, so write errors can say where they happened.
 pub(crate) fn buffered(f: File) -> BufWriter<File> {
-    BufWriter::with_capacity(1 << 20, f)
+    BufWriter::with_capacity(1 << 16, f)
 }
 
 /// Flushes and syncs the writer, mapping failures to an IO error naming `path`.

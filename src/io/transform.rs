@@ -201,6 +201,9 @@ pub(crate) trait Coord: crate::Real {
         y: &mut [Self],
         z: &mut [Self],
     ) -> Result<()>;
+    /// True when every value is finite. A max-reduction over the magnitude bits, which
+    /// vectorizes, unlike a short-circuiting search.
+    fn all_finite(v: &[Self]) -> bool;
 }
 
 impl Coord for f32 {
@@ -213,6 +216,9 @@ impl Coord for f32 {
     ) -> Result<()> {
         if normals { t.apply_normals_f32(x, y, z) } else { t.apply_f32(x, y, z) }
     }
+    fn all_finite(v: &[f32]) -> bool {
+        v.iter().fold(0u32, |m, x| m.max(x.to_bits() & 0x7fff_ffff)) < 0x7f80_0000
+    }
 }
 
 impl Coord for f64 {
@@ -224,6 +230,10 @@ impl Coord for f64 {
         z: &mut [f64],
     ) -> Result<()> {
         if normals { t.apply_normals_f64(x, y, z) } else { t.apply_f64(x, y, z) }
+    }
+    fn all_finite(v: &[f64]) -> bool {
+        v.iter().fold(0u64, |m, x| m.max(x.to_bits() & 0x7fff_ffff_ffff_ffff))
+            < 0x7ff0_0000_0000_0000
     }
 }
 
@@ -251,9 +261,9 @@ pub(crate) fn apply_checked<T: Coord>(
     })
 }
 
-fn check_finite<T: crate::Real>(x: &[T], y: &[T], z: &[T], base: u64) -> Result<(), u64> {
-    // One branch-free pass; the search for the culprit only runs on failure.
-    let ok = x.iter().chain(y).chain(z).fold(true, |ok, v| ok & v.is_finite());
+fn check_finite<T: Coord>(x: &[T], y: &[T], z: &[T], base: u64) -> Result<(), u64> {
+    // Branch-free passes; the search for the culprit only runs on failure.
+    let ok = T::all_finite(x) & T::all_finite(y) & T::all_finite(z);
     if ok {
         return Ok(());
     }

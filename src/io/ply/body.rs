@@ -48,6 +48,11 @@ impl Records {
         }
     }
 
+    /// Binary fixed-size records: the record size and each property's offset in a record.
+    pub(crate) fn fixed(&self) -> Option<(usize, &[usize])> {
+        self.stride.filter(|&s| s > 0).map(|s| (s, &self.rel[..]))
+    }
+
     /// Ascii: the token of property `j` of record `i`.
     pub(crate) fn tok(&self, i: usize, j: usize) -> &str {
         let (a, b) = self.toks[i][self.pos(i, j)];

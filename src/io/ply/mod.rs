@@ -91,6 +91,8 @@ pub(crate) fn vertex_element(h: &Header) -> Result<&Element> {
 pub(crate) trait PlyCoord: Coord + Display {
     fn get(recs: &Records, enc: Encoding, i: usize, j: usize) -> Self;
     fn put(self, buf: &mut [u8], big: bool);
+    /// Decodes the value at the start of `b` (at least the type's size long).
+    fn read(b: &[u8], big: bool) -> Self;
 }
 
 macro_rules! ply_coord {
@@ -112,7 +114,12 @@ macro_rules! ply_coord {
                     }
                 }
             }
-            #[inline]
+            #[inline(always)]
+            fn read(b: &[u8], big: bool) -> Self {
+                let a = b[..size_of::<$t>()].try_into().unwrap_or_default();
+                if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }
+            }
+            #[inline(always)]
             fn put(self, buf: &mut [u8], big: bool) {
                 let b = if big { self.to_be_bytes() } else { self.to_le_bytes() };
                 buf[..size_of::<$t>()].copy_from_slice(&b);
@@ -132,6 +139,21 @@ impl<T: PlyCoord> Soa<T> {
     }
 
     fn gather(&mut self, recs: &Records, enc: Encoding, idx: [usize; 3]) {
+        if let Some((stride, rel)) = recs.fixed().filter(|_| enc != Encoding::Ascii) {
+            // The hot path: fixed-size binary records, one pass over the buffer.
+            let big = enc == Encoding::BinaryBe;
+            let o = idx.map(|j| rel[j]);
+            let [x, y, z] = &mut self.0;
+            x.clear();
+            y.clear();
+            z.clear();
+            for r in recs.buf.chunks_exact(stride) {
+                x.push(T::read(&r[o[0]..], big));
+                y.push(T::read(&r[o[1]..], big));
+                z.push(T::read(&r[o[2]..], big));
+            }
+            return;
+        }
         for (k, v) in self.0.iter_mut().enumerate() {
             v.clear();
             v.extend((0..recs.n).map(|i| T::get(recs, enc, i, idx[k])));
@@ -144,6 +166,16 @@ impl<T: PlyCoord> Soa<T> {
     }
 
     fn scatter(&self, recs: &mut Records, big: bool, idx: [usize; 3]) {
+        if let Some((stride, rel)) = recs.fixed() {
+            let o = idx.map(|j| rel[j]);
+            let [x, y, z] = &self.0;
+            for (i, r) in recs.buf.chunks_exact_mut(stride).enumerate() {
+                x[i].put(&mut r[o[0]..], big);
+                y[i].put(&mut r[o[1]..], big);
+                z[i].put(&mut r[o[2]..], big);
+            }
+            return;
+        }
         for (k, v) in self.0.iter().enumerate() {
             for (i, &c) in v.iter().enumerate() {
                 let p = recs.pos(i, idx[k]);
@@ -163,7 +195,7 @@ pub(crate) fn transform(
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<u64> {
     let f = File::open(input).map_err(|e| Error::io("opening", e))?;
-    let mut r = BufReader::with_capacity(1 << 20, f);
+    let mut r = BufReader::with_capacity(1 << 16, f);
     let h = Header::read(&mut r)?;
     let vertex = vertex_element(&h)?;
     let plan = plan(vertex)?;

@@ -27,7 +27,7 @@ pub(crate) struct PlySource {
 impl PlySource {
     pub(crate) fn open(path: &Path) -> Result<Self> {
         let f = File::open(path).map_err(|e| Error::io("opening", e))?;
-        let mut r = BufReader::with_capacity(1 << 20, f);
+        let mut r = BufReader::with_capacity(1 << 16, f);
         let header = Header::read(&mut r)?;
         let vertex = vertex_element(&header)?.clone();
         let plan = plan(&vertex)?;
