@@ -10,6 +10,8 @@ pub mod error;
 pub mod real;
 pub mod rotation;
 
+pub mod apply;
+
 pub mod dispatch;
 pub mod kernel;
 pub mod par;
@@ -18,5 +20,20 @@ pub mod points;
 pub mod batch;
 pub mod io;
 
+pub use apply::{ToAffine3, ToMatrix3};
 pub use error::{Error, ErrorKind, Result};
 pub use real::Real;
+// rotation
+pub use rotation::{
+    Axis, DEulerAngles, DQuaternion, DRotation, DRotation2, DTransform, DTransform2, EulerAngles,
+    EulerSeq, Quaternion, Rotation, Rotation2, Transform, Transform2,
+};
+
+// engine
+pub use dispatch::{Engine, SimdReal, StorePolicy, Tier};
+pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
