@@ -1,14 +1,7 @@
 //! The seam between the file formats and the numeric kernels: whatever turns coordinates
 //! in place, chunk by chunk.
 
-use crate::{Error, ErrorKind, Result};
-use rayon::prelude::*;
-
-/// Below this many points a chunk is transformed on the calling thread: splitting costs
-/// more than it saves (DESIGN.md: two threads lose below ~100k points).
-const PAR_MIN: usize = 1 << 17;
-/// Block handed to one rayon task.
-const PAR_BLOCK: usize = 1 << 16;
+use crate::{Engine, Error, ErrorKind, Result, SoaMut};
 
 /// A transform applied in place to structure-of-arrays coordinate chunks.
 ///
@@ -30,11 +23,13 @@ pub trait ChunkTransform: Sync {
     fn affine(&self) -> [f64; 12];
 }
 
-/// A [`ChunkTransform`] from a row-major 3×4 affine matrix, evaluated with plain scalar
-/// loops (split across the current rayon pool for large chunks).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A [`ChunkTransform`] from a row-major 3×4 affine matrix, run by the crate's
+/// [`Engine`] (its best SIMD tier, across the current rayon pool above its threshold).
+#[derive(Debug, Clone, Copy)]
 pub struct AffineTransform {
+    engine: Engine,
     m: [f64; 12],
+    m32: [f32; 12],
     /// Inverse transpose of the 3×3 part: what normals are multiplied by.
     n: [f64; 9],
     /// Normals need re-normalizing only when the 3×3 part is not orthonormal.
@@ -47,17 +42,28 @@ pub const ORTHONORMAL_TOLERANCE: f64 = 1e-6;
 
 impl AffineTransform {
     /// The identity transform.
-    pub const IDENTITY: Self = Self {
-        m: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
-        n: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-        renormalize: false,
-    };
+    pub fn identity() -> Self {
+        Self {
+            engine: Engine::best(),
+            m: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+            m32: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+            n: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            renormalize: false,
+        }
+    }
 
-    /// Builds the transform from a row-major 3×4 matrix.
+    /// Builds the transform from a row-major 3×4 matrix, on [`Engine::new`] (the best tier,
+    /// or the one `ROTBATCH_TIER` names).
     ///
-    /// Fails with [`ErrorKind::NonFinite`] for a non-finite coefficient and
-    /// [`ErrorKind::NotARotation`] for a singular 3×3 part (normals would have no image).
+    /// Fails with [`ErrorKind::NonFinite`] for a non-finite coefficient,
+    /// [`ErrorKind::NotARotation`] for a singular 3×3 part (normals would have no image) and
+    /// [`ErrorKind::Tier`] for a bad `ROTBATCH_TIER`.
     pub fn try_from_affine(m: [f64; 12]) -> Result<Self> {
+        Self::try_from_affine_on(Engine::new()?, m)
+    }
+
+    /// [`Self::try_from_affine`] on a given engine.
+    pub fn try_from_affine_on(engine: Engine, m: [f64; 12]) -> Result<Self> {
         if let Some(i) = m.iter().position(|v| !v.is_finite()) {
             return Err(
                 Error::new(ErrorKind::NonFinite, "transform coefficient is not finite").at_index(i)
@@ -79,7 +85,13 @@ impl AffineTransform {
         }
         // inverse = adjugate / det = cofactorᵀ / det, so inverse transpose = cofactor / det.
         let n = c.map(|v| v / det);
-        Ok(Self { m, n, renormalize: !is_orthonormal(&a, ORTHONORMAL_TOLERANCE) })
+        Ok(Self {
+            engine,
+            m,
+            m32: m.map(|v| v as f32),
+            n,
+            renormalize: !is_orthonormal(&a, ORTHONORMAL_TOLERANCE),
+        })
     }
 
     /// The row-major 3×4 matrix.
@@ -113,78 +125,39 @@ pub(crate) fn is_orthonormal(a: &[f64; 9], tol: f64) -> bool {
     })
 }
 
-/// Runs `f` over matching blocks of three equal-length slices, in parallel when large.
-fn for_blocks<T: Send>(
-    x: &mut [T],
-    y: &mut [T],
-    z: &mut [T],
-    f: impl Fn(&mut [T], &mut [T], &mut [T]) + Sync,
-) -> Result<()> {
-    if x.len() != y.len() || x.len() != z.len() {
-        return Err(Error::new(
-            ErrorKind::LengthMismatch,
-            format!("coordinate arrays differ in length: {}, {}, {}", x.len(), y.len(), z.len()),
-        ));
-    }
-    if x.len() < PAR_MIN {
-        f(x, y, z);
-    } else {
-        x.par_chunks_mut(PAR_BLOCK)
-            .zip(y.par_chunks_mut(PAR_BLOCK))
-            .zip(z.par_chunks_mut(PAR_BLOCK))
-            .for_each(|((x, y), z)| f(x, y, z));
-    }
-    Ok(())
-}
-
-macro_rules! affine_loop {
-    ($t:ty, $m:expr, $x:expr, $y:expr, $z:expr) => {{
-        let m: [$t; 12] = $m.map(|v| v as $t);
-        for ((x, y), z) in $x.iter_mut().zip($y.iter_mut()).zip($z.iter_mut()) {
-            let (px, py, pz) = (*x, *y, *z);
-            *x = m[0] * px + m[1] * py + m[2] * pz + m[3];
-            *y = m[4] * px + m[5] * py + m[6] * pz + m[7];
-            *z = m[8] * px + m[9] * py + m[10] * pz + m[11];
+/// Scales each (x, y, z) to unit length; zero vectors (an "unknown" marker in many files)
+/// stay zero.
+fn renormalize<T: crate::Real>(x: &mut [T], y: &mut [T], z: &mut [T]) {
+    for ((x, y), z) in x.iter_mut().zip(y.iter_mut()).zip(z.iter_mut()) {
+        let len = (*x * *x + *y * *y + *z * *z).sqrt();
+        if len > T::ZERO {
+            *x = *x / len;
+            *y = *y / len;
+            *z = *z / len;
         }
-    }};
-}
-
-macro_rules! normal_loop {
-    ($t:ty, $n:expr, $renorm:expr, $x:expr, $y:expr, $z:expr) => {{
-        let n: [$t; 9] = $n.map(|v| v as $t);
-        for ((x, y), z) in $x.iter_mut().zip($y.iter_mut()).zip($z.iter_mut()) {
-            let (px, py, pz) = (*x, *y, *z);
-            let mut qx = n[0] * px + n[1] * py + n[2] * pz;
-            let mut qy = n[3] * px + n[4] * py + n[5] * pz;
-            let mut qz = n[6] * px + n[7] * py + n[8] * pz;
-            if $renorm {
-                let len = (qx * qx + qy * qy + qz * qz).sqrt();
-                // A zero normal (an "unknown" marker in many files) stays zero.
-                if len > 0.0 {
-                    qx /= len;
-                    qy /= len;
-                    qz /= len;
-                }
-            }
-            *x = qx;
-            *y = qy;
-            *z = qz;
-        }
-    }};
+    }
 }
 
 impl ChunkTransform for AffineTransform {
     fn apply_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()> {
-        for_blocks(x, y, z, |x, y, z| affine_loop!(f32, self.m, x, y, z))
+        self.engine.par_affine_in_place(&self.m32, SoaMut::new(x, y, z)?)
     }
     fn apply_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()> {
-        for_blocks(x, y, z, |x, y, z| affine_loop!(f64, self.m, x, y, z))
+        self.engine.par_affine_in_place(&self.m, SoaMut::new(x, y, z)?)
     }
     fn apply_normals_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()> {
-        for_blocks(x, y, z, |x, y, z| normal_loop!(f32, self.n, self.renormalize, x, y, z))
+        self.engine.par_matrix_in_place(&self.n.map(|v| v as f32), SoaMut::new(x, y, z)?)?;
+        if self.renormalize {
+            renormalize(x, y, z);
+        }
+        Ok(())
     }
     fn apply_normals_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()> {
-        for_blocks(x, y, z, |x, y, z| normal_loop!(f64, self.n, self.renormalize, x, y, z))
+        self.engine.par_matrix_in_place(&self.n, SoaMut::new(x, y, z)?)?;
+        if self.renormalize {
+            renormalize(x, y, z);
+        }
+        Ok(())
     }
     fn affine(&self) -> [f64; 12] {
         self.m
@@ -293,7 +266,7 @@ mod tests {
 
     #[test]
     fn singular_and_non_finite_are_errors() {
-        let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
+        let mut m = AffineTransform::identity().to_affine_coeffs();
         m[10] = 0.0;
         assert_eq!(
             AffineTransform::try_from_affine(m).unwrap_err().kind(),
@@ -305,7 +278,7 @@ mod tests {
 
     #[test]
     fn overflow_to_infinity_names_the_point() {
-        let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
+        let mut m = AffineTransform::identity().to_affine_coeffs();
         m[0] = 1e30;
         let t = AffineTransform::try_from_affine(m).unwrap();
         let (mut x, mut y, mut z) = (vec![1.0f32, 1e20], vec![0.0; 2], vec![0.0; 2]);

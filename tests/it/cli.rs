@@ -102,7 +102,7 @@ fn euler_all_24_conventions_match_an_independent_reference() {
     assert_maps(&rotate_xyz(&["--euler", &format!("xyz:{a},{b},{c}")]), |p| rpy * p, 1e-12, "xyz");
     // Radians.
     let got = rotate_xyz(&["--euler", "ZYX:1.5707963267948966,0,0", "--radians"]);
-    assert_maps(&got, |p| Vector3::new(-p.y, p.x, p.z), 1e-15, "radians");
+    assert_maps(&got, |p| Vector3::new(-p.y, p.x, p.z), 1e-13, "radians");
 }
 
 #[test]

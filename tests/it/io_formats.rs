@@ -353,7 +353,7 @@ fn text_coordinates_round_trip_exactly() {
     let vals: [f64; 6] = [0.1, 1.0 / 3.0, 1e-300, 6.02214076e23, -123456.789012345, 5e-324];
     let src: String = vals.iter().map(|v| format!("{v:e} {v:e} {v:e}\n")).collect();
     std::fs::write(&a, &src).unwrap();
-    transform_file(&a, &b, &AffineTransform::IDENTITY, &opts()).unwrap();
+    transform_file(&a, &b, &AffineTransform::identity(), &opts()).unwrap();
     let out = std::fs::read_to_string(&b).unwrap();
     for (line, v) in out.lines().zip(vals) {
         for t in line.split(' ') {
@@ -455,14 +455,14 @@ fn conversions_keep_what_the_target_holds_and_report_the_rest() {
     assert_eq!(&row3[6..], &[3.0, 21.0]);
     // CSV → PLY → XYZ: back to the same numbers (the inverse transform undoes it).
     let ply2 = d.path().join("b.ply");
-    let r = transform_file(&csv, &ply2, &AffineTransform::IDENTITY, &opts()).unwrap();
+    let r = transform_file(&csv, &ply2, &AffineTransform::identity(), &opts()).unwrap();
     assert_eq!(r.points, 12);
     let info = read_info(&ply2).unwrap();
     assert_eq!(info.points, 12);
     let names: Vec<&str> = info.properties.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["x", "y", "z", "nx", "ny", "nz", "red", "green"]);
     let xyz = d.path().join("c.xyz");
-    transform_file(&ply2, &xyz, &AffineTransform::IDENTITY, &opts()).unwrap();
+    transform_file(&ply2, &xyz, &AffineTransform::identity(), &opts()).unwrap();
     let back = std::fs::read_to_string(&xyz).unwrap();
     assert!(back.starts_with("# x y z nx ny nz red green\n"), "{back}");
     assert_eq!(
@@ -585,7 +585,7 @@ fn las_coordinates_that_do_not_fit_are_errors_not_wraparound() {
     let (a, b) = (d.path().join("in.las"), d.path().join("out.las"));
     write_las(&a, 4);
     // ×1e7: a 3-unit range becomes 3e7 units = 3e10 steps of 0.001, beyond 32 bits.
-    let mut m = AffineTransform::IDENTITY.to_affine_coeffs();
+    let mut m = AffineTransform::identity().to_affine_coeffs();
     m[0] = 1e7;
     let t = AffineTransform::try_from_affine(m).unwrap();
     let e = transform_file(&a, &b, &t, &opts()).unwrap_err();
@@ -601,7 +601,7 @@ fn las_converts_to_text_and_back_with_its_fields() {
     let a = d.path().join("in.laz");
     write_las(&a, 20);
     let csv = d.path().join("p.csv");
-    let r = transform_file(&a, &csv, &AffineTransform::IDENTITY, &opts()).unwrap();
+    let r = transform_file(&a, &csv, &AffineTransform::identity(), &opts()).unwrap();
     assert!(r.warnings.iter().any(|w| w.contains("extra bytes")), "{:?}", r.warnings);
     assert!(r.warnings.iter().any(|w| w.contains("flags")), "{:?}", r.warnings);
     let text = std::fs::read_to_string(&csv).unwrap();
@@ -613,7 +613,7 @@ fn las_converts_to_text_and_back_with_its_fields() {
         "{text}"
     );
     let back = d.path().join("q.las");
-    let r = transform_file(&csv, &back, &AffineTransform::IDENTITY, &opts()).unwrap();
+    let r = transform_file(&csv, &back, &AffineTransform::identity(), &opts()).unwrap();
     assert!(r.warnings.iter().any(|w| w.contains("quantized")), "{:?}", r.warnings);
     let mut rb = las::Reader::from_path(&back).unwrap();
     assert_eq!(rb.header().point_format().to_u8().unwrap(), 3);
