@@ -93,6 +93,18 @@ fn euler_all_24_conventions_match_an_independent_reference() {
             };
             let got = rotate_xyz(&["--euler", &format!("{seq}:{arg}")]);
             assert_maps(&got, |p| m * p, 1e-12, &seq);
+            // And the library's own rotation type agrees.
+            let lib =
+                rotbatch::DRotation::from_euler_degrees(seq.parse().unwrap(), [a, b, c]).unwrap();
+            let lm = lib.to_matrix_coeffs();
+            let lib_apply = |p: Vector3<f64>| {
+                Vector3::new(
+                    lm[0] * p.x + lm[1] * p.y + lm[2] * p.z,
+                    lm[3] * p.x + lm[4] * p.y + lm[5] * p.z,
+                    lm[6] * p.x + lm[7] * p.y + lm[8] * p.z,
+                )
+            };
+            assert_maps(&got, lib_apply, 1e-12, &format!("{seq} vs library"));
         }
     }
     // nalgebra's roll-pitch-yaw is Rz(yaw)·Ry(pitch)·Rx(roll): intrinsic ZYX with the angles

@@ -144,13 +144,18 @@ impl<T: PlyCoord> Soa<T> {
             let big = enc == Encoding::BinaryBe;
             let o = idx.map(|j| rel[j]);
             let [x, y, z] = &mut self.0;
-            x.clear();
-            y.clear();
-            z.clear();
-            for r in recs.buf.chunks_exact(stride) {
-                x.push(T::read(&r[o[0]..], big));
-                y.push(T::read(&r[o[1]..], big));
-                z.push(T::read(&r[o[2]..], big));
+            let n = recs.buf.len() / stride;
+            for v in [&mut *x, &mut *y, &mut *z] {
+                v.clear();
+                v.resize(n, T::ZERO);
+            }
+            // Zipped iterators: no capacity or bounds checks in the loop.
+            let recs_iter = recs.buf.chunks_exact(stride);
+            for (((r, x), y), z) in recs_iter.zip(x.iter_mut()).zip(y.iter_mut()).zip(z.iter_mut())
+            {
+                *x = T::read(&r[o[0]..], big);
+                *y = T::read(&r[o[1]..], big);
+                *z = T::read(&r[o[2]..], big);
             }
             return;
         }
@@ -169,10 +174,11 @@ impl<T: PlyCoord> Soa<T> {
         if let Some((stride, rel)) = recs.fixed() {
             let o = idx.map(|j| rel[j]);
             let [x, y, z] = &self.0;
-            for (i, r) in recs.buf.chunks_exact_mut(stride).enumerate() {
-                x[i].put(&mut r[o[0]..], big);
-                y[i].put(&mut r[o[1]..], big);
-                z[i].put(&mut r[o[2]..], big);
+            let recs_iter = recs.buf.chunks_exact_mut(stride);
+            for (((r, x), y), z) in recs_iter.zip(x).zip(y).zip(z) {
+                x.put(&mut r[o[0]..], big);
+                y.put(&mut r[o[1]..], big);
+                z.put(&mut r[o[2]..], big);
             }
             return;
         }
@@ -212,15 +218,15 @@ pub(crate) fn transform(
         let normal_ty = plan.normals.map(|n| n.1);
         match (plan.ty, normal_ty) {
             (Scalar::F32, None | Some(Scalar::F32)) => {
-                vertices::<f32, f32>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress)
+                vertices::<f32, f32>(&mut body, el, &plan, &mut w, t, chunk, progress)
             }
             (Scalar::F32, _) => {
-                vertices::<f32, f64>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress)
+                vertices::<f32, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
             }
             (_, None | Some(Scalar::F64)) => {
-                vertices::<f64, f64>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress)
+                vertices::<f64, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
             }
-            _ => vertices::<f64, f32>(&mut body, el, &plan, &mut recs, &mut w, t, chunk, progress),
+            _ => vertices::<f64, f32>(&mut body, el, &plan, &mut w, t, chunk, progress),
         }
         .map_err(|e| io_name(e, temp))?;
     }
@@ -234,44 +240,98 @@ fn io_name(e: Error, _temp: &Path) -> Error {
     e
 }
 
+/// Rewrites the vertex element in a three-stage pipeline, so reading the next chunk and
+/// writing the previous one overlap the transform of the current one: a reader thread fills
+/// record buffers, this thread transforms them in place, a writer thread drains them and
+/// hands them back. Three buffers circulate, so memory stays at three chunks.
 #[allow(clippy::too_many_arguments)]
 fn vertices<T: PlyCoord, U: PlyCoord>(
     body: &mut Body<BufReader<File>>,
     el: &Element,
     plan: &VertexPlan,
-    recs: &mut Records,
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     t: &dyn ChunkTransform,
     chunk: usize,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<()> {
+    use std::sync::mpsc::sync_channel;
     let enc = body.encoding;
     let big = enc == Encoding::BinaryBe;
     let (mut pos, mut nrm) = (Soa::<T>::new(), Soa::<U>::new());
-    let werr = |e| Error::io("writing the output", e);
-    let mut done = 0u64;
-    while done < el.count {
-        let n = (el.count - done).min(chunk as u64) as usize;
-        body.read(el, done, n, recs)?;
-        pos.gather(recs, enc, plan.pos);
-        pos.apply(t, false, done).map_err(|e| locate(e, recs, done))?;
-        if let Some((idx, _)) = plan.normals {
-            nrm.gather(recs, enc, idx);
-            nrm.apply(t, true, done).map_err(|e| locate(e, recs, done))?;
+    let lost = || Error::new(ErrorKind::Io, "a reader or writer thread stopped unexpectedly");
+    std::thread::scope(|sc| {
+        let (full_tx, full_rx) = sync_channel::<Result<(u64, Records)>>(1);
+        let (free_tx, free_rx) = sync_channel::<Records>(3);
+        let (out_tx, out_rx) = sync_channel::<Records>(1);
+        for _ in 0..3 {
+            let _ = free_tx.send(Records::default());
         }
-        if enc == Encoding::Ascii {
-            write_ascii(recs, w, plan, &pos, &nrm).map_err(werr)?;
-        } else {
-            pos.scatter(recs, big, plan.pos);
-            if let Some((idx, _)) = plan.normals {
-                nrm.scatter(recs, big, idx);
+        let reader = sc.spawn(move || {
+            let mut done = 0u64;
+            while done < el.count {
+                let Ok(mut recs) = free_rx.recv() else { return };
+                let n = (el.count - done).min(chunk as u64) as usize;
+                let r = body.read(el, done, n, &mut recs);
+                let failed = r.is_err();
+                if full_tx.send(r.map(|()| (done, recs))).is_err() || failed {
+                    return;
+                }
+                done += n as u64;
             }
-            w.write_all(&recs.buf).map_err(werr)?;
+        });
+        let writer = sc.spawn(move || -> Result<()> {
+            for recs in out_rx {
+                w.write_all(&recs.buf).map_err(|e| Error::io("writing the output", e))?;
+                let _ = free_tx.send(recs);
+            }
+            Ok(())
+        });
+        let mut result = Ok(());
+        for item in full_rx.iter() {
+            let (done, mut recs) = match item {
+                Ok(v) => v,
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            };
+            let mut step = || -> Result<()> {
+                pos.gather(&recs, enc, plan.pos);
+                pos.apply(t, false, done).map_err(|e| locate(e, &recs, done))?;
+                if let Some((idx, _)) = plan.normals {
+                    nrm.gather(&recs, enc, idx);
+                    nrm.apply(t, true, done).map_err(|e| locate(e, &recs, done))?;
+                }
+                Ok(())
+            };
+            if let Err(e) = step() {
+                result = Err(e);
+                break;
+            }
+            if enc == Encoding::Ascii {
+                let mut out = std::mem::take(&mut recs.buf);
+                out.clear();
+                write_ascii(&recs, &mut out, plan, &pos, &nrm);
+                recs.buf = out;
+            } else {
+                pos.scatter(&mut recs, big, plan.pos);
+                if let Some((idx, _)) = plan.normals {
+                    nrm.scatter(&mut recs, big, idx);
+                }
+            }
+            let n = recs.n as u64;
+            if out_tx.send(recs).is_err() {
+                break;
+            }
+            progress(done + n);
         }
-        done += n as u64;
-        progress(done);
-    }
-    Ok(())
+        // Closing the channels lets both threads finish.
+        drop(out_tx);
+        drop(full_rx);
+        let written = writer.join().map_err(|_| lost())?;
+        reader.join().map_err(|_| lost())?;
+        result.and(written)
+    })
 }
 
 /// Adds the line (ascii) or the byte offset (binary) of the point an error names.
@@ -296,11 +356,11 @@ fn point_index(e: &Error) -> Option<u64> {
 
 fn write_ascii<T: PlyCoord, U: PlyCoord>(
     recs: &Records,
-    w: &mut impl Write,
+    out: &mut Vec<u8>,
     plan: &VertexPlan,
     pos: &Soa<T>,
     nrm: &Soa<U>,
-) -> std::io::Result<()> {
+) {
     // (token index, which array, which component) for the replaced tokens of a record.
     let mut line = String::new();
     for i in 0..recs.n {
@@ -328,7 +388,6 @@ fn write_ascii<T: PlyCoord, U: PlyCoord>(
             }
         }
         line.push('\n');
-        w.write_all(line.as_bytes())?;
+        out.extend_from_slice(line.as_bytes());
     }
-    Ok(())
 }
