@@ -15,7 +15,12 @@
 //! `x y z` and the normals `nx ny nz` change); text keeps extra columns and comment lines
 //! verbatim; LAS keeps every point field, VLR, point format and version, with offsets and
 //! bounds recomputed. Writing to another format keeps what the target can hold and lists
-//! what it dropped in [`Report::warnings`].
+//! what it dropped in [`Report::warnings`]. XYZ columns have no names, so normals in an
+//! `.xyz` file cannot be recognized and are carried unrotated (with a warning); a `.csv`
+//! header naming `nx, ny, nz`, or PLY, gets them rotated.
+//!
+//! Coordinates go through a [`ChunkTransform`]; [`AffineTransform`] runs the crate's SIMD
+//! engine (`float` PLY properties in f32, everything else in f64).
 //!
 //! The output is written to a temporary file beside the target and renamed over it only on
 //! success: an error never leaves a partial file.
@@ -176,11 +181,12 @@ pub fn transform_file(
                 .map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
-        (Format::Xyz, Format::Xyz) => Report {
-            points: text::transform_xyz(input, file, out.temp_path(), t, chunk, progress)
-                .map_err(|e| e.context(&name))?,
-            warnings: Vec::new(),
-        },
+        (Format::Xyz, Format::Xyz) => {
+            let (points, warnings) =
+                text::transform_xyz(input, file, out.temp_path(), t, chunk, progress)
+                    .map_err(|e| e.context(&name))?;
+            Report { points, warnings }
+        }
         (Format::Csv, Format::Csv) => Report {
             points: text::transform_csv(input, file, out.temp_path(), t, chunk, progress)
                 .map_err(|e| e.context(&name))?,

@@ -237,7 +237,7 @@ fn rewrite(
     Ok(done)
 }
 
-/// Rewrites an XYZ file.
+/// Rewrites an XYZ file; returns the point count and any warning.
 pub(crate) fn transform_xyz(
     input: &Path,
     file: File,
@@ -245,12 +245,27 @@ pub(crate) fn transform_xyz(
     t: &dyn ChunkTransform,
     chunk: usize,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<u64> {
+) -> Result<(u64, Vec<String>)> {
     let lines = Lines::open(input)?;
+    let wide = std::cell::Cell::new(false);
     let parse = |ln: u64, text: &str, tgt: &mut Vec<(usize, usize, usize)>, v: &mut [f64; 6]| {
-        parse_xyz_line(ln, text, tgt, v)
+        let data = parse_xyz_line(ln, text, tgt, v)?;
+        if data && !wide.get() && tokens(body(text)).nth(5).is_some() {
+            wide.set(true);
+        }
+        Ok(data)
     };
-    rewrite(lines, None, file, temp, t, chunk, progress, false, &parse)
+    let n = rewrite(lines, None, file, temp, t, chunk, progress, false, &parse)?;
+    let mut warnings = Vec::new();
+    if wide.get() {
+        // XYZ columns have no names, so normals cannot be told from colors or scalars.
+        warnings.push(
+            "columns after x y z were copied unchanged; if some are normals, they were not \
+             rotated (name them nx, ny, nz in a .csv header, or use PLY, to rotate them)"
+                .to_string(),
+        );
+    }
+    Ok((n, warnings))
 }
 
 fn parse_xyz_line(

@@ -336,6 +336,7 @@ fn xyz_keeps_comments_separators_and_extra_columns() {
     std::fs::write(&a, src).unwrap();
     let r = transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 2, ..opts() }).unwrap();
     assert_eq!(r.points, 3);
+    assert!(r.warnings.iter().any(|w| w.contains("not rotated")), "six columns may be normals");
     let out = std::fs::read_to_string(&b).unwrap();
     let want = format!(
         "# header comment\n// another\n\n8 21 33 255 0 0 label\r\n{}\t{}\t{}\n  12   19 27  extra  \n",
