@@ -655,3 +655,21 @@ fn las_and_laz_truncated_or_flipped_are_errors_never_panics() {
         }
     }
 }
+
+#[test]
+fn ply_absurd_list_length_is_an_error_not_an_allocation() {
+    let d = dir();
+    let (a, b) = (d.path().join("in.ply"), d.path().join("out.ply"));
+    let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n\
+        property float y\nproperty float z\nproperty list uint double junk\nend_header\n"
+        .to_vec();
+    bytes.extend([0u8; 12]);
+    bytes.extend(u32::MAX.to_le_bytes());
+    bytes.extend([0u8; 16]);
+    std::fs::write(&a, &bytes).unwrap();
+    let e = transform_file(&a, &b, &tf(), &opts()).unwrap_err();
+    assert!(
+        e.to_string().contains("file ends inside record 0") && e.to_string().contains("junk"),
+        "{e}"
+    );
+}

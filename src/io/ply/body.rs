@@ -174,9 +174,13 @@ impl<R: BufRead> Body<R> {
                     }
                 };
                 let k = items * p.ty.size();
-                let len = out.buf.len();
-                out.buf.resize(len + k, 0);
-                if self.fill(&mut out.buf[len..])? < k {
+                // Grown as bytes arrive, so a corrupt list length (up to 2³² items) cannot
+                // make us allocate gigabytes before finding the file too short.
+                let got = std::io::Read::take(&mut self.r, k as u64)
+                    .read_to_end(&mut out.buf)
+                    .map_err(|e| Error::io(format!("reading byte {}", self.pos), e))?;
+                self.pos += got as u64;
+                if got < k {
                     return Err(truncated(
                         self.pos,
                         el,
