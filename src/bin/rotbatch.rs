@@ -108,7 +108,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
         Cmd::Rotate(a) => rotate(*a),
-        Cmd::Info { input } => read_info(&input).map(|i| print!("{i}")).map_err(Fail::from),
+        Cmd::Info { input } => {
+            read_info(&input).map_err(Fail::from).and_then(|i| stdout(&i.to_string()))
+        }
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -116,6 +118,19 @@ fn main() -> ExitCode {
             eprintln!("rotbatch: error: {msg}");
             ExitCode::from(code)
         }
+    }
+}
+
+/// Prints to stdout; a closed pipe (`rotbatch info f | head`) is not an error, and no
+/// write failure is a panic.
+fn stdout(text: &str) -> Result<(), Fail> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(Fail(1, format!("writing to stdout: {e}")))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -156,7 +171,7 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
             eprintln!("rotbatch: note: {n}");
         }
         if a.print_matrix {
-            println!("{}", spec::pdal_string(&m));
+            stdout(&format!("{}\n", spec::pdal_string(&m)))?;
         }
         let t = AffineTransform::try_from_affine(m)?;
         let bar = std::io::stderr().is_terminal().then(|| {
