@@ -465,3 +465,27 @@ pub(crate) fn testdata() -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(".cache/testdata");
     p.is_dir().then_some(p)
 }
+
+#[test]
+fn thread_count_does_not_change_a_single_bit() {
+    let d = dir();
+    let i = d.path().join("i.ply");
+    std::fs::write(&i, ply_bytes(Enc::Be, 200_000)).unwrap();
+    let mut outs = Vec::new();
+    for n in ["1", "2", "3"] {
+        let o = d.path().join(format!("o{n}.ply"));
+        ok(&[
+            "rotate",
+            s(&i),
+            s(&o),
+            "--axis-angle",
+            "1,1,0,33",
+            "--translate",
+            "-5,0,5",
+            "--threads",
+            n,
+        ]);
+        outs.push(std::fs::read(&o).unwrap());
+    }
+    assert!(outs.windows(2).all(|w| w[0] == w[1]));
+}
