@@ -99,12 +99,16 @@ fn canonical_target(target: &Path) -> Option<PathBuf> {
     Some(std::fs::canonicalize(parent).ok()?.join(target.file_name()?))
 }
 
-/// A buffered writer that counts bytes, so write errors can say where they happened.
+/// A buffered writer sized below a chunk's bytes, so chunk writes bypass the buffer copy
+/// while small text writes are still batched.
 pub(crate) fn buffered(f: File) -> BufWriter<File> {
     BufWriter::with_capacity(1 << 16, f)
 }
 
-/// Flushes and syncs the writer, mapping failures to an IO error naming `path`.
+/// Flushes the writer and syncs the file, mapping failures to an IO error naming `path`.
+///
+/// Synced before the rename so that a crash right after it cannot leave an empty or
+/// partial file under the output's name (the old output, with `--force`, would be gone).
 pub(crate) fn finish(mut w: BufWriter<File>, path: &Path) -> Result<()> {
     w.flush().map_err(|e| Error::io(format!("writing {}", path.display()), e))?;
     let f = w

@@ -212,7 +212,7 @@ pub(crate) fn transform(
     let mut recs = Records::default();
     for el in &h.elements {
         if el.name != "vertex" {
-            body.copy(el, &mut w, &mut recs, chunk).map_err(|e| io_name(e, temp))?;
+            body.copy(el, &mut w, &mut recs, chunk)?;
             continue;
         }
         let normal_ty = plan.normals.map(|n| n.1);
@@ -227,17 +227,11 @@ pub(crate) fn transform(
                 vertices::<f64, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
             }
             _ => vertices::<f64, f32>(&mut body, el, &plan, &mut w, t, chunk, progress),
-        }
-        .map_err(|e| io_name(e, temp))?;
+        }?;
     }
     body.expect_end()?;
     output::finish(w, temp)?;
     Ok(vertex.count)
-}
-
-/// Write errors carry the temp path already; read errors get none (the caller adds the input).
-fn io_name(e: Error, _temp: &Path) -> Error {
-    e
 }
 
 /// Rewrites the vertex element in a three-stage pipeline, so reading the next chunk and
