@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Measures `rotbatch rotate` on a 10-million-point binary PLY (float x y z) against a plain
-# copy of the same file (`cat a > b`), interleaved, best of N runs each.
+# copy of the same file (`cat a > b; sync b`: rotbatch syncs its output before renaming it),
+# interleaved, best of N runs each.
 # Usage: scripts/ply-throughput.sh [DIR] [RUNS]   (DIR defaults to /dev/shm, else /tmp)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,11 +33,11 @@ cat >/dev/null <"$src"
 copy=(); rot=()
 for _ in $(seq "$runs"); do
     rm -f "$dir/rb-copy.ply" "$dir/rb-out.ply"
-    copy+=("$(t sh -c "cat '$src' > '$dir/rb-copy.ply'")")
+    copy+=("$(t sh -c "cat '$src' > '$dir/rb-copy.ply' && sync '$dir/rb-copy.ply'")")
     rot+=("$(t "$bin" rotate "$src" "$dir/rb-out.ply" --euler ZYX:10,20,30 --translate 1,2,3)")
 done
 c=$(printf '%s\n' "${copy[@]}" | best); r=$(printf '%s\n' "${rot[@]}" | best)
-printf 'copy (cat):      %.3f s  %6.1f Mpoints/s\n' "$c" "$(echo "$n / $c / 1000000" | bc -l)"
+printf 'copy (cat+sync): %.3f s  %6.1f Mpoints/s\n' "$c" "$(echo "$n / $c / 1000000" | bc -l)"
 printf 'rotbatch rotate: %.3f s  %6.1f Mpoints/s  (%.2f of the copy rate)\n' "$r" \
     "$(echo "$n / $r / 1000000" | bc -l)" "$(echo "$c / $r" | bc -l)"
 rm -f "$dir/rb-copy.ply" "$dir/rb-out.ply"
