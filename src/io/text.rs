@@ -622,26 +622,17 @@ pub(crate) struct TextSink {
     line: String,
 }
 
-/// XYZ output.
-pub(crate) struct XyzSink;
-/// CSV output.
-pub(crate) struct CsvSink;
-
-impl XyzSink {
-    #[allow(clippy::new_ret_no_self)]
-    pub(crate) fn new(file: File, temp: &Path, fields: &[Field]) -> Result<TextSink> {
-        TextSink::new(file, temp, fields, ' ')
-    }
-}
-
-impl CsvSink {
-    #[allow(clippy::new_ret_no_self)]
-    pub(crate) fn new(file: File, temp: &Path, fields: &[Field]) -> Result<TextSink> {
-        TextSink::new(file, temp, fields, ',')
-    }
-}
-
 impl TextSink {
+    /// XYZ output: space-separated, a `#` comment line naming the columns first.
+    pub(crate) fn xyz(file: File, temp: &Path, fields: &[Field]) -> Result<Self> {
+        Self::new(file, temp, fields, ' ')
+    }
+
+    /// CSV output with a header row.
+    pub(crate) fn csv(file: File, temp: &Path, fields: &[Field]) -> Result<Self> {
+        Self::new(file, temp, fields, ',')
+    }
+
     fn new(file: File, temp: &Path, fields: &[Field], delim: char) -> Result<Self> {
         let mut w = output::buffered(file);
         let mut head = String::new();
