@@ -231,8 +231,8 @@ pub(crate) fn convert(
             count,
             &mut warnings,
         )?),
-        Format::Xyz => Box::new(text::TextSink::xyz(file, temp, &fields)?),
-        Format::Csv => Box::new(text::TextSink::csv(file, temp, &fields)?),
+        Format::Xyz => Box::new(text::TextSink::xyz(file, temp, &fields, src.coord_type())?),
+        Format::Csv => Box::new(text::TextSink::csv(file, temp, &fields, src.coord_type())?),
         #[cfg(feature = "las")]
         Format::Las | Format::Laz => Box::new(super::las::LasSink::new(
             file,

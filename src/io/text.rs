@@ -25,6 +25,16 @@ pub(crate) fn push_f64(s: &mut String, v: f64) {
     }
 }
 
+/// [`push_f64`] for f32 values: the shortest digits that read back as the same f32.
+fn push_f32(s: &mut String, v: f32) {
+    let a = v.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        let _ = write!(s, "{v}");
+    } else {
+        let _ = write!(s, "{v:e}");
+    }
+}
+
 fn parse_err(line: u64, msg: impl std::fmt::Display) -> Error {
     Error::new(ErrorKind::Parse, format!("line {line}: {msg}"))
 }
@@ -620,20 +630,25 @@ pub(crate) struct TextSink {
     temp: PathBuf,
     delim: char,
     line: String,
+    /// Positions, then each field: printed as f32 (values that came from `float`
+    /// properties read back as the same f32 and print short) or as f64.
+    single: Vec<bool>,
 }
 
 impl TextSink {
     /// XYZ output: space-separated, a `#` comment line naming the columns first.
-    pub(crate) fn xyz(file: File, temp: &Path, fields: &[Field]) -> Result<Self> {
-        Self::new(file, temp, fields, ' ')
+    pub(crate) fn xyz(file: File, temp: &Path, fields: &[Field], coord: Scalar) -> Result<Self> {
+        Self::new(file, temp, fields, coord, ' ')
     }
 
     /// CSV output with a header row.
-    pub(crate) fn csv(file: File, temp: &Path, fields: &[Field]) -> Result<Self> {
-        Self::new(file, temp, fields, ',')
+    pub(crate) fn csv(file: File, temp: &Path, fields: &[Field], coord: Scalar) -> Result<Self> {
+        Self::new(file, temp, fields, coord, ',')
     }
 
-    fn new(file: File, temp: &Path, fields: &[Field], delim: char) -> Result<Self> {
+    fn new(file: File, temp: &Path, fields: &[Field], coord: Scalar, delim: char) -> Result<Self> {
+        let mut single = vec![coord == Scalar::F32];
+        single.extend(fields.iter().map(|f| f.kind == Kind::Num(Scalar::F32)));
         let mut w = output::buffered(file);
         let mut head = String::new();
         if delim == ' ' {
@@ -652,7 +667,7 @@ impl TextSink {
         head.push('\n');
         w.write_all(head.as_bytes())
             .map_err(|e| Error::io(format!("writing {}", temp.display()), e))?;
-        Ok(Self { w, temp: temp.to_path_buf(), delim, line: String::new() })
+        Ok(Self { w, temp: temp.to_path_buf(), delim, line: String::new(), single })
     }
 }
 
@@ -661,15 +676,18 @@ impl Sink for TextSink {
         for i in 0..c.len() {
             let s = &mut self.line;
             s.clear();
-            push_f64(s, c.x[i]);
+            let num = |s: &mut String, v: f64, single: bool| {
+                if single { push_f32(s, v as f32) } else { push_f64(s, v) }
+            };
+            num(s, c.x[i], self.single[0]);
             s.push(self.delim);
-            push_f64(s, c.y[i]);
+            num(s, c.y[i], self.single[0]);
             s.push(self.delim);
-            push_f64(s, c.z[i]);
-            for col in &c.cols {
+            num(s, c.z[i], self.single[0]);
+            for (k, col) in c.cols.iter().enumerate() {
                 s.push(self.delim);
                 match col {
-                    Column::Num(v) => push_f64(s, v[i]),
+                    Column::Num(v) => num(s, v[i], self.single[k + 1]),
                     Column::Text(v) if self.delim == ' ' => s.push_str(&v[i]),
                     Column::Text(v) => s.push_str(&quote(&v[i], self.delim)),
                 }

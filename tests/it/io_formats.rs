@@ -673,3 +673,19 @@ fn ply_absurd_list_length_is_an_error_not_an_allocation() {
         "{e}"
     );
 }
+
+#[test]
+fn float_values_print_short_when_converted_to_text() {
+    let d = dir();
+    let (a, b) = (d.path().join("in.ply"), d.path().join("out.csv"));
+    let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\n\
+        property float y\nproperty float z\nproperty float quality\nproperty double t\nend_header\n"
+        .to_vec();
+    for v in [0.1f32, 0.2, 0.3, 0.7] {
+        bytes.extend(v.to_le_bytes());
+    }
+    bytes.extend(0.1f64.to_le_bytes());
+    std::fs::write(&a, &bytes).unwrap();
+    transform_file(&a, &b, &AffineTransform::identity(), &opts()).unwrap();
+    assert_eq!(std::fs::read_to_string(&b).unwrap(), "x,y,z,quality,t\n0.1,0.2,0.3,0.7,0.1\n");
+}
