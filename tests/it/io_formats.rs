@@ -689,3 +689,35 @@ fn float_values_print_short_when_converted_to_text() {
     transform_file(&a, &b, &AffineTransform::identity(), &opts()).unwrap();
     assert_eq!(std::fs::read_to_string(&b).unwrap(), "x,y,z,quality,t\n0.1,0.2,0.3,0.7,0.1\n");
 }
+
+#[cfg(feature = "las")]
+#[test]
+fn stale_las_header_bounds_are_measured_instead() {
+    let d = dir();
+    let (a, b) = (d.path().join("in.las"), d.path().join("out.las"));
+    write_las(&a, 10);
+    // Header bounds (max x, min x, max y, min y, max z, min z at byte 179) far from the data.
+    let mut bytes = std::fs::read(&a).unwrap();
+    for k in 0..6 {
+        bytes[179 + 8 * k..187 + 8 * k].copy_from_slice(&(-5.0e7f64).to_le_bytes());
+    }
+    std::fs::write(&a, &bytes).unwrap();
+    let r = transform_file(&a, &b, &tf(), &opts()).unwrap();
+    assert!(r.warnings.iter().any(|w| w.contains("header bounds")), "{:?}", r.warnings);
+    let pb = las::Reader::from_path(&b).unwrap().read_all().unwrap();
+    let p: Vec<las::Point> = pb.points().map(|p| p.unwrap()).collect();
+    assert!(
+        (p[3].x - (10.0 - 1997.0)).abs() < 1e-6 && (p[3].y - 1023.0).abs() < 1e-6,
+        "{:?}",
+        p[3]
+    );
+}
+
+#[test]
+fn csv_with_semicolons_is_read_too() {
+    let d = dir();
+    let (a, b) = (d.path().join("in.csv"), d.path().join("out.csv"));
+    std::fs::write(&a, "x;y;z;note\n1;2;3;\"a;b\"\n").unwrap();
+    transform_file(&a, &b, &tf(), &opts()).unwrap();
+    assert_eq!(std::fs::read_to_string(&b).unwrap(), "x;y;z;note\n8;21;33;\"a;b\"\n");
+}
