@@ -721,3 +721,44 @@ fn csv_with_semicolons_is_read_too() {
     transform_file(&a, &b, &tf(), &opts()).unwrap();
     assert_eq!(std::fs::read_to_string(&b).unwrap(), "x;y;z;note\n8;21;33;\"a;b\"\n");
 }
+
+#[test]
+fn empty_clouds_are_fine_and_text_byte_flips_never_panic() {
+    let d = dir();
+    let empties: [(&str, &[u8]); 3] = [
+        ("e.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n"),
+        ("e.xyz", b"# nothing here\n"),
+        ("e.csv", b"x,y,z\n"),
+    ];
+    for (name, bytes) in empties {
+        let a = d.path().join(name);
+        std::fs::write(&a, bytes).unwrap();
+        let b = d.path().join(format!("out-{name}"));
+        assert_eq!(transform_file(&a, &b, &tf(), &opts()).unwrap().points, 0, "{name}");
+        assert_eq!(std::fs::read(&b).unwrap(), bytes, "{name}");
+        let info = read_info(&a).unwrap();
+        assert_eq!((info.points, info.bounds, info.centroid), (0, None, None));
+    }
+    let mut s = 0x1234_5678_9abc_def1u64;
+    for (name, src) in [
+        ("f.xyz", &b"# c\n1 2 3 x\n4 5 6 y\n"[..]),
+        ("f.csv", &b"x,y,z,n\n1,2,3,\"q\"\n4,5,6,r\n"[..]),
+    ] {
+        let (a, b) = (d.path().join(name), d.path().join(format!("o-{name}")));
+        for _ in 0..300 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let mut m = src.to_vec();
+            let i = (s % m.len() as u64) as usize;
+            m[i] ^= 1 << ((s >> 40) % 8);
+            std::fs::write(&a, &m).unwrap();
+            if let Err(e) =
+                transform_file(&a, &b, &tf(), &TransformOptions { force: true, ..opts() })
+            {
+                assert!(matches!(e.kind(), ErrorKind::Parse | ErrorKind::NonFinite), "{name}: {e}");
+                assert!(e.to_string().contains("line "), "{name}: {e}");
+            }
+        }
+    }
+}
