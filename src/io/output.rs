@@ -71,7 +71,7 @@ pub(crate) fn check_target(input: &Path, target: &Path, force: bool) -> Result<(
     let same = match (std::fs::canonicalize(input), canonical_target(target)) {
         (Ok(a), Some(b)) => a == b,
         _ => false,
-    };
+    } || same_inode(input, target);
     if same {
         return Err(Error::new(
             ErrorKind::InvalidArgument,
@@ -85,6 +85,21 @@ pub(crate) fn check_target(input: &Path, target: &Path, force: bool) -> Result<(
         ));
     }
     Ok(())
+}
+
+/// Hard links to one file have different canonical paths but one inode.
+#[cfg(unix)]
+fn same_inode(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_inode(_: &Path, _: &Path) -> bool {
+    false
 }
 
 /// The canonical form of a path that may not exist yet (its parent must).

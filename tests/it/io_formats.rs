@@ -424,6 +424,13 @@ fn output_rules_refuse_overwrites_and_same_file() {
         transform_file(&a, &same, &tf(), &TransformOptions { force: true, ..opts() }).unwrap_err();
     assert!(e.to_string().contains("output is the input"), "{e}");
     assert_eq!(std::fs::read_to_string(&a).unwrap(), "1 2 3\n");
+    // And through a hard link.
+    let link = d.path().join("link.xyz");
+    std::fs::hard_link(&a, &link).unwrap();
+    let e =
+        transform_file(&a, &link, &tf(), &TransformOptions { force: true, ..opts() }).unwrap_err();
+    assert!(e.to_string().contains("output is the input"), "{e}");
+    std::fs::remove_file(&link).unwrap();
     // An error mid-file leaves the old output untouched and no temporary file.
     std::fs::write(&a, "1 2 3\n4 5 six\n").unwrap();
     transform_file(&a, &b, &tf(), &TransformOptions { force: true, chunk_points: 1, ..opts() })
