@@ -19,21 +19,46 @@ fn las_err(what: &str, e: las::Error) -> Error {
     Error::new(ErrorKind::Parse, format!("{what}: {e}"))
 }
 
-/// Reads up to `n` points. The LAZ decoder asserts on some corrupt inputs instead of
-/// returning an error; the guard turns that into a parse error naming the point.
+thread_local! {
+    /// Set while this thread runs a decoder call under [`guarded`].
+    static IN_GUARD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, turning a panic into `Err`. The LAZ decoder asserts on some corrupt inputs
+/// instead of returning an error; such a panic is caught here and reported as a parse
+/// error, and a panic hook installed on first use keeps it from also printing a crash
+/// message (panics anywhere else still go to the previous hook).
+fn guarded<R>(f: impl FnOnce() -> R) -> std::thread::Result<R> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !IN_GUARD.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    IN_GUARD.with(|g| g.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    IN_GUARD.with(|g| g.set(false));
+    r
+}
+
+/// Reads up to `n` points, corrupt compressed data being a parse error naming the point.
 fn read_points(reader: &mut Reader, n: u64, first: u64) -> Result<las::PointData> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| reader.read_points(n)))
+    guarded(|| reader.read_points(n))
         .map_err(|_| {
-            Error::new(ErrorKind::Parse, format!("point {first}: corrupt compressed point data"))
+            let last = first + n.max(1) - 1;
+            Error::new(
+                ErrorKind::Parse,
+                format!("points {first}–{last}: corrupt compressed point data"),
+            )
         })?
         .map_err(|e| las_err(&format!("point {first}"), e))
 }
 
 fn open(path: &Path) -> Result<Reader> {
-    // The header parser of the `las` crate returns errors for malformed input; the guard
-    // keeps an unexpected panic in it from escaping as a crash.
-    let path = path.to_path_buf();
-    std::panic::catch_unwind(move || Reader::from_path(&path))
+    guarded(|| Reader::from_path(path))
         .map_err(|_| Error::new(ErrorKind::Parse, "malformed LAS/LAZ header"))?
         .map_err(|e| las_err("not a readable LAS/LAZ file", e))
 }

@@ -489,3 +489,34 @@ fn thread_count_does_not_change_a_single_bit() {
     }
     assert!(outs.windows(2).all(|w| w[0] == w[1]));
 }
+
+#[cfg(feature = "las")]
+#[test]
+fn corrupt_laz_is_a_clean_error_without_a_crash_message() {
+    let d = dir();
+    let src = d.path().join("src.laz");
+    crate::io_formats::write_las(&src, 300);
+    let full = std::fs::read(&src).unwrap();
+    let (i, o) = (d.path().join("i.laz"), d.path().join("o.laz"));
+    let mut seed = 0x0bad_5eed_u64;
+    let mut errors = 0;
+    for _ in 0..40 {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        let mut m = full.clone();
+        // Corrupt the compressed points, past the header and VLRs.
+        let at = full.len() / 2 + (seed % (full.len() as u64 / 2)) as usize;
+        m[at] ^= 0xff;
+        std::fs::write(&i, &m).unwrap();
+        let out = run(&["rotate", s(&i), s(&o), "--quat", "1,0,0,0", "--force"]);
+        let e = stderr(&out);
+        assert!(matches!(code(&out), 0 | 1), "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+        errors += usize::from(code(&out) == 1);
+        if e.contains("corrupt compressed") {
+            println!("decoder assertion caught: {e}");
+        }
+    }
+    assert!(errors > 0, "some corruptions must be detected");
+}
