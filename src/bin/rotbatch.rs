@@ -37,12 +37,18 @@ enum Cmd {
 }
 
 #[derive(Args, Debug)]
-#[command(group(
-    ArgGroup::new("rotation")
-        .required(true)
-        .multiple(false)
-        .args(["euler", "quat", "quat_xyzw", "axis_angle", "matrix"])
-))]
+#[command(
+    after_help = "The transform is p' = s·R·(p − c) + c + t: rotate about the center c, scale \
+                  about it, then translate (--inverse undoes all of it). Normals (PLY nx ny nz, \
+                  CSV nx,ny,nz columns) are rotated, not translated.\n\
+                  Exit status: 0 done, 1 bad input (nothing written), 2 usage error.",
+    group(
+        ArgGroup::new("rotation")
+            .required(true)
+            .multiple(false)
+            .args(["euler", "quat", "quat_xyzw", "axis_angle", "matrix"])
+    )
+)]
 struct RotateArgs {
     /// The point cloud to read.
     input: PathBuf,
