@@ -1,1 +1,62 @@
-//! Batches of rotations: SoA quaternion batches, batch algebra, per-point application.
+//! Batches of rotations: N quaternions in SoA form, batch quaternion algebra, and N
+//! rotations applied to N points — directly, or fused with the conversion from per-point
+//! Euler angles or per-point times between two poses.
+//!
+//! # Conventions
+//! Quaternions are `[w, x, y, z]` (scalar first, as in the paper) unless a constructor says
+//! otherwise ([`QuatBatch::from_xyzw`] takes glam/scipy/ROS order). Rotations are active,
+//! right-handed, on column vectors: `v′ = q·v·q̄`. Products compose right to left: `a·b`
+//! applies `b` first. Euler conventions follow scipy ([`EulerSeq`]): `"XYZ"` intrinsic,
+//! `"xyz"` extrinsic; angles in radians unless an [`AngleUnit::Degrees`] API is used.
+//! Points and matrices are SoA: `[x, y, z]` coordinate slices and nine coefficient arrays in
+//! the crate's row-major order.
+//!
+//! # Bad input
+//! The functions that take points apply a caller-chosen [`Validation`] and return a
+//! [`BatchReport`]. The algebra functions return errors for undefined results (the inverse of
+//! zero) and otherwise take unit quaternions as given.
+//!
+//! ```
+//! use rotbatch::batch::{AngleUnit, EulerSeq, QuatBatch, Validation, rotate_points};
+//! let seq: EulerSeq = "ZYX".parse()?;
+//! let q = QuatBatch::<f64>::from_euler_degrees(seq, &[[90.0, 0.0, 0.0], [0.0, 0.0, 90.0]])?;
+//! let (x, y, z) = ([1.0, 0.0], [0.0, 1.0], [0.0, 0.0]);
+//! let (mut ox, mut oy, mut oz) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+//! let r = rotate_points(q.as_ref(), [&x, &y, &z], [&mut ox, &mut oy, &mut oz],
+//!                       Validation::Strict)?;
+//! assert!(r.is_clean());
+//! // Yaw 90° sends x to y; roll 90° sends y to z.
+//! assert!((oy[0] - 1.0).abs() < 1e-12 && (oz[1] - 1.0).abs() < 1e-12);
+//! // Back to angles, with the gimbal-lock mask.
+//! let e = q.to_euler(seq, AngleUnit::Degrees);
+//! assert!((e.get(0).unwrap()[0] - 90.0).abs() < 1e-9 && !e.locked()[0]);
+//! # Ok::<(), rotbatch::Error>(())
+//! ```
+
+mod algebra;
+mod aligned;
+mod apply;
+mod convert;
+mod kernels;
+mod random;
+mod seq;
+mod store;
+mod validate;
+
+pub use algebra::{
+    angle_between_into, canonicalize_into, conjugate_into, inverse_into, mul_into, mul_left_into,
+    mul_right_into, normalize_into, slerp_fixed_into, slerp_into,
+};
+pub use apply::{
+    PAR_MIN_LEN, apply_matrices, deskew_points, deskew_points_in_place,
+    matrix_in_register_per_point, par_sandwich_per_point, par_sandwich_per_point_in_place,
+    rotate_points, rotate_points_euler, rotate_points_euler_in_place, rotate_points_in_place,
+    sandwich_per_point, sandwich_per_point_in_place,
+};
+pub use convert::{
+    AngleUnit, EulerBatch, euler_to_quat_into, gimbal_threshold, quat_to_euler_into,
+};
+pub use random::Xoshiro256;
+pub use seq::EulerSeq;
+pub use store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
+pub use validate::{BatchReport, Validation, unit_tolerance};
