@@ -197,7 +197,7 @@ pub(crate) fn euler_canonical<T: Real>(proper: bool, sigma: T, h: [(T, T); 3]) -
     let b = ca * sb;
     let c = sa * sb;
     if proper {
-        [w0 * cc - a * sc, a * cc + w0 * sc, b * cc + sigma * c * sc, sigma * (c * cc - b * sc)]
+        [w0 * cc - a * sc, a * cc + w0 * sc, b * cc + c * sc, sigma * (c * cc - b * sc)]
     } else {
         [
             w0 * cc - sigma * c * sc,

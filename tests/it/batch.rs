@@ -1,1 +1,154 @@
-//! Integration tests: batch.
+//! Integration tests: batches of rotations, against an independent f64 reference.
+//!
+//! The reference works on 3×3 matrices (elementary rotations multiplied out, quaternion →
+//! matrix by the textbook formula), so it shares no code path with the batch kernels.
+
+mod algebra;
+mod apply;
+mod euler;
+mod haar;
+mod validation;
+
+use rotbatch::batch::{EulerSeq, QuatBatch};
+
+/// Lengths around every lane width (4, 8, 16), the in-L1 chunk (512) and a long tail.
+const LENS: &[usize] = &[0, 1, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 33, 511, 512, 513, 1023];
+
+type M3 = [[f64; 3]; 3];
+
+fn all_seqs() -> Vec<EulerSeq> {
+    let mut v = Vec::new();
+    for a in 0..3 {
+        for b in 0..3 {
+            for c in 0..3 {
+                for intrinsic in [true, false] {
+                    if let Ok(s) = EulerSeq::new([a, b, c], intrinsic) {
+                        v.push(s);
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(v.len(), 24);
+    v
+}
+
+fn qmul64(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ]
+}
+
+fn normalize64(q: [f64; 4]) -> [f64; 4] {
+    let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+    q.map(|c| c / n)
+}
+
+/// Matrix of `q/|q|`.
+fn quat_mat64(q: [f64; 4]) -> M3 {
+    let [w, x, y, z] = normalize64(q);
+    [
+        [w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), w * w - x * x - y * y + z * z],
+    ]
+}
+
+fn elem64(axis: usize, a: f64) -> M3 {
+    let (s, c) = a.sin_cos();
+    match axis {
+        0 => [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
+        1 => [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]],
+        _ => [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]],
+    }
+}
+
+fn matmul64(a: &M3, b: &M3) -> M3 {
+    let mut r = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            r[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    r
+}
+
+fn apply64(m: &M3, v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
+}
+
+/// Intrinsic `ABC`: `R_A(a)·R_B(b)·R_C(c)`; extrinsic `abc`: `R_c(c)·R_b(b)·R_a(a)`.
+fn euler_mat64(seq: EulerSeq, ang: [f64; 3]) -> M3 {
+    let ax = seq.axes();
+    let m: [M3; 3] = std::array::from_fn(|k| elem64(ax[k], ang[k]));
+    if seq.is_intrinsic() {
+        matmul64(&matmul64(&m[0], &m[1]), &m[2])
+    } else {
+        matmul64(&matmul64(&m[2], &m[1]), &m[0])
+    }
+}
+
+fn mat_dist(a: &M3, b: &M3) -> f64 {
+    let mut d: f64 = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            d = d.max((a[i][j] - b[i][j]).abs());
+        }
+    }
+    d
+}
+
+/// Deterministic unit quaternions for length sweeps.
+fn sample_quats(n: usize, seed: u64) -> QuatBatch<f64> {
+    QuatBatch::random(n, seed)
+}
+
+/// Deterministic points in [-100, 100]³ (SoA).
+fn sample_points(n: usize, seed: u64) -> [Vec<f64>; 3] {
+    let mut r = rotbatch::batch::Xoshiro256::from_seed(seed);
+    std::array::from_fn(|_| (0..n).map(|_| 200.0 * r.next_f64() - 100.0).collect())
+}
+
+fn to_f32(v: &[f64]) -> Vec<f32> {
+    v.iter().map(|&x| x as f32).collect()
+}
+
+fn quats_f32(q: &QuatBatch<f64>) -> QuatBatch<f32> {
+    let v: Vec<[f32; 4]> = q.to_wxyz().iter().map(|c| c.map(|x| x as f32)).collect();
+    QuatBatch::from_wxyz(&v)
+}
+
+#[test]
+fn store_orders_views_and_alignment() {
+    use rotbatch::ErrorKind;
+    use rotbatch::batch::{QuatBatchMut, QuatBatchRef};
+    let wxyz = [[1.0f32, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]];
+    let a = QuatBatch::from_wxyz(&wxyz);
+    assert_eq!(a.to_wxyz(), wxyz);
+    assert_eq!(a.w(), [1.0, 5.0]);
+    assert_eq!(a.z(), [4.0, 8.0]);
+    let b = QuatBatch::from_xyzw(&[[2.0f32, 3.0, 4.0, 1.0], [6.0, 7.0, 8.0, 5.0]]);
+    assert_eq!(b.to_wxyz(), wxyz);
+    assert_eq!(b.to_xyzw()[0], [2.0, 3.0, 4.0, 1.0]);
+    for n in [0, 1, 17, 1023] {
+        let q = QuatBatch::<f64>::identity(n);
+        for c in [q.w(), q.x(), q.y(), q.z()] {
+            assert_eq!(c.as_ptr() as usize % 64, 0, "n = {n}");
+        }
+        assert_eq!(q.clone().w().as_ptr() as usize % 64, 0);
+    }
+    let (w, x, y, z) = ([1.0f64; 3], [0.0; 3], [0.0; 3], [0.0; 2]);
+    let e = QuatBatchRef::new(&w, &x, &y, &z).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::LengthMismatch);
+    let v = QuatBatchRef::new(&w, &x, &y, &w).unwrap();
+    assert_eq!(v.get(2), Some([1.0, 0.0, 0.0, 1.0]));
+    assert_eq!(v.get(3), None);
+    assert_eq!(v.to_owned().to_wxyz(), vec![[1.0, 0.0, 0.0, 1.0]; 3]);
+    let (mut w2, mut x2, mut y2, mut z2) = ([0.0f64; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
+    let mut m = QuatBatchMut::new(&mut w2, &mut x2, &mut y2, &mut z2).unwrap();
+    m.set(1, [1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(m.as_ref().get(1), Some([1.0, 2.0, 3.0, 4.0]));
+}
