@@ -3,6 +3,9 @@
 //! The reference works on 3×3 matrices (elementary rotations multiplied out, quaternion →
 //! matrix by the textbook formula), so it shares no code path with the batch kernels.
 
+// Index loops over several parallel SoA arrays read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
 mod algebra;
 mod apply;
 mod euler;
