@@ -9,9 +9,13 @@
 use super::EulerSeq;
 use super::algebra::same_len;
 use super::convert::AngleUnit;
+use super::drive::{
+    CHUNK, Dst, EulerSource, QuatSource, Source, Src, TimeSource, run_span, run_span_in_place,
+    strict_check,
+};
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::{MatBatch, QuatBatchRef};
-use super::validate::{BatchReport, Class, Validation, strict_error, unit_tolerance};
+use super::validate::{BatchReport, Class, Validation, unit_tolerance};
 use crate::{Error, ErrorKind, Real, Result};
 use rayon::prelude::*;
 
@@ -19,15 +23,9 @@ use rayon::prelude::*;
 /// thread: on the reference machine two threads lose below ~100k points.
 pub const PAR_MIN_LEN: usize = 1 << 17;
 
-/// Elements checked, then applied, while still in L1: a multiple of every lane width.
-const CHUNK: usize = 512;
-
 /// Elements per rayon task: a multiple of [`CHUNK`], large enough that the ~1 µs task cost
 /// is noise.
 const PAR_CHUNK: usize = 64 * CHUNK;
-
-type Src<'a, T> = [&'a [T]; 3];
-type Dst<'a, T> = [&'a mut [T]; 3];
 
 fn check_points<T: Real>(n: usize, src: &Src<'_, T>, dst: &Dst<'_, T>) -> Result<()> {
     same_len(
@@ -43,19 +41,6 @@ fn check_points_in_place<T: Real>(n: usize, pts: &Dst<'_, T>) -> Result<()> {
         &[n, pts[0].len(), pts[1].len(), pts[2].len()],
     )
     .map(|_| ())
-}
-
-/// `x − x` is 0 for every finite `x` and NaN otherwise: a finiteness test that vectorizes to
-/// one subtract and, summed over coordinates, one compare.
-#[inline(always)]
-#[allow(clippy::eq_op)]
-fn zero_if_finite<T: Real>(x: T) -> T {
-    x - x
-}
-
-#[inline(always)]
-fn point_finite<T: Real>(x: T, y: T, z: T) -> bool {
-    zero_if_finite(x) + zero_if_finite(y) + zero_if_finite(z) == T::ZERO
 }
 
 // ---------------------------------------------------------------------------------------
@@ -240,324 +225,35 @@ pub fn apply_matrices<T: Real>(m: &MatBatch<T>, src: Src<'_, T>, dst: Dst<'_, T>
     Ok(())
 }
 
-// ---------------------------------------------------------------------------------------
-// Validated application over a per-element rotation source.
-// ---------------------------------------------------------------------------------------
-
-/// Where element `i`'s rotation comes from. `quick` is the branch-free test that lets a whole
-/// chunk take the fast path; `classify` and `rot_careful` are the slow path for chunks that
-/// hold a bad element.
-trait Source<T: Real>: Sync {
-    /// Names an element in messages ("quaternion", "Euler angle triple", "time").
-    const WHAT: &'static str;
-    /// Number of elements.
-    fn len(&self) -> usize;
-    /// (usable by `rot` under `policy`, counts as non-unit).
-    fn quick(&self, i: usize, policy: Validation) -> (bool, bool);
-    /// Rotation `q` and scale `s` for [`k::sandwich_scaled`] (`s = 2/|q|²`).
-    fn rot(&self, i: usize) -> ([T; 4], T);
-    fn classify(&self, i: usize) -> Class;
-    /// `rot` for elements `classify` called non-unit, robust to tiny or huge norms.
-    fn rot_careful(&self, i: usize) -> ([T; 4], T);
-}
-
-struct QuatSource<'a, T: Real> {
-    q: QuatBatchRef<'a, T>,
-    tol: T,
-    lo: T,
-    hi: T,
-}
-
-impl<'a, T: Real> QuatSource<'a, T> {
-    fn new(q: QuatBatchRef<'a, T>) -> Self {
-        let e2 = T::EPSILON * T::EPSILON;
-        Self { q, tol: unit_tolerance::<T>(), lo: e2, hi: T::ONE / e2 }
-    }
-    #[inline(always)]
-    fn at(&self, i: usize) -> [T; 4] {
-        [self.q.w[i], self.q.x[i], self.q.y[i], self.q.z[i]]
-    }
-}
-
-impl<T: Real> Source<T> for QuatSource<'_, T> {
-    const WHAT: &'static str = "quaternion";
-    fn len(&self) -> usize {
-        self.q.len()
-    }
-    #[inline(always)]
-    fn quick(&self, i: usize, policy: Validation) -> (bool, bool) {
-        let n2 = k::norm2(self.at(i));
-        let unit = (n2 - T::ONE).abs() <= self.tol;
-        match policy {
-            // Within [ε², 1/ε²] the plain 2/|q|² is accurate; outside, take the slow path.
-            Validation::Normalize => (self.lo <= n2 && n2 <= self.hi, !unit),
-            _ => (unit, false),
-        }
-    }
-    #[inline(always)]
-    fn rot(&self, i: usize) -> ([T; 4], T) {
-        let q = self.at(i);
-        (q, T::TWO / k::norm2(q))
-    }
-    fn classify(&self, i: usize) -> Class {
-        let q = self.at(i);
-        if q.iter().any(|c| !c.is_finite()) {
-            Class::NonFinite
-        } else if q.iter().all(|&c| c == T::ZERO) {
-            Class::Zero
-        } else if (k::norm2(q) - T::ONE).abs() <= self.tol {
-            Class::Ok
-        } else {
-            Class::NonUnit
-        }
-    }
-    fn rot_careful(&self, i: usize) -> ([T; 4], T) {
-        let q = self.at(i);
-        let big = q.iter().fold(T::ZERO, |m, c| m.max(c.abs()));
-        let q = q.map(|c| c / big);
-        (q, T::TWO / k::norm2(q))
-    }
-}
-
-struct EulerSource<'a, T: Real> {
-    plan: EulerPlan,
-    sigma: T,
-    half: T,
-    a: [&'a [T]; 3],
-}
-
-impl<'a, T: Real> EulerSource<'a, T> {
-    fn new(seq: EulerSeq, unit: AngleUnit, angles: Src<'a, T>) -> Self {
-        let plan = EulerPlan::new(seq);
-        let a = if plan.reversed { [angles[2], angles[1], angles[0]] } else { angles };
-        let rad = match unit {
-            AngleUnit::Radians => T::ONE,
-            AngleUnit::Degrees => T::from_f64(std::f64::consts::PI / 180.0),
-        };
-        Self { plan, sigma: T::from_f64(plan.parity), half: rad * T::from_f64(0.5), a }
-    }
-}
-
-impl<T: Real> Source<T> for EulerSource<'_, T> {
-    const WHAT: &'static str = "Euler angle triple";
-    fn len(&self) -> usize {
-        self.a[0].len()
-    }
-    #[inline(always)]
-    fn quick(&self, i: usize, _: Validation) -> (bool, bool) {
-        (point_finite(self.a[0][i], self.a[1][i], self.a[2][i]), false)
-    }
-    #[inline(always)]
-    fn rot(&self, i: usize) -> ([T; 4], T) {
-        let h = self.a.map(|a| (a[i] * self.half).sin_cos());
-        let c = k::euler_canonical(self.plan.proper, self.sigma, h);
-        let mut q = [c[0], T::ZERO, T::ZERO, T::ZERO];
-        q[self.plan.slot[0]] = c[1];
-        q[self.plan.slot[1]] = c[2];
-        q[self.plan.slot[2]] = c[3];
-        (q, T::TWO)
-    }
-    fn classify(&self, i: usize) -> Class {
-        if self.quick(i, Validation::Strict).0 { Class::Ok } else { Class::NonFinite }
-    }
-    fn rot_careful(&self, i: usize) -> ([T; 4], T) {
-        self.rot(i)
-    }
-}
-
-struct TimeSource<'a, T: Real> {
-    g: Geodesic<T>,
-    t: &'a [T],
-}
-
-impl<T: Real> Source<T> for TimeSource<'_, T> {
-    const WHAT: &'static str = "time";
-    fn len(&self) -> usize {
-        self.t.len()
-    }
-    #[inline(always)]
-    fn quick(&self, i: usize, _: Validation) -> (bool, bool) {
-        (zero_if_finite(self.t[i]) == T::ZERO, false)
-    }
-    #[inline(always)]
-    fn rot(&self, i: usize) -> ([T; 4], T) {
-        (self.g.at(self.t[i]), T::TWO)
-    }
-    fn classify(&self, i: usize) -> Class {
-        if self.t[i].is_finite() { Class::Ok } else { Class::NonFinite }
-    }
-    fn rot_careful(&self, i: usize) -> ([T; 4], T) {
-        self.rot(i)
-    }
-}
-
-/// One chunk (at most a few [`CHUNK`]s, any length): check it branch-free, then either apply
-/// the fast path to all of it or go element by element.
-fn run_chunk<T: Real, S: Source<T>>(
+fn drive<T: Real, const K: usize, S: Source<T, K>>(
     s: &S,
-    base: usize,
-    policy: Validation,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
-    rep: &mut BatchReport,
-) {
-    let n = dst[0].len();
-    let (sx, sy, sz) = (&src[0][..n], &src[1][..n], &src[2][..n]);
-    let [dx, dy, dz] = dst;
-    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
-    let mut bad = 0usize;
-    let mut nonunit = 0usize;
-    for i in 0..n {
-        let (ok, nu) = s.quick(base + i, policy);
-        bad += usize::from(!(ok && point_finite(sx[i], sy[i], sz[i])));
-        nonunit += usize::from(nu);
-    }
-    rep.len += n;
-    if bad == 0 {
-        rep.nonunit_rotations += nonunit;
-        for i in 0..n {
-            let (q, sc) = s.rot(base + i);
-            let r = k::sandwich_scaled(q, sc, [sx[i], sy[i], sz[i]]);
-            dx[i] = r[0];
-            dy[i] = r[1];
-            dz[i] = r[2];
-        }
-        return;
-    }
-    for i in 0..n {
-        let class = s.classify(base + i);
-        let pt_ok = sx[i].is_finite() && sy[i].is_finite() && sz[i].is_finite();
-        match class {
-            Class::Ok => {}
-            Class::NonUnit => rep.nonunit_rotations += 1,
-            Class::Zero => rep.zero_rotations += 1,
-            Class::NonFinite => rep.nonfinite_rotations += 1,
-        }
-        rep.nonfinite_points += usize::from(!pt_ok);
-        let usable = match class {
-            Class::Ok => Some(s.rot(base + i)),
-            Class::NonUnit if policy == Validation::Normalize => Some(s.rot_careful(base + i)),
-            _ => None,
-        };
-        match usable {
-            Some((q, sc)) if pt_ok => {
-                let r = k::sandwich_scaled(q, sc, [sx[i], sy[i], sz[i]]);
-                dx[i] = r[0];
-                dy[i] = r[1];
-                dz[i] = r[2];
-            }
-            _ => {
-                dx[i] = sx[i];
-                dy[i] = sy[i];
-                dz[i] = sz[i];
-                rep.skipped.push(base + i);
-            }
-        }
-    }
-}
-
-fn run_span<T: Real, S: Source<T>>(
-    s: &S,
-    base: usize,
-    policy: Validation,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
-) -> BatchReport {
-    let mut rep = BatchReport::default();
-    let [dx, dy, dz] = dst;
-    for (c, ((x, y), z)) in
-        dx.chunks_mut(CHUNK).zip(dy.chunks_mut(CHUNK)).zip(dz.chunks_mut(CHUNK)).enumerate()
-    {
-        let (a, b) = (c * CHUNK, c * CHUNK + x.len());
-        let src = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
-        run_chunk(s, base + a, policy, src, [x, y, z], &mut rep);
-    }
-    rep
-}
-
-fn run_span_in_place<T: Real, S: Source<T>>(
-    s: &S,
-    base: usize,
-    policy: Validation,
-    pts: Dst<'_, T>,
-) -> BatchReport {
-    let mut rep = BatchReport::default();
-    // Each chunk is copied to the stack (in L1) and rotated back into place, so the in-place
-    // path shares the out-of-place code and skipped points come back unchanged.
-    let mut buf = [[T::ZERO; CHUNK]; 3];
-    let [px, py, pz] = pts;
-    for (c, ((x, y), z)) in
-        px.chunks_mut(CHUNK).zip(py.chunks_mut(CHUNK)).zip(pz.chunks_mut(CHUNK)).enumerate()
-    {
-        let m = x.len();
-        buf[0][..m].copy_from_slice(x);
-        buf[1][..m].copy_from_slice(y);
-        buf[2][..m].copy_from_slice(z);
-        let [b0, b1, b2] = &buf;
-        run_chunk(s, base + c * CHUNK, policy, [&b0[..m], &b1[..m], &b2[..m]], [x, y, z], &mut rep);
-    }
-    rep
-}
-
-/// The [`Validation::Strict`] pre-pass: Ok, or the error naming the first bad element.
-fn strict_check<T: Real, S: Source<T>>(s: &S, src: Src<'_, T>) -> Result<()> {
-    let n = s.len();
-    let (sx, sy, sz) = (&src[0][..n], &src[1][..n], &src[2][..n]);
-    let mut bad = 0usize;
-    for i in 0..n {
-        bad +=
-            usize::from(!(s.quick(i, Validation::Strict).0 && point_finite(sx[i], sy[i], sz[i])));
-    }
-    if bad == 0 {
-        return Ok(());
-    }
-    let mut rep = BatchReport { len: n, ..BatchReport::default() };
-    let mut first = None;
-    for i in 0..n {
-        let class = s.classify(i);
-        let pt_ok = sx[i].is_finite() && sy[i].is_finite() && sz[i].is_finite();
-        match class {
-            Class::Ok => {}
-            Class::NonUnit => rep.nonunit_rotations += 1,
-            Class::Zero => rep.zero_rotations += 1,
-            Class::NonFinite => rep.nonfinite_rotations += 1,
-        }
-        rep.nonfinite_points += usize::from(!pt_ok);
-        if first.is_none() && (class != Class::Ok || !pt_ok) {
-            first = Some((i, class == Class::Ok, class));
-        }
-    }
-    let (i, is_point, class) = first.expect("the quick pass found a bad element");
-    Err(strict_error(S::WHAT, i, is_point, class, &rep))
-}
-
-fn drive<T: Real, S: Source<T>>(
-    s: &S,
+    n: usize,
     policy: Validation,
     src: Src<'_, T>,
     dst: Dst<'_, T>,
 ) -> Result<BatchReport> {
-    check_points(s.len(), &src, &dst)?;
+    check_points(n, &src, &dst)?;
     if policy == Validation::Strict {
         strict_check(s, src)?;
     }
-    if s.len() < PAR_MIN_LEN {
+    if n < PAR_MIN_LEN {
         return Ok(run_span(s, 0, policy, src, dst));
     }
     let parts = par_split(src, dst, |base, src, dst| run_span(s, base, policy, src, dst));
     Ok(merge(parts))
 }
 
-fn drive_in_place<T: Real, S: Source<T>>(
+fn drive_in_place<T: Real, const K: usize, S: Source<T, K>>(
     s: &S,
+    n: usize,
     policy: Validation,
     pts: Dst<'_, T>,
 ) -> Result<BatchReport> {
-    check_points_in_place(s.len(), &pts)?;
+    check_points_in_place(n, &pts)?;
     if policy == Validation::Strict {
         strict_check(s, [&*pts[0], &*pts[1], &*pts[2]])?;
     }
-    if s.len() < PAR_MIN_LEN {
+    if n < PAR_MIN_LEN {
         return Ok(run_span_in_place(s, 0, policy, pts));
     }
     let parts = par_split_in_place(pts, |base, p| run_span_in_place(s, base, policy, p));
@@ -600,7 +296,7 @@ pub fn rotate_points<T: Real>(
     dst: Dst<'_, T>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    drive(&QuatSource::new(q), policy, src, dst)
+    drive(&QuatSource::new(q), q.len(), policy, src, dst)
 }
 
 /// In-place [`rotate_points`].
@@ -612,7 +308,7 @@ pub fn rotate_points_in_place<T: Real>(
     pts: Dst<'_, T>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    drive_in_place(&QuatSource::new(q), policy, pts)
+    drive_in_place(&QuatSource::new(q), q.len(), policy, pts)
 }
 
 /// Fused convert-and-apply: rotates point `i` by the Euler angles
@@ -632,8 +328,8 @@ pub fn rotate_points_euler<T: Real>(
     dst: Dst<'_, T>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
-    drive(&EulerSource::new(seq, unit, angles), policy, src, dst)
+    let n = same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
+    drive(&EulerSource::new(EulerPlan::new(seq), unit.factor(), angles), n, policy, src, dst)
 }
 
 /// In-place [`rotate_points_euler`].
@@ -647,8 +343,8 @@ pub fn rotate_points_euler_in_place<T: Real>(
     pts: Dst<'_, T>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
-    drive_in_place(&EulerSource::new(seq, unit, angles), policy, pts)
+    let n = same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
+    drive_in_place(&EulerSource::new(EulerPlan::new(seq), unit.factor(), angles), n, policy, pts)
 }
 
 /// Checks one pose of a deskew, returning it normalized.
@@ -688,7 +384,7 @@ pub fn deskew_points<T: Real>(
     policy: Validation,
 ) -> Result<BatchReport> {
     let g = Geodesic::new(pose(q0, "q0", policy)?, pose(q1, "q1", policy)?);
-    drive(&TimeSource { g, t }, policy, src, dst)
+    drive(&TimeSource::new(g, t), t.len(), policy, src, dst)
 }
 
 /// In-place [`deskew_points`].
@@ -703,5 +399,5 @@ pub fn deskew_points_in_place<T: Real>(
     policy: Validation,
 ) -> Result<BatchReport> {
     let g = Geodesic::new(pose(q0, "q0", policy)?, pose(q1, "q1", policy)?);
-    drive_in_place(&TimeSource { g, t }, policy, pts)
+    drive_in_place(&TimeSource::new(g, t), t.len(), policy, pts)
 }

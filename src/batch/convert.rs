@@ -6,6 +6,7 @@ use super::algebra::same_len;
 use super::aligned::AlignedBuf;
 use super::kernels::{self as k, EulerPlan};
 use super::store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
+use super::trig::{fast_sin_cos, fast_trig_limit};
 use crate::{Error, ErrorKind, Real, Result};
 
 /// The unit of Euler angles going in or out.
@@ -20,7 +21,7 @@ pub enum AngleUnit {
 
 impl AngleUnit {
     /// Multiplier from this unit to radians.
-    fn to_radians<T: Real>(self) -> T {
+    pub(crate) fn factor<T: Real>(self) -> T {
         match self {
             Self::Radians => T::ONE,
             Self::Degrees => T::from_f64(std::f64::consts::PI / 180.0),
@@ -48,7 +49,7 @@ pub(crate) fn euler_to_quat_slices<T: Real>(
     out: QuatBatchMut<'_, T>,
 ) {
     let n = out.len();
-    let half = unit.to_radians::<T>() * T::from_f64(0.5);
+    let half = unit.factor::<T>() * T::from_f64(0.5);
     let [a0, a1, a2] = if plan.reversed { [angles[2], angles[1], angles[0]] } else { angles };
     let (a0, a1, a2) = (&a0[..n], &a1[..n], &a2[..n]);
     let sigma = T::from_f64(plan.parity);
@@ -56,6 +57,25 @@ pub(crate) fn euler_to_quat_slices<T: Real>(
     let mut slots = [Some(x), Some(y), Some(z)];
     let [oi, oj, ok] = plan.slot.map(|s| slots[s - 1].take().expect("slots are a permutation"));
     let (w, oi, oj, ok) = (&mut w[..n], &mut oi[..n], &mut oj[..n], &mut ok[..n]);
+    let lim = fast_trig_limit::<T>() / half.abs();
+    let in_range = (0..n).fold(true, |acc, e| {
+        acc & (a0[e].abs() <= lim) & (a1[e].abs() <= lim) & (a2[e].abs() <= lim)
+    });
+    if in_range {
+        for e in 0..n {
+            let h = [
+                fast_sin_cos(a0[e] * half),
+                fast_sin_cos(a1[e] * half),
+                fast_sin_cos(a2[e] * half),
+            ];
+            let q = k::euler_canonical(plan.proper, sigma, h);
+            w[e] = q[0];
+            oi[e] = q[1];
+            oj[e] = q[2];
+            ok[e] = q[3];
+        }
+        return;
+    }
     for e in 0..n {
         let h = [(a0[e] * half).sin_cos(), (a1[e] * half).sin_cos(), (a2[e] * half).sin_cos()];
         let q = k::euler_canonical(plan.proper, sigma, h);
@@ -124,7 +144,7 @@ pub fn quat_to_euler_into<T: Real>(
     }
     let sigma = if (ext[1] + 3 - ext[0]) % 3 == 1 { T::ONE } else { -T::ONE };
     let eps = gimbal_threshold::<T>();
-    let scale = T::ONE / unit.to_radians::<T>();
+    let scale = T::ONE / unit.factor::<T>();
     let [o0, o1, o2] = out;
     let (o0, o1, o2, locked) = (&mut o0[..n], &mut o1[..n], &mut o2[..n], &mut locked[..n]);
     for i in 0..n {

@@ -7,6 +7,7 @@
 //! where a chunk boundary falls (bit-identical whatever the thread count).
 //! Trigonometric functions (`sin_cos`, `atan2`) stay scalar library calls.
 
+use super::trig::{fast_sin_cos, fast_trig_limit};
 use crate::Real;
 
 /// Hamilton product `a·b`, `[w, x, y, z]`.
@@ -147,9 +148,24 @@ impl<T: Real> Geodesic<T> {
         Self { q0, p, half_phi }
     }
 
+    /// Largest `|t|` the vectorizable sine and cosine serve; beyond it use [`Self::at`].
+    pub(crate) fn fast_t_limit(&self) -> T {
+        fast_trig_limit::<T>() / self.half_phi.abs().max(T::EPSILON)
+    }
+
+    /// The rotation at `t`, for `|t| ≤ fast_t_limit()` (branch-free, vectorizes).
     #[inline(always)]
+    pub(crate) fn at_fast(&self, t: T) -> [T; 4] {
+        self.combine(fast_sin_cos(t * self.half_phi))
+    }
+
+    /// The rotation at any finite `t` (library sine and cosine).
     pub(crate) fn at(&self, t: T) -> [T; 4] {
-        let (s, c) = (t * self.half_phi).sin_cos();
+        self.combine((t * self.half_phi).sin_cos())
+    }
+
+    #[inline(always)]
+    fn combine(&self, (s, c): (T, T)) -> [T; 4] {
         [
             c * self.q0[0] + s * self.p[0],
             c * self.q0[1] + s * self.p[1],
@@ -206,6 +222,14 @@ pub(crate) fn euler_canonical<T: Real>(proper: bool, sigma: T, h: [(T, T); 3]) -
             sigma * c * cc + w0 * sc,
         ]
     }
+}
+
+/// `[w, x, y, z]` from the canonical `(w, qi, qj, qk)` and the slots of `i, j, k`, by
+/// selects on loop-invariant slots (an indexed store would keep the loop scalar).
+#[inline(always)]
+pub(crate) fn scatter_euler<T: Real>(slot: [usize; 3], c: [T; 4]) -> [T; 4] {
+    let pick = |s: usize| sel(slot[0] == s, c[1], sel(slot[1] == s, c[2], c[3]));
+    [c[0], pick(1), pick(2), pick(3)]
 }
 
 /// Euler angles of the unit quaternion `q` (`[w, x, y, z]`) for the convention with

@@ -37,10 +37,12 @@ mod algebra;
 mod aligned;
 mod apply;
 mod convert;
+mod drive;
 mod kernels;
 mod random;
 mod seq;
 mod store;
+mod trig;
 mod validate;
 
 pub use algebra::{
