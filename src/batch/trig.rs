@@ -39,11 +39,7 @@ pub(crate) fn fast_sin_cos<T: Real>(x: T) -> (T, T) {
     let (p1, p2, p3) = if is_f32::<T>() {
         (f(1.5703125), f(0.0004837512969970703), f(7.549789954891882e-8))
     } else {
-        (
-            f(1.5707963267341256),
-            f(6.077100506303966e-11),
-            f(2.0222662487111665e-21),
-        )
+        (f(1.5707963267341256), f(6.077100506303966e-11), f(2.0222662487111665e-21))
     };
     let k = round_magic(x * f(std::f64::consts::FRAC_2_PI));
     let r = ((x - k * p1) - k * p2) - k * p3;
@@ -103,14 +99,14 @@ pub(crate) fn fast_sin_cos<T: Real>(x: T) -> (T, T) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     fn check<T: Real>(tol: f64) {
         let lim = fast_trig_limit::<T>().to_f64();
         let mut worst: f64 = 0.0;
         let mut x = -lim;
         let step = lim / 200_000.0;
-        let probes =
-            [0.0, 1e-30, -1e-8, std::f64::consts::FRAC_PI_4, 1.5707963267948966, 3.14159265, 1e3];
+        let probes = [0.0, 1e-30, -1e-8, FRAC_PI_4, FRAC_PI_2, PI, 1e3];
         let mut xs: Vec<f64> = probes.to_vec();
         while x <= lim {
             xs.push(x);
