@@ -247,10 +247,8 @@ pub fn slerp_fixed_into<T: Real>(
     let g = Geodesic::new(q0, q1);
     let t = &t[..n];
     let (ow, ox, oy, oz) = (&mut out.w[..n], &mut out.x[..n], &mut out.y[..n], &mut out.z[..n]);
-    let lim = g.fast_t_limit();
-    let fast = t.iter().fold(true, |acc, &t| acc & (t.abs() <= lim));
     for i in 0..n {
-        let q = if fast { g.at_fast(t[i]) } else { g.at(t[i]) };
+        let q = g.at(t[i]);
         ow[i] = q[0];
         ox[i] = q[1];
         oy[i] = q[2];

@@ -2,9 +2,10 @@
 //! paths (per-point Euler angles; per-point time between two poses), and the raw kernels the
 //! benchmarks compare (direct sandwich, matrix built in register, materialized matrices).
 //!
-//! Points are three coordinate slices `[x, y, z]` (SoA). The validated functions go parallel
-//! above [`PAR_MIN_LEN`] points; results are bit-identical whatever the thread count because
-//! every element is computed by the same code whatever the split.
+//! Every function runs on exactly the [`Engine`]'s tier. The validated and `par_` functions
+//! split across the current rayon pool from [`Engine::par_threshold`] points on; results are
+//! bit-identical whatever the thread count (same instruction sequence for every element,
+//! chunk boundaries at fixed multiples of the block size).
 
 use super::EulerSeq;
 use super::algebra::same_len;
@@ -16,190 +17,188 @@ use super::drive::{
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::{MatBatch, QuatBatchRef};
 use super::validate::{BatchReport, Class, Validation, unit_tolerance};
+use super::vector::{AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp};
+use crate::dispatch::{self, Engine, SimdReal};
+use crate::points::{SoaMut, SoaRef};
 use crate::{Error, ErrorKind, Real, Result};
 use rayon::prelude::*;
 
-/// Below this many points the validated functions and the `par_` kernels stay on the calling
-/// thread: on the reference machine two threads lose below ~100k points.
-pub const PAR_MIN_LEN: usize = 1 << 17;
-
-/// Elements per rayon task: a multiple of [`CHUNK`], large enough that the ~1 µs task cost
-/// is noise.
-const PAR_CHUNK: usize = 64 * CHUNK;
-
-fn check_points<T: Real>(n: usize, src: &Src<'_, T>, dst: &Dst<'_, T>) -> Result<()> {
-    same_len(
-        "rotating points: rotations, then x, y, z in, then x, y, z out",
-        &[n, src[0].len(), src[1].len(), src[2].len(), dst[0].len(), dst[1].len(), dst[2].len()],
-    )
-    .map(|_| ())
-}
-
-fn check_points_in_place<T: Real>(n: usize, pts: &Dst<'_, T>) -> Result<()> {
-    same_len(
-        "rotating points: rotations, then x, y, z",
-        &[n, pts[0].len(), pts[1].len(), pts[2].len()],
-    )
-    .map(|_| ())
-}
-
-// ---------------------------------------------------------------------------------------
-// Raw kernels (no validation, unit quaternions assumed): the benchmark entry points.
-// ---------------------------------------------------------------------------------------
-
-#[inline(always)]
-fn sandwich_loop<T: Real>(q: QuatBatchRef<'_, T>, src: Src<'_, T>, dst: Dst<'_, T>) {
-    let n = dst[0].len();
-    let (w, x, y, z) = (&q.w[..n], &q.x[..n], &q.y[..n], &q.z[..n]);
-    let (sx, sy, sz) = (&src[0][..n], &src[1][..n], &src[2][..n]);
-    let [dx, dy, dz] = dst;
-    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
-    for i in 0..n {
-        let r = k::sandwich([w[i], x[i], y[i], z[i]], [sx[i], sy[i], sz[i]]);
-        dx[i] = r[0];
-        dy[i] = r[1];
-        dz[i] = r[2];
+fn check_len(what: &str, n: usize, pts: usize) -> Result<()> {
+    if n == pts {
+        Ok(())
+    } else {
+        Err(Error::new(
+            ErrorKind::LengthMismatch,
+            format!("{what}: {n} rotations but {pts} points"),
+        ))
     }
 }
 
-#[inline(always)]
-fn sandwich_loop_in_place<T: Real>(q: QuatBatchRef<'_, T>, pts: Dst<'_, T>) {
-    let n = pts[0].len();
-    let (w, x, y, z) = (&q.w[..n], &q.x[..n], &q.y[..n], &q.z[..n]);
-    let [px, py, pz] = pts;
-    let (px, py, pz) = (&mut px[..n], &mut py[..n], &mut pz[..n]);
-    for i in 0..n {
-        let r = k::sandwich([w[i], x[i], y[i], z[i]], [px[i], py[i], pz[i]]);
-        px[i] = r[0];
-        py[i] = r[1];
-        pz[i] = r[2];
-    }
+fn check_points(n: usize, src: &SoaRef<'_, impl Real>, dst: &SoaMut<'_, impl Real>) -> Result<()> {
+    check_len("rotating points", n, src.len())?;
+    check_len("rotating points (destination)", n, dst.len())
 }
 
-#[inline(always)]
-fn in_register_loop<T: Real>(q: QuatBatchRef<'_, T>, src: Src<'_, T>, dst: Dst<'_, T>) {
-    let n = dst[0].len();
-    let (w, x, y, z) = (&q.w[..n], &q.x[..n], &q.y[..n], &q.z[..n]);
-    let (sx, sy, sz) = (&src[0][..n], &src[1][..n], &src[2][..n]);
-    let [dx, dy, dz] = dst;
-    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
-    for i in 0..n {
-        let m = k::to_matrix_scaled([w[i], x[i], y[i], z[i]], T::TWO);
-        let r = k::mat_apply(&m, [sx[i], sy[i], sz[i]]);
-        dx[i] = r[0];
-        dy[i] = r[1];
-        dz[i] = r[2];
-    }
+/// Points per rayon task for `n` points, or `None` for one thread: the engine's split,
+/// rounded up to whole check chunks so chunk boundaries do not move with the thread count.
+fn par_chunk(engine: &Engine, n: usize) -> Option<usize> {
+    crate::par::chunk_len(n, engine.par_threshold()).map(|c| c.div_ceil(CHUNK) * CHUNK)
 }
 
-/// Splits the outputs into rayon tasks of [`PAR_CHUNK`] and runs `f(start, src, dst)` on each,
-/// collecting the results in order.
+/// Splits `dst` into tasks of `c` points and runs `f(start, src, dst)` on each, collecting
+/// the results in order.
 fn par_split<T: Real, R: Send>(
+    c: usize,
     src: Src<'_, T>,
     dst: Dst<'_, T>,
     f: impl Fn(usize, Src<'_, T>, Dst<'_, T>) -> R + Sync,
 ) -> Vec<R> {
     let [dx, dy, dz] = dst;
-    dx.par_chunks_mut(PAR_CHUNK)
-        .zip(dy.par_chunks_mut(PAR_CHUNK))
-        .zip(dz.par_chunks_mut(PAR_CHUNK))
+    dx.par_chunks_mut(c)
+        .zip(dy.par_chunks_mut(c))
+        .zip(dz.par_chunks_mut(c))
         .enumerate()
-        .map(|(c, ((x, y), z))| {
-            let (s, e) = (c * PAR_CHUNK, c * PAR_CHUNK + x.len());
+        .map(|(i, ((x, y), z))| {
+            let (s, e) = (i * c, i * c + x.len());
             f(s, [&src[0][s..e], &src[1][s..e], &src[2][s..e]], [x, y, z])
         })
         .collect()
 }
 
 fn par_split_in_place<T: Real, R: Send>(
+    c: usize,
     pts: Dst<'_, T>,
     f: impl Fn(usize, Dst<'_, T>) -> R + Sync,
 ) -> Vec<R> {
     let [px, py, pz] = pts;
-    px.par_chunks_mut(PAR_CHUNK)
-        .zip(py.par_chunks_mut(PAR_CHUNK))
-        .zip(pz.par_chunks_mut(PAR_CHUNK))
+    px.par_chunks_mut(c)
+        .zip(py.par_chunks_mut(c))
+        .zip(pz.par_chunks_mut(c))
         .enumerate()
-        .map(|(c, ((x, y), z))| f(c * PAR_CHUNK, [x, y, z]))
+        .map(|(i, ((x, y), z))| f(i * c, [x, y, z]))
         .collect()
 }
 
-/// `dst[i] = q[i]·src[i]·q̄[i]` by the sandwich `v′ = v + 2w(u×v) + 2u×(u×v)`, one thread,
-/// no checks beyond lengths: the quaternions must be unit (a non-unit `q` also scales).
+// ---------------------------------------------------------------------------------------
+// Raw kernels (no validation): the benchmark entry points.
+// ---------------------------------------------------------------------------------------
+
+fn raw<T: SimdReal, O: AnyTier<T, K> + Copy + Sync, const K: usize>(
+    engine: &Engine,
+    op: O,
+    ins: [&[T]; K],
+    src: SoaRef<'_, T>,
+    dst: SoaMut<'_, T>,
+    par: bool,
+) -> Result<()> {
+    let (src, dst) = (src.slices(), dst.into_slices());
+    let tier = engine.tier();
+    match par_chunk(engine, dst[0].len()).filter(|_| par) {
+        None => dispatch::run(tier, Apply { op, ins, src, dst }),
+        Some(c) => par_split(c, src, dst, |s, src, dst| {
+            let ins = ins.map(|a| &a[s..s + dst[0].len()]);
+            dispatch::run(tier, Apply { op, ins, src, dst })
+        })
+        .into_iter()
+        .collect(),
+    }
+}
+
+fn raw_in_place<T: SimdReal, O: AnyTier<T, K> + Copy + Sync, const K: usize>(
+    engine: &Engine,
+    op: O,
+    ins: [&[T]; K],
+    pts: SoaMut<'_, T>,
+    par: bool,
+) -> Result<()> {
+    let pts = pts.into_slices();
+    let tier = engine.tier();
+    match par_chunk(engine, pts[0].len()).filter(|_| par) {
+        None => dispatch::run(tier, ApplyInPlace { op, ins, pts }),
+        Some(c) => par_split_in_place(c, pts, |s, pts| {
+            let ins = ins.map(|a| &a[s..s + pts[0].len()]);
+            dispatch::run(tier, ApplyInPlace { op, ins, pts })
+        })
+        .into_iter()
+        .collect(),
+    }
+}
+
+/// `dst[i] = q[i]·src[i]·q̄[i]` by the sandwich `v′ = v + 2w(u×v) + 2u×(u×v)` on the engine's
+/// tier, one thread, no checks beyond lengths: the quaternions must be unit (a non-unit `q`
+/// also scales; NaN in gives NaN out).
 ///
 /// # Errors
-/// [`ErrorKind::LengthMismatch`] unless all arrays have the length of `q`.
-pub fn sandwich_per_point<T: Real>(
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn sandwich_per_point<'a, 'b, T: SimdReal>(
+    engine: &Engine,
     q: QuatBatchRef<'_, T>,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
 ) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
     check_points(q.len(), &src, &dst)?;
-    sandwich_loop(q, src, dst);
-    Ok(())
+    raw(engine, QuatOp { renorm: false }, q.components(), src, dst, false)
 }
 
 /// In-place [`sandwich_per_point`].
 ///
 /// # Errors
-/// [`ErrorKind::LengthMismatch`] unless all arrays have the length of `q`.
-pub fn sandwich_per_point_in_place<T: Real>(q: QuatBatchRef<'_, T>, pts: Dst<'_, T>) -> Result<()> {
-    check_points_in_place(q.len(), &pts)?;
-    sandwich_loop_in_place(q, pts);
-    Ok(())
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn sandwich_per_point_in_place<'a, T: SimdReal>(
+    engine: &Engine,
+    q: QuatBatchRef<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
+) -> Result<()> {
+    let pts = pts.into();
+    check_len("rotating points", q.len(), pts.len())?;
+    raw_in_place(engine, QuatOp { renorm: false }, q.components(), pts, false)
 }
 
-/// [`sandwich_per_point`] split over the rayon pool when there are at least [`PAR_MIN_LEN`]
-/// points; bit-identical to the serial result.
+/// [`sandwich_per_point`] split across the current rayon pool from
+/// [`Engine::par_threshold`] points on; bit-identical to the one-thread result.
 ///
 /// # Errors
-/// [`ErrorKind::LengthMismatch`] unless all arrays have the length of `q`.
-pub fn par_sandwich_per_point<T: Real>(
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_sandwich_per_point<'a, 'b, T: SimdReal>(
+    engine: &Engine,
     q: QuatBatchRef<'_, T>,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
 ) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
     check_points(q.len(), &src, &dst)?;
-    if q.len() < PAR_MIN_LEN {
-        sandwich_loop(q, src, dst);
-    } else {
-        par_split(src, dst, |s, src, dst| {
-            sandwich_loop(q.slice(s, s + dst[0].len()), src, dst);
-        });
-    }
-    Ok(())
+    raw(engine, QuatOp { renorm: false }, q.components(), src, dst, true)
 }
 
 /// In-place [`par_sandwich_per_point`].
 ///
 /// # Errors
-/// [`ErrorKind::LengthMismatch`] unless all arrays have the length of `q`.
-pub fn par_sandwich_per_point_in_place<T: Real>(
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_sandwich_per_point_in_place<'a, T: SimdReal>(
+    engine: &Engine,
     q: QuatBatchRef<'_, T>,
-    pts: Dst<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
 ) -> Result<()> {
-    check_points_in_place(q.len(), &pts)?;
-    if q.len() < PAR_MIN_LEN {
-        sandwich_loop_in_place(q, pts);
-    } else {
-        par_split_in_place(pts, |s, p| sandwich_loop_in_place(q.slice(s, s + p[0].len()), p));
-    }
-    Ok(())
+    let pts = pts.into();
+    check_len("rotating points", q.len(), pts.len())?;
+    raw_in_place(engine, QuatOp { renorm: false }, q.components(), pts, true)
 }
 
 /// Like [`sandwich_per_point`], but each quaternion is turned into its 3×3 matrix inside the
 /// loop (in registers) and the matrix applied: the "convert in register" alternative.
 ///
 /// # Errors
-/// [`ErrorKind::LengthMismatch`] unless all arrays have the length of `q`.
-pub fn matrix_in_register_per_point<T: Real>(
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn matrix_in_register_per_point<'a, 'b, T: SimdReal>(
+    engine: &Engine,
     q: QuatBatchRef<'_, T>,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
 ) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
     check_points(q.len(), &src, &dst)?;
-    in_register_loop(q, src, dst);
-    Ok(())
+    raw(engine, InRegisterOp, q.components(), src, dst, false)
 }
 
 /// `dst[i] = m[i]·src[i]` with materialized per-point matrices (see
@@ -207,82 +206,83 @@ pub fn matrix_in_register_per_point<T: Real>(
 /// apply" alternative.
 ///
 /// # Errors
-/// [`ErrorKind::LengthMismatch`] unless all arrays have the length of `m`.
-pub fn apply_matrices<T: Real>(m: &MatBatch<T>, src: Src<'_, T>, dst: Dst<'_, T>) -> Result<()> {
-    let n = m.len();
-    check_points(n, &src, &dst)?;
-    let c = m.coeffs();
-    let c: [&[T]; 9] = std::array::from_fn(|j| &c[j][..n]);
-    let (sx, sy, sz) = (&src[0][..n], &src[1][..n], &src[2][..n]);
-    let [dx, dy, dz] = dst;
-    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
-    for i in 0..n {
-        let (x, y, z) = (sx[i], sy[i], sz[i]);
-        dx[i] = c[0][i] * x + c[1][i] * y + c[2][i] * z;
-        dy[i] = c[3][i] * x + c[4][i] * y + c[5][i] * z;
-        dz[i] = c[6][i] * x + c[7][i] * y + c[8][i] * z;
-    }
-    Ok(())
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `m`.
+pub fn apply_matrices<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    m: &MatBatch<T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    check_points(m.len(), &src, &dst)?;
+    raw(engine, MatOp, m.coeffs(), src, dst, false)
 }
 
-fn drive<T: Real, const K: usize, S: Source<T, K>>(
+// ---------------------------------------------------------------------------------------
+// Validated application.
+// ---------------------------------------------------------------------------------------
+
+fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
+    engine: &Engine,
     s: &S,
-    n: usize,
     policy: Validation,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: SoaRef<'_, T>,
+    dst: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
-    check_points(n, &src, &dst)?;
-    if policy == Validation::Strict {
-        strict_check(s, src)?;
+    let (src, dst) = (src.slices(), dst.into_slices());
+    let whole = policy == Validation::Strict && strict_check(s, src)?;
+    let tier = engine.tier();
+    match par_chunk(engine, src[0].len()) {
+        None => run_span(s, tier, 0, policy, whole, src, dst),
+        Some(c) => merge(par_split(c, src, dst, |base, src, dst| {
+            run_span(s, tier, base, policy, whole, src, dst)
+        })),
     }
-    if n < PAR_MIN_LEN {
-        return Ok(run_span(s, 0, policy, src, dst));
-    }
-    let parts = par_split(src, dst, |base, src, dst| run_span(s, base, policy, src, dst));
-    Ok(merge(parts))
 }
 
-fn drive_in_place<T: Real, const K: usize, S: Source<T, K>>(
+fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
+    engine: &Engine,
     s: &S,
-    n: usize,
     policy: Validation,
-    pts: Dst<'_, T>,
+    pts: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
-    check_points_in_place(n, &pts)?;
-    if policy == Validation::Strict {
-        strict_check(s, [&*pts[0], &*pts[1], &*pts[2]])?;
+    let pts = pts.into_slices();
+    let whole = policy == Validation::Strict && strict_check(s, [&*pts[0], &*pts[1], &*pts[2]])?;
+    let tier = engine.tier();
+    match par_chunk(engine, pts[0].len()) {
+        None => run_span_in_place(s, tier, 0, policy, whole, pts),
+        Some(c) => merge(par_split_in_place(c, pts, |base, p| {
+            run_span_in_place(s, tier, base, policy, whole, p)
+        })),
     }
-    if n < PAR_MIN_LEN {
-        return Ok(run_span_in_place(s, 0, policy, pts));
-    }
-    let parts = par_split_in_place(pts, |base, p| run_span_in_place(s, base, policy, p));
-    Ok(merge(parts))
 }
 
-fn merge(parts: Vec<BatchReport>) -> BatchReport {
-    parts.into_iter().fold(BatchReport::default(), |mut acc, r| {
-        acc.merge(r);
-        acc
-    })
+fn merge(parts: Vec<Result<BatchReport>>) -> Result<BatchReport> {
+    let mut acc = BatchReport::default();
+    for r in parts {
+        acc.merge(r?);
+    }
+    Ok(acc)
 }
 
 /// Rotates point `i` by quaternion `i`: `dst[i] = q̂[i]·src[i]·q̂̄[i]` with `q̂ = q/|q|`, under
-/// the caller's [`Validation`] policy; parallel from [`PAR_MIN_LEN`] points.
+/// the caller's [`Validation`] policy, on the engine's tier; parallel from
+/// [`Engine::par_threshold`] points.
 ///
 /// ```
 /// use rotbatch::batch::{rotate_points, QuatBatch, Validation};
+/// use rotbatch::{Engine, PointCloud};
+/// let engine = Engine::best();
 /// let h = 0.5f32.sqrt();
 /// // A quarter turn about z, and a zero quaternion.
 /// let q = QuatBatch::from_wxyz(&[[h, 0.0, 0.0, h], [0.0; 4]]);
-/// let (x, y, z) = ([1.0f32, 1.0], [0.0f32, 0.0], [0.0f32, 0.0]);
-/// let (mut ox, mut oy, mut oz) = ([0.0f32; 2], [0.0f32; 2], [0.0f32; 2]);
-/// let report = rotate_points(q.as_ref(), [&x, &y, &z], [&mut ox, &mut oy, &mut oz],
-///                            Validation::SkipAndFlag)?;
-/// assert!(ox[0].abs() < 1e-6 && (oy[0] - 1.0).abs() < 1e-6);
-/// assert_eq!((ox[1], report.zero_rotations, report.skipped.clone()), (1.0, 1, vec![1]));
-/// assert!(rotate_points(q.as_ref(), [&x, &y, &z], [&mut ox, &mut oy, &mut oz],
-///                       Validation::Strict).is_err());
+/// let src = PointCloud::from_aos(&[[1.0f32, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+/// let mut dst = PointCloud::from_aos(&[[0.0f32; 3]; 2]);
+/// let report = rotate_points(&engine, q.as_ref(), &src, &mut dst, Validation::SkipAndFlag)?;
+/// let out = dst.to_aos();
+/// assert!(out[0][0].abs() < 1e-6 && (out[0][1] - 1.0).abs() < 1e-6);
+/// assert_eq!((out[1], report.zero_rotations, report.skipped.clone()), ([1.0, 0.0, 0.0], 1, vec![1]));
+/// assert!(rotate_points(&engine, q.as_ref(), &src, &mut dst, Validation::Strict).is_err());
 /// # Ok::<(), rotbatch::Error>(())
 /// ```
 ///
@@ -290,61 +290,82 @@ fn merge(parts: Vec<BatchReport>) -> BatchReport {
 /// [`ErrorKind::LengthMismatch`]; under [`Validation::Strict`],
 /// [`ErrorKind::InvalidQuaternion`] or [`ErrorKind::NonFinite`] naming the first bad index
 /// (nothing written then).
-pub fn rotate_points<T: Real>(
+pub fn rotate_points<'a, 'b, T: SimdReal>(
+    engine: &Engine,
     q: QuatBatchRef<'_, T>,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    drive(&QuatSource::new(q), q.len(), policy, src, dst)
+    let (src, dst) = (src.into(), dst.into());
+    check_points(q.len(), &src, &dst)?;
+    drive(engine, &QuatSource::new(q), policy, src, dst)
 }
 
 /// In-place [`rotate_points`].
 ///
 /// # Errors
 /// As [`rotate_points`]; under [`Validation::Strict`] the points are unchanged on error.
-pub fn rotate_points_in_place<T: Real>(
+pub fn rotate_points_in_place<'a, T: SimdReal>(
+    engine: &Engine,
     q: QuatBatchRef<'_, T>,
-    pts: Dst<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    drive_in_place(&QuatSource::new(q), q.len(), policy, pts)
+    let pts = pts.into();
+    check_len("rotating points", q.len(), pts.len())?;
+    drive_in_place(engine, &QuatSource::new(q), policy, pts)
+}
+
+fn euler_source<'a, T: SimdReal>(
+    seq: EulerSeq,
+    unit: AngleUnit,
+    angles: Src<'a, T>,
+) -> Result<(EulerSource<'a, T>, usize)> {
+    let n = same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
+    Ok((EulerSource::new(EulerPlan::new(seq), unit.factor(), angles), n))
 }
 
 /// Fused convert-and-apply: rotates point `i` by the Euler angles
-/// `[angles[0][i], angles[1][i], angles[2][i]]` of `seq` (in `unit`), building each rotation
-/// in registers — no batch of N rotations is stored. Non-finite angles count as non-finite
-/// rotations; [`Validation::Normalize`] acts as [`Validation::SkipAndFlag`] (Euler rotations
-/// are unit by construction).
+/// `[angles[0][i], angles[1][i], angles[2][i]]` of `seq` (in `unit`), each rotation built in
+/// registers (vectorized sine and cosine) — no batch of N rotations is stored. Non-finite
+/// angles count as non-finite rotations; [`Validation::Normalize`] acts as
+/// [`Validation::SkipAndFlag`] (Euler rotations are unit by construction).
 ///
 /// # Errors
 /// [`ErrorKind::LengthMismatch`]; under [`Validation::Strict`], [`ErrorKind::NonFinite`]
 /// naming the first bad index (nothing written then).
-pub fn rotate_points_euler<T: Real>(
+pub fn rotate_points_euler<'a, 'b, T: SimdReal>(
+    engine: &Engine,
     seq: EulerSeq,
     unit: AngleUnit,
     angles: Src<'_, T>,
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    let n = same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
-    drive(&EulerSource::new(EulerPlan::new(seq), unit.factor(), angles), n, policy, src, dst)
+    let (src, dst) = (src.into(), dst.into());
+    let (s, n) = euler_source(seq, unit, angles)?;
+    check_points(n, &src, &dst)?;
+    drive(engine, &s, policy, src, dst)
 }
 
 /// In-place [`rotate_points_euler`].
 ///
 /// # Errors
 /// As [`rotate_points_euler`].
-pub fn rotate_points_euler_in_place<T: Real>(
+pub fn rotate_points_euler_in_place<'a, T: SimdReal>(
+    engine: &Engine,
     seq: EulerSeq,
     unit: AngleUnit,
     angles: Src<'_, T>,
-    pts: Dst<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
     policy: Validation,
 ) -> Result<BatchReport> {
-    let n = same_len("Euler angles", &[angles[0].len(), angles[1].len(), angles[2].len()])?;
-    drive_in_place(&EulerSource::new(EulerPlan::new(seq), unit.factor(), angles), n, policy, pts)
+    let pts = pts.into();
+    let (s, n) = euler_source(seq, unit, angles)?;
+    check_len("rotating points", n, pts.len())?;
+    drive_in_place(engine, &s, policy, pts)
 }
 
 /// Checks one pose of a deskew, returning it normalized.
@@ -368,36 +389,42 @@ fn pose<T: Real>(q: [T; 4], name: &str, policy: Validation) -> Result<[T; 4]> {
 
 /// Fused slerp-and-apply (motion compensation, "deskew"): rotates point `i` by the rotation
 /// a fraction `t[i]` of the way along the shortest path from pose `q0` (`t = 0`) to `q1`
-/// (`t = 1`), built in registers from one precomputed relative rotation (one `sin_cos` per
-/// point). Non-finite times count as non-finite rotations.
+/// (`t = 1`), built in registers from one precomputed relative rotation (one vectorized
+/// sine and cosine per point). Non-finite times count as non-finite rotations.
 ///
 /// # Errors
 /// [`ErrorKind::LengthMismatch`]; [`ErrorKind::InvalidQuaternion`] if a pose is zero or not
 /// finite, or (except under [`Validation::Normalize`]) not unit; under
 /// [`Validation::Strict`], [`ErrorKind::NonFinite`] naming the first bad index.
-pub fn deskew_points<T: Real>(
+pub fn deskew_points<'a, 'b, T: SimdReal>(
+    engine: &Engine,
     q0: [T; 4],
     q1: [T; 4],
     t: &[T],
-    src: Src<'_, T>,
-    dst: Dst<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
     policy: Validation,
 ) -> Result<BatchReport> {
+    let (src, dst) = (src.into(), dst.into());
     let g = Geodesic::new(pose(q0, "q0", policy)?, pose(q1, "q1", policy)?);
-    drive(&TimeSource::new(g, t), t.len(), policy, src, dst)
+    check_points(t.len(), &src, &dst)?;
+    drive(engine, &TimeSource::new(g, t), policy, src, dst)
 }
 
 /// In-place [`deskew_points`].
 ///
 /// # Errors
 /// As [`deskew_points`].
-pub fn deskew_points_in_place<T: Real>(
+pub fn deskew_points_in_place<'a, T: SimdReal>(
+    engine: &Engine,
     q0: [T; 4],
     q1: [T; 4],
     t: &[T],
-    pts: Dst<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
     policy: Validation,
 ) -> Result<BatchReport> {
+    let pts = pts.into();
     let g = Geodesic::new(pose(q0, "q0", policy)?, pose(q1, "q1", policy)?);
-    drive_in_place(&TimeSource::new(g, t), t.len(), policy, pts)
+    check_len("rotating points", t.len(), pts.len())?;
+    drive_in_place(engine, &TimeSource::new(g, t), policy, pts)
 }

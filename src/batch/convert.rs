@@ -6,7 +6,8 @@ use super::algebra::same_len;
 use super::aligned::AlignedBuf;
 use super::kernels::{self as k, EulerPlan};
 use super::store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
-use super::trig::{fast_sin_cos, fast_trig_limit};
+use super::vector::{sin_cos, trig_limit};
+use crate::kernel::Scalar;
 use crate::{Error, ErrorKind, Real, Result};
 
 /// The unit of Euler angles going in or out.
@@ -57,16 +58,16 @@ pub(crate) fn euler_to_quat_slices<T: Real>(
     let mut slots = [Some(x), Some(y), Some(z)];
     let [oi, oj, ok] = plan.slot.map(|s| slots[s - 1].take().expect("slots are a permutation"));
     let (w, oi, oj, ok) = (&mut w[..n], &mut oi[..n], &mut oj[..n], &mut ok[..n]);
-    let lim = fast_trig_limit::<T>() / half.abs();
+    let lim = trig_limit::<T>() / half.abs();
     let in_range = (0..n).fold(true, |acc, e| {
         acc & (a0[e].abs() <= lim) & (a1[e].abs() <= lim) & (a2[e].abs() <= lim)
     });
     if in_range {
         for e in 0..n {
             let h = [
-                fast_sin_cos(a0[e] * half),
-                fast_sin_cos(a1[e] * half),
-                fast_sin_cos(a2[e] * half),
+                sin_cos(Scalar, a0[e] * half),
+                sin_cos(Scalar, a1[e] * half),
+                sin_cos(Scalar, a2[e] * half),
             ];
             let q = k::euler_canonical(plan.proper, sigma, h);
             w[e] = q[0];

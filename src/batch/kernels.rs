@@ -7,7 +7,6 @@
 //! where a chunk boundary falls (bit-identical whatever the thread count).
 //! Trigonometric functions (`sin_cos`, `atan2`) stay scalar library calls.
 
-use super::trig::{fast_sin_cos, fast_trig_limit};
 use crate::Real;
 
 /// Hamilton product `a·b`, `[w, x, y, z]`.
@@ -41,12 +40,6 @@ pub(crate) fn sandwich_scaled<T: Real>(q: [T; 4], s: T, v: [T; 3]) -> [T; 3] {
     ]
 }
 
-/// Rotation of `v` by the unit quaternion `q`: `v′ = v + 2w(u×v) + 2u×(u×v)`.
-#[inline(always)]
-pub(crate) fn sandwich<T: Real>(q: [T; 4], v: [T; 3]) -> [T; 3] {
-    sandwich_scaled(q, T::TWO, v)
-}
-
 /// Row-major 3×3 matrix of `q`, scaled by `s` as in [`sandwich_scaled`] (`s = 2` for unit).
 #[inline(always)]
 pub(crate) fn to_matrix_scaled<T: Real>(q: [T; 4], s: T) -> [T; 9] {
@@ -64,15 +57,6 @@ pub(crate) fn to_matrix_scaled<T: Real>(q: [T; 4], s: T) -> [T; 9] {
         xz - wy,
         yz + wx,
         T::ONE - (xx + yy),
-    ]
-}
-
-#[inline(always)]
-pub(crate) fn mat_apply<T: Real>(m: &[T; 9], v: [T; 3]) -> [T; 3] {
-    [
-        m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
-        m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
-        m[6] * v[0] + m[7] * v[1] + m[8] * v[2],
     ]
 }
 
@@ -148,17 +132,6 @@ impl<T: Real> Geodesic<T> {
         Self { q0, p, half_phi }
     }
 
-    /// Largest `|t|` the vectorizable sine and cosine serve; beyond it use [`Self::at`].
-    pub(crate) fn fast_t_limit(&self) -> T {
-        fast_trig_limit::<T>() / self.half_phi.abs().max(T::EPSILON)
-    }
-
-    /// The rotation at `t`, for `|t| ≤ fast_t_limit()` (branch-free, vectorizes).
-    #[inline(always)]
-    pub(crate) fn at_fast(&self, t: T) -> [T; 4] {
-        self.combine(fast_sin_cos(t * self.half_phi))
-    }
-
     /// The rotation at any finite `t` (library sine and cosine).
     pub(crate) fn at(&self, t: T) -> [T; 4] {
         self.combine((t * self.half_phi).sin_cos())
@@ -222,14 +195,6 @@ pub(crate) fn euler_canonical<T: Real>(proper: bool, sigma: T, h: [(T, T); 3]) -
             sigma * c * cc + w0 * sc,
         ]
     }
-}
-
-/// `[w, x, y, z]` from the canonical `(w, qi, qj, qk)` and the slots of `i, j, k`, by
-/// selects on loop-invariant slots (an indexed store would keep the loop scalar).
-#[inline(always)]
-pub(crate) fn scatter_euler<T: Real>(slot: [usize; 3], c: [T; 4]) -> [T; 4] {
-    let pick = |s: usize| sel(slot[0] == s, c[1], sel(slot[1] == s, c[2], c[3]));
-    [c[0], pick(1), pick(2), pick(3)]
 }
 
 /// Euler angles of the unit quaternion `q` (`[w, x, y, z]`) for the convention with

@@ -8,8 +8,15 @@
 //! right-handed, on column vectors: `v′ = q·v·q̄`. Products compose right to left: `a·b`
 //! applies `b` first. Euler conventions follow scipy ([`EulerSeq`]): `"XYZ"` intrinsic,
 //! `"xyz"` extrinsic; angles in radians unless an [`AngleUnit::Degrees`] API is used.
-//! Points and matrices are SoA: `[x, y, z]` coordinate slices and nine coefficient arrays in
-//! the crate's row-major order.
+//! Points are the engine's SoA views ([`SoaRef`](crate::SoaRef) / [`SoaMut`](crate::SoaMut),
+//! or a [`PointCloud`](crate::PointCloud)); matrices are nine coefficient arrays in the
+//! crate's row-major order.
+//!
+//! # Tiers and threads
+//! Everything that touches points runs on exactly the [`Engine`](crate::Engine)'s SIMD tier
+//! (Scalar, Wide, AVX2+FMA, AVX-512) and splits across the rayon pool from its parallel
+//! threshold on, bit-identical whatever the thread count. The algebra and conversion
+//! functions are plain loops the compiler vectorizes for the build's target.
 //!
 //! # Bad input
 //! The functions that take points apply a caller-chosen [`Validation`] and return a
@@ -18,15 +25,17 @@
 //!
 //! ```
 //! use rotbatch::batch::{AngleUnit, EulerSeq, QuatBatch, Validation, rotate_points};
+//! use rotbatch::{Engine, PointCloud};
+//! let engine = Engine::best(); // or Engine::with_tier(..)?, or Engine::new()? (ROTBATCH_TIER)
 //! let seq: EulerSeq = "ZYX".parse()?;
 //! let q = QuatBatch::<f64>::from_euler_degrees(seq, &[[90.0, 0.0, 0.0], [0.0, 0.0, 90.0]])?;
-//! let (x, y, z) = ([1.0, 0.0], [0.0, 1.0], [0.0, 0.0]);
-//! let (mut ox, mut oy, mut oz) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-//! let r = rotate_points(q.as_ref(), [&x, &y, &z], [&mut ox, &mut oy, &mut oz],
-//!                       Validation::Strict)?;
+//! let src = PointCloud::from_aos(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+//! let mut dst = PointCloud::from_aos(&[[0.0; 3]; 2]);
+//! let r = rotate_points(&engine, q.as_ref(), &src, &mut dst, Validation::Strict)?;
 //! assert!(r.is_clean());
 //! // Yaw 90° sends x to y; roll 90° sends y to z.
-//! assert!((oy[0] - 1.0).abs() < 1e-12 && (oz[1] - 1.0).abs() < 1e-12);
+//! let out = dst.to_aos();
+//! assert!((out[0][1] - 1.0).abs() < 1e-12 && (out[1][2] - 1.0).abs() < 1e-12);
 //! // Back to angles, with the gimbal-lock mask.
 //! let e = q.to_euler(seq, AngleUnit::Degrees);
 //! assert!((e.get(0).unwrap()[0] - 90.0).abs() < 1e-9 && !e.locked()[0]);
@@ -42,18 +51,18 @@ mod kernels;
 mod random;
 mod seq;
 mod store;
-mod trig;
 mod validate;
+mod vector;
 
 pub use algebra::{
     angle_between_into, canonicalize_into, conjugate_into, inverse_into, mul_into, mul_left_into,
     mul_right_into, normalize_into, slerp_fixed_into, slerp_into,
 };
 pub use apply::{
-    PAR_MIN_LEN, apply_matrices, deskew_points, deskew_points_in_place,
-    matrix_in_register_per_point, par_sandwich_per_point, par_sandwich_per_point_in_place,
-    rotate_points, rotate_points_euler, rotate_points_euler_in_place, rotate_points_in_place,
-    sandwich_per_point, sandwich_per_point_in_place,
+    apply_matrices, deskew_points, deskew_points_in_place, matrix_in_register_per_point,
+    par_sandwich_per_point, par_sandwich_per_point_in_place, rotate_points, rotate_points_euler,
+    rotate_points_euler_in_place, rotate_points_in_place, sandwich_per_point,
+    sandwich_per_point_in_place,
 };
 pub use convert::{
     AngleUnit, EulerBatch, euler_to_quat_into, gimbal_threshold, quat_to_euler_into,

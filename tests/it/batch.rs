@@ -13,6 +13,7 @@ mod haar;
 mod validation;
 
 use rotbatch::batch::{EulerSeq, QuatBatch};
+use rotbatch::dispatch::{Engine, Tier};
 
 /// Lengths around every lane width (4, 8, 16), the in-L1 chunk (512) and a long tail.
 const LENS: &[usize] = &[0, 1, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 33, 511, 512, 513, 1023];
@@ -122,6 +123,144 @@ fn to_f32(v: &[f64]) -> Vec<f32> {
 fn quats_f32(q: &QuatBatch<f64>) -> QuatBatch<f32> {
     let v: Vec<[f32; 4]> = q.to_wxyz().iter().map(|c| c.map(|x| x as f32)).collect();
     QuatBatch::from_wxyz(&v)
+}
+
+/// An engine for every tier this CPU runs (the rest are skipped, and say so once).
+fn engines() -> Vec<Engine> {
+    static NOTE: std::sync::Once = std::sync::Once::new();
+    NOTE.call_once(|| {
+        for t in Tier::ALL.iter().filter(|t| !t.is_supported()) {
+            eprintln!("batch tests: tier {t} not supported here, skipped");
+        }
+    });
+    Tier::available().into_iter().map(|t| Engine::with_tier(t).unwrap()).collect()
+}
+
+/// The batch point functions with points as slice arrays, for terse tests.
+mod w {
+    use rotbatch::Result;
+    use rotbatch::batch::{
+        self, AngleUnit, BatchReport, EulerSeq, MatBatch, QuatBatchRef, Validation,
+    };
+    use rotbatch::dispatch::{Engine, SimdReal};
+    use rotbatch::points::{SoaMut, SoaRef};
+
+    type Src<'a, T> = [&'a [T]; 3];
+    type Dst<'a, T> = [&'a mut [T]; 3];
+
+    fn r<'a, T: SimdReal>(s: Src<'a, T>) -> Result<SoaRef<'a, T>> {
+        SoaRef::new(s[0], s[1], s[2])
+    }
+    fn m<'a, T: SimdReal>(d: Dst<'a, T>) -> Result<SoaMut<'a, T>> {
+        let [a, b, c] = d;
+        SoaMut::new(a, b, c)
+    }
+
+    pub(super) fn sandwich_per_point<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::sandwich_per_point(e, q, r(s)?, m(d)?)
+    }
+    pub(super) fn par_sandwich_per_point<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::par_sandwich_per_point(e, q, r(s)?, m(d)?)
+    }
+    pub(super) fn sandwich_per_point_in_place<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        p: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::sandwich_per_point_in_place(e, q, m(p)?)
+    }
+    pub(super) fn par_sandwich_per_point_in_place<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        p: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::par_sandwich_per_point_in_place(e, q, m(p)?)
+    }
+    pub(super) fn matrix_in_register_per_point<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::matrix_in_register_per_point(e, q, r(s)?, m(d)?)
+    }
+    pub(super) fn apply_matrices<T: SimdReal>(
+        e: &Engine,
+        mb: &MatBatch<T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::apply_matrices(e, mb, r(s)?, m(d)?)
+    }
+    pub(super) fn rotate_points<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+        v: Validation,
+    ) -> Result<BatchReport> {
+        batch::rotate_points(e, q, r(s)?, m(d)?, v)
+    }
+    pub(super) fn rotate_points_in_place<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        p: Dst<'_, T>,
+        v: Validation,
+    ) -> Result<BatchReport> {
+        batch::rotate_points_in_place(e, q, m(p)?, v)
+    }
+    pub(super) fn rotate_points_euler<T: SimdReal>(
+        e: &Engine,
+        seq: EulerSeq,
+        u: AngleUnit,
+        a: Src<'_, T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+        v: Validation,
+    ) -> Result<BatchReport> {
+        batch::rotate_points_euler(e, seq, u, a, r(s)?, m(d)?, v)
+    }
+    pub(super) fn rotate_points_euler_in_place<T: SimdReal>(
+        e: &Engine,
+        seq: EulerSeq,
+        u: AngleUnit,
+        a: Src<'_, T>,
+        p: Dst<'_, T>,
+        v: Validation,
+    ) -> Result<BatchReport> {
+        batch::rotate_points_euler_in_place(e, seq, u, a, m(p)?, v)
+    }
+    pub(super) fn deskew_points<T: SimdReal>(
+        e: &Engine,
+        q0: [T; 4],
+        q1: [T; 4],
+        t: &[T],
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+        v: Validation,
+    ) -> Result<BatchReport> {
+        batch::deskew_points(e, q0, q1, t, r(s)?, m(d)?, v)
+    }
+    pub(super) fn deskew_points_in_place<T: SimdReal>(
+        e: &Engine,
+        q0: [T; 4],
+        q1: [T; 4],
+        t: &[T],
+        p: Dst<'_, T>,
+        v: Validation,
+    ) -> Result<BatchReport> {
+        batch::deskew_points_in_place(e, q0, q1, t, m(p)?, v)
+    }
 }
 
 #[test]

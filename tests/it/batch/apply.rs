@@ -4,7 +4,9 @@
 use super::{
     LENS, apply64, euler_mat64, quat_mat64, quats_f32, sample_points, sample_quats, to_f32,
 };
+use super::{engines, w};
 use rotbatch::batch::{self, AngleUnit, EulerSeq, QuatBatch, Validation};
+use rotbatch::dispatch::Engine;
 
 /// Largest coordinate error of `got` against `q[i]` applied to `p` in f64, relative to the
 /// point's size (at least 1).
@@ -31,159 +33,169 @@ fn zeros<T: Copy + Default>(n: usize) -> [Vec<T>; 3] {
 
 #[test]
 fn every_kernel_matches_reference_with_tails() {
-    for &n in LENS {
-        let q = sample_quats(n, 10 + n as u64);
-        let p = sample_points(n, 20 + n as u64);
-        let src = [&p[0][..], &p[1][..], &p[2][..]];
-        let q32 = quats_f32(&q);
-        let p32: [Vec<f32>; 3] = std::array::from_fn(|k| to_f32(&p[k]));
-        let src32 = [&p32[0][..], &p32[1][..], &p32[2][..]];
-        // The f32 reference is the f32-rounded rotation applied in f64.
-        let q32w = QuatBatch::from_wxyz(
-            &q32.to_wxyz().iter().map(|c| c.map(f64::from)).collect::<Vec<_>>(),
-        );
-        let p32w: [Vec<f64>; 3] = std::array::from_fn(|k| widen(&p32[k]));
-
-        let mut o = zeros::<f64>(n);
-        let mut o32 = zeros::<f32>(n);
-        macro_rules! check {
-            ($name:expr, $call64:expr, $call32:expr) => {{
-                let [a, b, c] = &mut o;
-                $call64([&mut a[..], &mut b[..], &mut c[..]]);
-                let e = max_err(&q, &p, [&o[0], &o[1], &o[2]]);
-                assert!(e < 1e-14, "{} f64 n = {n}: {e}", $name);
-                let [a, b, c] = &mut o32;
-                $call32([&mut a[..], &mut b[..], &mut c[..]]);
-                let w: [Vec<f64>; 3] = std::array::from_fn(|k| widen(&o32[k]));
-                let e = max_err(&q32w, &p32w, [&w[0], &w[1], &w[2]]);
-                assert!(e < 1e-6, "{} f32 n = {n}: {e}", $name);
-            }};
-        }
-        check!("sandwich", |d| batch::sandwich_per_point(q.as_ref(), src, d).unwrap(), |d| {
-            batch::sandwich_per_point(q32.as_ref(), src32, d).unwrap()
-        });
-        check!(
-            "par sandwich",
-            |d| batch::par_sandwich_per_point(q.as_ref(), src, d).unwrap(),
-            |d| batch::par_sandwich_per_point(q32.as_ref(), src32, d).unwrap()
-        );
-        check!(
-            "in register",
-            |d| batch::matrix_in_register_per_point(q.as_ref(), src, d).unwrap(),
-            |d| batch::matrix_in_register_per_point(q32.as_ref(), src32, d).unwrap()
-        );
-        let (m, m32) = (q.to_matrices(), q32.to_matrices());
-        check!("materialized", |d| batch::apply_matrices(&m, src, d).unwrap(), |d| {
-            batch::apply_matrices(&m32, src32, d).unwrap()
-        });
-        for policy in [Validation::Strict, Validation::Normalize, Validation::SkipAndFlag] {
-            check!(
-                "validated",
-                |d| assert!(batch::rotate_points(q.as_ref(), src, d, policy).unwrap().is_clean()),
-                |d| assert!(
-                    batch::rotate_points(q32.as_ref(), src32, d, policy).unwrap().is_clean()
-                )
+    for e in &engines() {
+        for &n in LENS {
+            let q = sample_quats(n, 10 + n as u64);
+            let p = sample_points(n, 20 + n as u64);
+            let src = [&p[0][..], &p[1][..], &p[2][..]];
+            let q32 = quats_f32(&q);
+            let p32: [Vec<f32>; 3] = std::array::from_fn(|k| to_f32(&p[k]));
+            let src32 = [&p32[0][..], &p32[1][..], &p32[2][..]];
+            // The f32 reference is the f32-rounded rotation applied in f64.
+            let q32w = QuatBatch::from_wxyz(
+                &q32.to_wxyz().iter().map(|c| c.map(f64::from)).collect::<Vec<_>>(),
             );
+            let p32w: [Vec<f64>; 3] = std::array::from_fn(|k| widen(&p32[k]));
+
+            let mut o = zeros::<f64>(n);
+            let mut o32 = zeros::<f32>(n);
+            macro_rules! check {
+                ($name:expr, $call64:expr, $call32:expr) => {{
+                    let [a, b, c] = &mut o;
+                    $call64([&mut a[..], &mut b[..], &mut c[..]]);
+                    let e = max_err(&q, &p, [&o[0], &o[1], &o[2]]);
+                    assert!(e < 1e-14, "{} f64 n = {n}: {e}", $name);
+                    let [a, b, c] = &mut o32;
+                    $call32([&mut a[..], &mut b[..], &mut c[..]]);
+                    let w: [Vec<f64>; 3] = std::array::from_fn(|k| widen(&o32[k]));
+                    let e = max_err(&q32w, &p32w, [&w[0], &w[1], &w[2]]);
+                    assert!(e < 1e-6, "{} f32 n = {n}: {e}", $name);
+                }};
+            }
+            check!("sandwich", |d| w::sandwich_per_point(e, q.as_ref(), src, d).unwrap(), |d| {
+                w::sandwich_per_point(e, q32.as_ref(), src32, d).unwrap()
+            });
+            check!(
+                "par sandwich",
+                |d| w::par_sandwich_per_point(e, q.as_ref(), src, d).unwrap(),
+                |d| w::par_sandwich_per_point(e, q32.as_ref(), src32, d).unwrap()
+            );
+            check!(
+                "in register",
+                |d| w::matrix_in_register_per_point(e, q.as_ref(), src, d).unwrap(),
+                |d| w::matrix_in_register_per_point(e, q32.as_ref(), src32, d).unwrap()
+            );
+            let (m, m32) = (q.to_matrices(), q32.to_matrices());
+            check!("materialized", |d| w::apply_matrices(e, &m, src, d).unwrap(), |d| {
+                w::apply_matrices(e, &m32, src32, d).unwrap()
+            });
+            for policy in [Validation::Strict, Validation::Normalize, Validation::SkipAndFlag] {
+                check!(
+                    "validated",
+                    |d| assert!(
+                        w::rotate_points(e, q.as_ref(), src, d, policy).unwrap().is_clean()
+                    ),
+                    |d| assert!(
+                        w::rotate_points(e, q32.as_ref(), src32, d, policy).unwrap().is_clean()
+                    )
+                );
+            }
+            // In place: the same values as out of place.
+            let mut ip = p.clone();
+            {
+                let [a, b, c] = &mut ip;
+                w::sandwich_per_point_in_place(e, q.as_ref(), [a, b, c]).unwrap();
+            }
+            let mut op = zeros::<f64>(n);
+            {
+                let [a, b, c] = &mut op;
+                w::sandwich_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
+            }
+            assert_eq!(ip, op, "n = {n}");
+            let mut ip2 = p.clone();
+            {
+                let [a, b, c] = &mut ip2;
+                let r = w::rotate_points_in_place(e, q.as_ref(), [a, b, c], Validation::Normalize)
+                    .unwrap();
+                assert_eq!(r.len, n);
+            }
+            assert!(max_err(&q, &p, [&ip2[0], &ip2[1], &ip2[2]]) < 1e-14);
         }
-        // In place: the same values as out of place.
-        let mut ip = p.clone();
-        {
-            let [a, b, c] = &mut ip;
-            batch::sandwich_per_point_in_place(q.as_ref(), [a, b, c]).unwrap();
-        }
-        let mut op = zeros::<f64>(n);
-        {
-            let [a, b, c] = &mut op;
-            batch::sandwich_per_point(q.as_ref(), src, [a, b, c]).unwrap();
-        }
-        assert_eq!(ip, op, "n = {n}");
-        let mut ip2 = p.clone();
-        {
-            let [a, b, c] = &mut ip2;
-            let r = batch::rotate_points_in_place(q.as_ref(), [a, b, c], Validation::Normalize)
-                .unwrap();
-            assert_eq!(r.len, n);
-        }
-        assert!(max_err(&q, &p, [&ip2[0], &ip2[1], &ip2[2]]) < 1e-14);
     }
 }
 
 #[test]
 fn bit_identical_whatever_the_thread_count() {
-    let n = batch::PAR_MIN_LEN * 2 + 77;
-    let q = quats_f32(&sample_quats(n, 1));
-    let p = sample_points(n, 2);
-    let p: [Vec<f32>; 3] = std::array::from_fn(|k| to_f32(&p[k]));
-    let src = [&p[0][..], &p[1][..], &p[2][..]];
-    let mut serial = zeros::<f32>(n);
-    {
-        let [a, b, c] = &mut serial;
-        batch::sandwich_per_point(q.as_ref(), src, [a, b, c]).unwrap();
-    }
-    let mut val_serial = None;
-    for threads in [1, 2, 3] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let mut par = zeros::<f32>(n);
-        let mut val = zeros::<f32>(n);
-        let mut ip = p.clone();
-        pool.install(|| {
-            let [a, b, c] = &mut par;
-            batch::par_sandwich_per_point(q.as_ref(), src, [a, b, c]).unwrap();
-            let [a, b, c] = &mut val;
-            batch::rotate_points(q.as_ref(), src, [a, b, c], Validation::Normalize).unwrap();
-            let [a, b, c] = &mut ip;
-            batch::par_sandwich_per_point_in_place(q.as_ref(), [a, b, c]).unwrap();
-        });
-        assert!(par == serial, "{threads} threads");
-        assert!(ip == serial, "{threads} threads, in place");
-        match &val_serial {
-            None => val_serial = Some(val),
-            Some(v) => assert!(*v == val, "{threads} threads, validated"),
+    for e in &engines() {
+        let n = rotbatch::dispatch::DEFAULT_PAR_THRESHOLD * 2 + 77;
+        let q = quats_f32(&sample_quats(n, 1));
+        let p = sample_points(n, 2);
+        let p: [Vec<f32>; 3] = std::array::from_fn(|k| to_f32(&p[k]));
+        let src = [&p[0][..], &p[1][..], &p[2][..]];
+        let mut serial = zeros::<f32>(n);
+        {
+            let [a, b, c] = &mut serial;
+            w::sandwich_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
+        }
+        let mut val_serial = None;
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut par = zeros::<f32>(n);
+            let mut val = zeros::<f32>(n);
+            let mut ip = p.clone();
+            pool.install(|| {
+                let [a, b, c] = &mut par;
+                w::par_sandwich_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
+                let [a, b, c] = &mut val;
+                w::rotate_points(e, q.as_ref(), src, [a, b, c], Validation::Normalize).unwrap();
+                let [a, b, c] = &mut ip;
+                w::par_sandwich_per_point_in_place(e, q.as_ref(), [a, b, c]).unwrap();
+            });
+            assert!(par == serial, "{threads} threads");
+            assert!(ip == serial, "{threads} threads, in place");
+            match &val_serial {
+                None => val_serial = Some(val),
+                Some(v) => assert!(*v == val, "{threads} threads, validated"),
+            }
         }
     }
 }
 
 #[test]
 fn fused_euler_matches_convert_then_apply() {
-    for seq in super::all_seqs() {
-        for &n in &[0usize, 1, 17, 513] {
-            let p = sample_points(n, n as u64);
-            let src = [&p[0][..], &p[1][..], &p[2][..]];
-            let mut r = batch::Xoshiro256::from_seed(3);
-            let ang: [Vec<f64>; 3] =
-                std::array::from_fn(|_| (0..n).map(|_| 360.0 * r.next_f64() - 180.0).collect());
-            let mut fused = zeros::<f64>(n);
-            {
-                let [a, b, c] = &mut fused;
-                let rep = batch::rotate_points_euler(
-                    seq,
-                    AngleUnit::Degrees,
-                    [&ang[0], &ang[1], &ang[2]],
-                    src,
-                    [a, b, c],
-                    Validation::Strict,
-                )
-                .unwrap();
-                assert!(rep.is_clean());
-            }
-            let mut ip = p.clone();
-            {
-                let [a, b, c] = &mut ip;
-                batch::rotate_points_euler_in_place(
-                    seq,
-                    AngleUnit::Degrees,
-                    [&ang[0], &ang[1], &ang[2]],
-                    [a, b, c],
-                    Validation::SkipAndFlag,
-                )
-                .unwrap();
-            }
-            assert_eq!(ip, fused);
-            for i in 0..n {
-                let a = [ang[0][i], ang[1][i], ang[2][i]].map(f64::to_radians);
-                let want = apply64(&euler_mat64(seq, a), [p[0][i], p[1][i], p[2][i]]);
-                for k in 0..3 {
-                    assert!((fused[k][i] - want[k]).abs() < 1e-12, "{seq} n = {n} i = {i}");
+    for e in &engines() {
+        for seq in super::all_seqs() {
+            for &n in &[0usize, 1, 17, 513] {
+                let p = sample_points(n, n as u64);
+                let src = [&p[0][..], &p[1][..], &p[2][..]];
+                let mut r = batch::Xoshiro256::from_seed(3);
+                let ang: [Vec<f64>; 3] =
+                    std::array::from_fn(|_| (0..n).map(|_| 360.0 * r.next_f64() - 180.0).collect());
+                let mut fused = zeros::<f64>(n);
+                {
+                    let [a, b, c] = &mut fused;
+                    let rep = w::rotate_points_euler(
+                        e,
+                        seq,
+                        AngleUnit::Degrees,
+                        [&ang[0], &ang[1], &ang[2]],
+                        src,
+                        [a, b, c],
+                        Validation::Strict,
+                    )
+                    .unwrap();
+                    assert!(rep.is_clean());
+                }
+                let mut ip = p.clone();
+                {
+                    let [a, b, c] = &mut ip;
+                    w::rotate_points_euler_in_place(
+                        e,
+                        seq,
+                        AngleUnit::Degrees,
+                        [&ang[0], &ang[1], &ang[2]],
+                        [a, b, c],
+                        Validation::SkipAndFlag,
+                    )
+                    .unwrap();
+                }
+                assert_eq!(ip, fused);
+                for i in 0..n {
+                    let a = [ang[0][i], ang[1][i], ang[2][i]].map(f64::to_radians);
+                    let want = apply64(&euler_mat64(seq, a), [p[0][i], p[1][i], p[2][i]]);
+                    for k in 0..3 {
+                        assert!((fused[k][i] - want[k]).abs() < 1e-12, "{seq} n = {n} i = {i}");
+                    }
                 }
             }
         }
@@ -192,53 +204,58 @@ fn fused_euler_matches_convert_then_apply() {
 
 #[test]
 fn deskew_matches_slerp_then_apply() {
-    let poses = sample_quats(8, 44);
-    for j in 0..4 {
-        let (q0, q1) = (poses.get(2 * j).unwrap(), poses.get(2 * j + 1).unwrap());
-        for &n in LENS {
-            let t: Vec<f64> = (0..n).map(|i| i as f64 / n.max(2) as f64 * 1.2 - 0.1).collect();
-            let p = sample_points(n, 5);
-            let src = [&p[0][..], &p[1][..], &p[2][..]];
-            let mut out = zeros::<f64>(n);
+    for e in &engines() {
+        let poses = sample_quats(8, 44);
+        for j in 0..4 {
+            let (q0, q1) = (poses.get(2 * j).unwrap(), poses.get(2 * j + 1).unwrap());
+            for &n in LENS {
+                let t: Vec<f64> = (0..n).map(|i| i as f64 / n.max(2) as f64 * 1.2 - 0.1).collect();
+                let p = sample_points(n, 5);
+                let src = [&p[0][..], &p[1][..], &p[2][..]];
+                let mut out = zeros::<f64>(n);
+                {
+                    let [a, b, c] = &mut out;
+                    let rep = w::deskew_points(e, q0, q1, &t, src, [a, b, c], Validation::Strict)
+                        .unwrap();
+                    assert!(rep.is_clean());
+                }
+                let qs = QuatBatch::from_slerp(q0, q1, &t);
+                assert!(max_err(&qs, &p, [&out[0], &out[1], &out[2]]) < 1e-13);
+                let mut ip = p.clone();
+                {
+                    let [a, b, c] = &mut ip;
+                    w::deskew_points_in_place(e, q0, q1, &t, [a, b, c], Validation::Normalize)
+                        .unwrap();
+                }
+                assert_eq!(ip, out);
+            }
+            // The endpoints are the poses themselves (q1 possibly as −q1: same rotation).
+            let p = sample_points(2, 6);
+            let mut out = zeros::<f64>(2);
             {
                 let [a, b, c] = &mut out;
-                let rep =
-                    batch::deskew_points(q0, q1, &t, src, [a, b, c], Validation::Strict).unwrap();
-                assert!(rep.is_clean());
-            }
-            let qs = QuatBatch::from_slerp(q0, q1, &t);
-            assert!(max_err(&qs, &p, [&out[0], &out[1], &out[2]]) < 1e-13);
-            let mut ip = p.clone();
-            {
-                let [a, b, c] = &mut ip;
-                batch::deskew_points_in_place(q0, q1, &t, [a, b, c], Validation::Normalize)
+                let src = [&p[0][..], &p[1][..], &p[2][..]];
+                w::deskew_points(e, q0, q1, &[0.0, 1.0], src, [a, b, c], Validation::Strict)
                     .unwrap();
             }
-            assert_eq!(ip, out);
+            let ends = QuatBatch::from_wxyz(&[q0, q1]);
+            assert!(max_err(&ends, &p, [&out[0], &out[1], &out[2]]) < 1e-14);
         }
-        // The endpoints are the poses themselves (q1 possibly as −q1: same rotation).
-        let p = sample_points(2, 6);
-        let mut out = zeros::<f64>(2);
-        {
-            let [a, b, c] = &mut out;
-            let src = [&p[0][..], &p[1][..], &p[2][..]];
-            batch::deskew_points(q0, q1, &[0.0, 1.0], src, [a, b, c], Validation::Strict).unwrap();
-        }
-        let ends = QuatBatch::from_wxyz(&[q0, q1]);
-        assert!(max_err(&ends, &p, [&out[0], &out[1], &out[2]]) < 1e-14);
     }
 }
 
 #[test]
 fn length_mismatches_are_errors() {
+    let eng = &Engine::best();
     use rotbatch::ErrorKind;
     let q = QuatBatch::<f32>::identity(3);
     let (a, b) = (vec![0.0f32; 3], vec![0.0f32; 2]);
     let (mut x, mut y, mut z) = (vec![0.0f32; 3], vec![0.0f32; 3], vec![0.0f32; 3]);
     let e =
-        batch::sandwich_per_point(q.as_ref(), [&a, &b, &a], [&mut x, &mut y, &mut z]).unwrap_err();
+        w::sandwich_per_point(eng, q.as_ref(), [&a, &b, &a], [&mut x, &mut y, &mut z]).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::LengthMismatch);
-    let e = batch::rotate_points(
+    let e = w::rotate_points(
+        eng,
         q.as_ref(),
         [&a, &a, &a],
         [&mut x, &mut y, &mut b.clone()],
@@ -247,7 +264,8 @@ fn length_mismatches_are_errors() {
     .unwrap_err();
     assert_eq!(e.kind(), ErrorKind::LengthMismatch);
     let seq: EulerSeq = "xyz".parse().unwrap();
-    let e = batch::rotate_points_euler(
+    let e = w::rotate_points_euler(
+        eng,
         seq,
         AngleUnit::Radians,
         [&a, &b, &a],
@@ -257,7 +275,8 @@ fn length_mismatches_are_errors() {
     )
     .unwrap_err();
     assert_eq!(e.kind(), ErrorKind::LengthMismatch);
-    let e = batch::deskew_points(
+    let e = w::deskew_points(
+        eng,
         [1.0, 0.0, 0.0, 0.0],
         [1.0, 0.0, 0.0, 0.0],
         &b,

@@ -1,7 +1,9 @@
 //! The three validation policies: what is refused, rescaled, skipped and reported.
 
+use super::{engines, w};
 use rotbatch::ErrorKind;
-use rotbatch::batch::{self, AngleUnit, BatchReport, EulerSeq, QuatBatch, Validation};
+use rotbatch::batch::{AngleUnit, BatchReport, EulerSeq, QuatBatch, Validation};
+use rotbatch::dispatch::Engine;
 
 const H: f32 = std::f32::consts::FRAC_1_SQRT_2;
 
@@ -27,17 +29,21 @@ fn mixed() -> (QuatBatch<f32>, [Vec<f32>; 3]) {
     (q, [x, vec![0.0; 10], vec![2.0; 10]])
 }
 
-fn run(policy: Validation, in_place: bool) -> (rotbatch::Result<BatchReport>, [Vec<f32>; 3]) {
+fn run(
+    e: &Engine,
+    policy: Validation,
+    in_place: bool,
+) -> (rotbatch::Result<BatchReport>, [Vec<f32>; 3]) {
     let (q, p) = mixed();
     if in_place {
         let mut p = p;
         let [a, b, c] = &mut p;
-        let r = batch::rotate_points_in_place(q.as_ref(), [a, b, c], policy);
+        let r = w::rotate_points_in_place(e, q.as_ref(), [a, b, c], policy);
         (r, p)
     } else {
         let mut o: [Vec<f32>; 3] = std::array::from_fn(|_| vec![-7.0; 10]);
         let [a, b, c] = &mut o;
-        let r = batch::rotate_points(q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], policy);
+        let r = w::rotate_points(e, q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], policy);
         (r, o)
     }
 }
@@ -54,8 +60,8 @@ fn untouched(o: &[Vec<f32>; 3], i: usize) -> bool {
 
 #[test]
 fn strict_refuses_naming_the_first_bad_index_and_writes_nothing() {
-    for in_place in [false, true] {
-        let (r, o) = run(Validation::Strict, in_place);
+    for (e, in_place) in engines().iter().flat_map(|e| [(e, false), (e, true)]) {
+        let (r, o) = run(e, Validation::Strict, in_place);
         let e = r.unwrap_err();
         assert_eq!((e.kind(), e.index()), (ErrorKind::InvalidQuaternion, Some(1)));
         let msg = e.to_string();
@@ -71,20 +77,21 @@ fn strict_refuses_naming_the_first_bad_index_and_writes_nothing() {
         }
     }
     // A non-finite point alone is a NonFinite error at its index.
+    let eng = &Engine::best();
     let q = QuatBatch::<f64>::identity(3);
     let (x, y) = ([0.0, 0.0, f64::INFINITY], [0.0; 3]);
     let mut o: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; 3]);
     let [a, b, c] = &mut o;
     let e =
-        batch::rotate_points(q.as_ref(), [&x, &y, &y], [a, b, c], Validation::Strict).unwrap_err();
+        w::rotate_points(eng, q.as_ref(), [&x, &y, &y], [a, b, c], Validation::Strict).unwrap_err();
     assert_eq!((e.kind(), e.index()), (ErrorKind::NonFinite, Some(2)));
     assert!(e.to_string().starts_with("point 2 has a NaN or infinite coordinate"), "{e}");
 }
 
 #[test]
 fn normalize_rescales_and_skips_only_the_unfixable() {
-    for in_place in [false, true] {
-        let (r, o) = run(Validation::Normalize, in_place);
+    for (e, in_place) in engines().iter().flat_map(|e| [(e, false), (e, true)]) {
+        let (r, o) = run(e, Validation::Normalize, in_place);
         let r = r.unwrap();
         assert_eq!(r.len, 10);
         assert_eq!(
@@ -106,8 +113,8 @@ fn normalize_rescales_and_skips_only_the_unfixable() {
 
 #[test]
 fn skip_and_flag_leaves_every_bad_element_unrotated() {
-    for in_place in [false, true] {
-        let (r, o) = run(Validation::SkipAndFlag, in_place);
+    for (e, in_place) in engines().iter().flat_map(|e| [(e, false), (e, true)]) {
+        let (r, o) = run(e, Validation::SkipAndFlag, in_place);
         let r = r.unwrap();
         assert_eq!(
             (r.zero_rotations, r.nonfinite_rotations, r.nonunit_rotations, r.nonfinite_points),
@@ -125,8 +132,9 @@ fn skip_and_flag_leaves_every_bad_element_unrotated() {
 
 #[test]
 fn reports_merge_across_chunks_and_threads() {
+    let e = &Engine::best();
     // Bad elements scattered over a batch long enough to go parallel.
-    let n = batch::PAR_MIN_LEN + 1000;
+    let n = rotbatch::dispatch::DEFAULT_PAR_THRESHOLD + 1000;
     let mut w = vec![[1.0f32, 0.0, 0.0, 0.0]; n];
     let bad = [0, 511, 512, 70_000, n - 1];
     for &i in &bad {
@@ -137,14 +145,14 @@ fn reports_merge_across_chunks_and_threads() {
     let mut o: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0.0; n]);
     let [a, b, c] = &mut o;
     let r =
-        batch::rotate_points(q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], Validation::SkipAndFlag)
+        w::rotate_points(e, q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], Validation::SkipAndFlag)
             .unwrap();
     assert_eq!(r.len, n);
     assert_eq!(r.zero_rotations, bad.len());
     assert_eq!(r.skipped, bad);
     assert!(o == p);
     let [a, b, c] = &mut o;
-    let e = batch::rotate_points(q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], Validation::Strict)
+    let e = w::rotate_points(e, q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], Validation::Strict)
         .unwrap_err();
     assert_eq!(e.index(), Some(0));
     assert!(e.to_string().contains(&format!("the batch of {n} has 5 zero")), "{e}");
@@ -152,6 +160,7 @@ fn reports_merge_across_chunks_and_threads() {
 
 #[test]
 fn fused_paths_validate_angles_times_and_poses() {
+    let eng = &Engine::best();
     let seq: EulerSeq = "XYZ".parse().unwrap();
     let ang = [vec![0.0f64, f64::NAN, 0.0], vec![0.0; 3], vec![0.0; 3]];
     let p = [vec![1.0f64, 1.0, f64::INFINITY], vec![0.0; 3], vec![0.0; 3]];
@@ -159,7 +168,8 @@ fn fused_paths_validate_angles_times_and_poses() {
     let angles = [&ang[0][..], &ang[1][..], &ang[2][..]];
     let mut o: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; 3]);
     let [a, b, c] = &mut o;
-    let e = batch::rotate_points_euler(
+    let e = w::rotate_points_euler(
+        eng,
         seq,
         AngleUnit::Radians,
         angles,
@@ -171,7 +181,8 @@ fn fused_paths_validate_angles_times_and_poses() {
     assert_eq!((e.kind(), e.index()), (ErrorKind::NonFinite, Some(1)));
     assert!(e.to_string().contains("Euler angle triple 1 has a NaN"), "{e}");
     let [a, b, c] = &mut o;
-    let r = batch::rotate_points_euler(
+    let r = w::rotate_points_euler(
+        eng,
         seq,
         AngleUnit::Radians,
         angles,
@@ -185,18 +196,19 @@ fn fused_paths_validate_angles_times_and_poses() {
     let t = [0.0f64, f64::INFINITY, 0.5];
     let (q0, q1) = ([1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]);
     let [a, b, c] = &mut o;
-    let e = batch::deskew_points(q0, q1, &t, src, [a, b, c], Validation::Strict).unwrap_err();
+    let e = w::deskew_points(eng, q0, q1, &t, src, [a, b, c], Validation::Strict).unwrap_err();
     assert!(e.to_string().contains("time 1 has a NaN"), "{e}");
     let [a, b, c] = &mut o;
-    let r = batch::deskew_points(q0, q1, &t, src, [a, b, c], Validation::SkipAndFlag).unwrap();
+    let r = w::deskew_points(eng, q0, q1, &t, src, [a, b, c], Validation::SkipAndFlag).unwrap();
     assert_eq!(r.skipped, [1, 2]);
     // Poses: zero or non-finite always refused; non-unit only accepted when normalizing.
     let p2 = [2.0, 0.0, 0.0, 0.0];
     let [a, b, c] = &mut o;
-    let e = batch::deskew_points(p2, q1, &t, src, [a, b, c], Validation::SkipAndFlag).unwrap_err();
+    let e = w::deskew_points(eng, p2, q1, &t, src, [a, b, c], Validation::SkipAndFlag).unwrap_err();
     assert!(e.to_string().contains("pose q0 is not unit"), "{e}");
     let [a, b, c] = &mut o;
-    let r = batch::deskew_points(
+    let r = w::deskew_points(
+        eng,
         p2,
         q1,
         &t[..1],
@@ -208,6 +220,6 @@ fn fused_paths_validate_angles_times_and_poses() {
     assert!(r.is_clean() && o[0][0] == 1.0);
     let [a, b, c] = &mut o;
     let e =
-        batch::deskew_points(q0, [0.0; 4], &t, src, [a, b, c], Validation::Normalize).unwrap_err();
+        w::deskew_points(eng, q0, [0.0; 4], &t, src, [a, b, c], Validation::Normalize).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::InvalidQuaternion);
 }
