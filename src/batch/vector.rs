@@ -310,11 +310,15 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
     src: [&[T]; 3],
     dst: [&mut [T]; 3],
 ) {
+    // Everything cut to one length and the loop bound written as `i + LANES <= n`: the
+    // compiler then proves every load and store in bounds and drops the checks.
     let n = dst[0].len();
-    let body = n - n % S::LANES;
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let src: [&[T]; 3] = std::array::from_fn(|k| &src[k][..n]);
     let [dx, dy, dz] = dst;
+    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
     let mut i = 0;
-    while i < body {
+    while i + S::LANES <= n {
         let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
         s.store(&mut dx[i..], r[0]);
         s.store(&mut dy[i..], r[1]);
@@ -352,10 +356,11 @@ pub(crate) fn drive_in_place<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S,
     pts: [&mut [T]; 3],
 ) {
     let n = pts[0].len();
-    let body = n - n % S::LANES;
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
     let [px, py, pz] = pts;
+    let (px, py, pz) = (&mut px[..n], &mut py[..n], &mut pz[..n]);
     let mut i = 0;
-    while i < body {
+    while i + S::LANES <= n {
         let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
         let r = op.apply(s, load_k(s, &ins, i), p);
         s.store(&mut px[i..], r[0]);
