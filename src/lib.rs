@@ -31,6 +31,8 @@ pub use rotation::{
 
 // engine
 pub use dispatch::{Engine, SimdReal, StorePolicy, Tier};
+// batch
+pub use batch::{BatchReport, QuatBatch, QuatBatchMut, QuatBatchRef, Validation};
 pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
 
 /// The README's examples, compiled and run as doctests.

@@ -107,11 +107,17 @@ pub fn euler_to_quat_into<T: Real>(
     Ok(())
 }
 
-/// The default threshold of the gimbal-lock mask, radians: `√ε` of the type (3.5e-4 for f32,
-/// 1.5e-8 for f64). Closer to the singularity than this, the rounding error of the first and
-/// third angles' split (about `ε / distance`) exceeds `√ε` itself.
+/// The threshold of the gimbal-lock mask, radians: the rotation layer's
+/// [`EulerAngles::GIMBAL_TOLERANCE`](crate::EulerAngles::GIMBAL_TOLERANCE) for f32 and
+/// [`DEulerAngles::GIMBAL_TOLERANCE`](crate::DEulerAngles::GIMBAL_TOLERANCE) for f64 (about
+/// `√ε`: closer to the singularity, the rounding error of the first and third angles' split,
+/// about `ε / distance`, exceeds `√ε` itself), so batch and scalar masks agree.
 pub fn gimbal_threshold<T: Real>() -> T {
-    T::EPSILON.sqrt()
+    if T::EPSILON > T::from_f64(1e-10) {
+        T::from_f64(f64::from(crate::EulerAngles::GIMBAL_TOLERANCE))
+    } else {
+        T::from_f64(crate::DEulerAngles::GIMBAL_TOLERANCE)
+    }
 }
 
 /// Euler angles of every element of `q` (taken as unit) for `seq`, in `unit`, into
@@ -134,7 +140,7 @@ pub fn quat_to_euler_into<T: Real>(
         "Euler angles",
         &[q.len(), out[0].len(), out[1].len(), out[2].len(), locked.len()],
     )?;
-    let mut ext = seq.axes();
+    let mut ext = k::axis_indices(seq);
     let intrinsic = seq.is_intrinsic();
     if intrinsic {
         ext.reverse();

@@ -148,6 +148,16 @@ impl<T: Real> Geodesic<T> {
     }
 }
 
+/// The axes of `seq` as indices 0 (x), 1 (y), 2 (z), in the order the angles are given.
+pub(crate) fn axis_indices(seq: super::EulerSeq) -> [usize; 3] {
+    use crate::rotation::Axis;
+    seq.axes().map(|a| match a {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::Z => 2,
+    })
+}
+
 /// The axes of a convention in composition order: the quaternion is
 /// `q = q_i(a)·q_j(b)·q_k(c)` (for extrinsic conventions the angles are reversed first).
 #[derive(Clone, Copy, Debug)]
@@ -163,7 +173,7 @@ pub(crate) struct EulerPlan {
 
 impl EulerPlan {
     pub(crate) fn new(seq: super::EulerSeq) -> Self {
-        let mut ax = seq.axes();
+        let mut ax = axis_indices(seq);
         let reversed = !seq.is_intrinsic();
         if reversed {
             ax.reverse();

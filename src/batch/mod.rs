@@ -49,11 +49,12 @@ mod convert;
 mod drive;
 mod kernels;
 mod random;
-mod seq;
 mod store;
 mod validate;
 mod vector;
 
+/// The Euler-angle convention type of the rotation layer, re-exported for batch users.
+pub use crate::rotation::EulerSeq;
 pub use algebra::{
     angle_between_into, canonicalize_into, conjugate_into, inverse_into, mul_into, mul_left_into,
     mul_right_into, normalize_into, slerp_fixed_into, slerp_into,
@@ -68,6 +69,5 @@ pub use convert::{
     AngleUnit, EulerBatch, euler_to_quat_into, gimbal_threshold, quat_to_euler_into,
 };
 pub use random::Xoshiro256;
-pub use seq::EulerSeq;
 pub use store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
 pub use validate::{BatchReport, Validation, unit_tolerance};

@@ -10,6 +10,7 @@ mod algebra;
 mod apply;
 mod euler;
 mod haar;
+mod scalar_layer;
 mod validation;
 
 use rotbatch::batch::{EulerSeq, QuatBatch};
@@ -21,20 +22,16 @@ const LENS: &[usize] = &[0, 1, 3, 4, 5, 7, 8, 9, 15, 16, 17, 31, 33, 511, 512, 5
 type M3 = [[f64; 3]; 3];
 
 fn all_seqs() -> Vec<EulerSeq> {
-    let mut v = Vec::new();
-    for a in 0..3 {
-        for b in 0..3 {
-            for c in 0..3 {
-                for intrinsic in [true, false] {
-                    if let Ok(s) = EulerSeq::new([a, b, c], intrinsic) {
-                        v.push(s);
-                    }
-                }
-            }
-        }
-    }
-    assert_eq!(v.len(), 24);
-    v
+    EulerSeq::ALL.to_vec()
+}
+
+fn axis_indices(seq: EulerSeq) -> [usize; 3] {
+    use rotbatch::rotation::Axis;
+    seq.axes().map(|a| match a {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::Z => 2,
+    })
 }
 
 fn qmul64(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
@@ -86,7 +83,7 @@ fn apply64(m: &M3, v: [f64; 3]) -> [f64; 3] {
 
 /// Intrinsic `ABC`: `R_A(a)·R_B(b)·R_C(c)`; extrinsic `abc`: `R_c(c)·R_b(b)·R_a(a)`.
 fn euler_mat64(seq: EulerSeq, ang: [f64; 3]) -> M3 {
-    let ax = seq.axes();
+    let ax = axis_indices(seq);
     let m: [M3; 3] = std::array::from_fn(|k| elem64(ax[k], ang[k]));
     if seq.is_intrinsic() {
         matmul64(&matmul64(&m[0], &m[1]), &m[2])

@@ -287,3 +287,42 @@ fn length_mismatches_are_errors() {
     .unwrap_err();
     assert_eq!(e.kind(), ErrorKind::LengthMismatch);
 }
+
+#[test]
+fn fused_euler_beyond_the_vector_sine_range() {
+    // Angles past the vectorized sine's reduction range take the library path, element by
+    // element, in every policy (including Strict, which then cannot use the whole-span op).
+    let seq: EulerSeq = "zyx".parse().unwrap();
+    let n = 40;
+    let ang: [Vec<f64>; 3] = std::array::from_fn(|k| {
+        (0..n)
+            .map(|i| if i % 7 == 3 { 3.0e6 + i as f64 + k as f64 } else { 0.1 * i as f64 })
+            .collect()
+    });
+    let p = sample_points(n, 8);
+    let src = [&p[0][..], &p[1][..], &p[2][..]];
+    let flat: Vec<[f64; 3]> = (0..n).map(|i| [ang[0][i], ang[1][i], ang[2][i]]).collect();
+    let q = QuatBatch::from_euler(seq, &flat).unwrap();
+    for e in &engines() {
+        for policy in [Validation::Strict, Validation::SkipAndFlag] {
+            let mut out = zeros::<f64>(n);
+            let [a, b, c] = &mut out;
+            let rep = w::rotate_points_euler(
+                e,
+                seq,
+                AngleUnit::Radians,
+                [&ang[0], &ang[1], &ang[2]],
+                src,
+                [a, b, c],
+                policy,
+            )
+            .unwrap();
+            assert!(rep.is_clean());
+            assert!(max_err(&q, &p, [&out[0], &out[1], &out[2]]) < 1e-9, "{policy:?}");
+        }
+    }
+    for i in 0..n {
+        let want = euler_mat64(seq, flat[i]);
+        assert!(super::mat_dist(&quat_mat64(q.get(i).unwrap()), &want) < 1e-9, "{i}");
+    }
+}
