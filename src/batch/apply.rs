@@ -11,8 +11,8 @@ use super::EulerSeq;
 use super::algebra::same_len;
 use super::convert::AngleUnit;
 use super::drive::{
-    CHUNK, Dst, EulerSource, QuatSource, Source, Src, TimeSource, run_span, run_span_in_place,
-    strict_check,
+    CHUNK, Dst, EulerSource, Plan, QuatSource, Source, Src, TimeSource, run_span,
+    run_span_in_place, strict_check,
 };
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::{MatBatch, QuatBatchRef};
@@ -93,11 +93,13 @@ fn raw<T: SimdReal, O: AnyTier<T, K> + Copy + Sync, const K: usize>(
 ) -> Result<()> {
     let (src, dst) = (src.slices(), dst.into_slices());
     let tier = engine.tier();
+    // The store policy follows the whole batch: it is the batch that does or does not fit.
+    let stream = engine.streams(dst[0].len());
     match par_chunk(engine, dst[0].len()).filter(|_| par) {
-        None => dispatch::run(tier, Apply { op, ins, src, dst }),
+        None => dispatch::run(tier, Apply { op, ins, src, dst, stream }),
         Some(c) => par_split(c, src, dst, |s, src, dst| {
             let ins = ins.map(|a| &a[s..s + dst[0].len()]);
-            dispatch::run(tier, Apply { op, ins, src, dst })
+            dispatch::run(tier, Apply { op, ins, src, dst, stream })
         })
         .into_iter()
         .collect(),
@@ -231,12 +233,12 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
 ) -> Result<BatchReport> {
     let (src, dst) = (src.slices(), dst.into_slices());
     let whole = policy == Validation::Strict && strict_check(s, src)?;
-    let tier = engine.tier();
+    let plan = Plan { tier: engine.tier(), stream: engine.streams(src[0].len()), policy };
     match par_chunk(engine, src[0].len()) {
-        None => run_span(s, tier, 0, policy, whole, src, dst),
-        Some(c) => merge(par_split(c, src, dst, |base, src, dst| {
-            run_span(s, tier, base, policy, whole, src, dst)
-        })),
+        None => run_span(s, plan, 0, whole, src, dst),
+        Some(c) => {
+            merge(par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, whole, src, dst)))
+        }
     }
 }
 
@@ -248,12 +250,12 @@ fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
 ) -> Result<BatchReport> {
     let pts = pts.into_slices();
     let whole = policy == Validation::Strict && strict_check(s, [&*pts[0], &*pts[1], &*pts[2]])?;
-    let tier = engine.tier();
+    let plan = Plan { tier: engine.tier(), stream: false, policy };
     match par_chunk(engine, pts[0].len()) {
-        None => run_span_in_place(s, tier, 0, policy, whole, pts),
-        Some(c) => merge(par_split_in_place(c, pts, |base, p| {
-            run_span_in_place(s, tier, base, policy, whole, p)
-        })),
+        None => run_span_in_place(s, plan, 0, whole, pts),
+        Some(c) => {
+            merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, whole, p)))
+        }
     }
 }
 

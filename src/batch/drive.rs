@@ -196,6 +196,14 @@ fn tally(rep: &mut BatchReport, class: Class, pt_ok: bool) {
     rep.nonfinite_points += usize::from(!pt_ok);
 }
 
+/// How a span runs: the tier, the store policy, the caller's validation.
+#[derive(Clone, Copy)]
+pub(crate) struct Plan {
+    pub(crate) tier: Tier,
+    pub(crate) stream: bool,
+    pub(crate) policy: Validation,
+}
+
 /// Count of elements among `ins`/`src` (one length) the tier op must not take.
 #[inline(always)]
 fn count_bad<T: SimdReal, const K: usize, S: Source<T, K>>(
@@ -218,18 +226,18 @@ fn count_bad<T: SimdReal, const K: usize, S: Source<T, K>>(
 /// One chunk: the tier op if every element is clean, else element by element.
 fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
-    tier: Tier,
+    plan: Plan,
     base: usize,
-    policy: Validation,
     src: Src<'_, T>,
     dst: Dst<'_, T>,
     rep: &mut BatchReport,
 ) -> Result<()> {
+    let Plan { tier, stream, policy } = plan;
     let n = dst[0].len();
     let ins: [&[T]; K] = s.inputs().map(|a| &a[base..base + n]);
     rep.len += n;
     if count_bad(s, &ins, &src) == 0 {
-        return dispatch::run(tier, Apply { op: s.op(), ins, src, dst });
+        return dispatch::run(tier, Apply { op: s.op(), ins, src, dst, stream });
     }
     let [dx, dy, dz] = dst;
     for i in 0..n {
@@ -261,9 +269,8 @@ fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
 /// With `whole` (the batch is known clean) the whole span takes the tier op at once.
 pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
-    tier: Tier,
+    plan: Plan,
     base: usize,
-    policy: Validation,
     whole: bool,
     src: Src<'_, T>,
     dst: Dst<'_, T>,
@@ -271,7 +278,8 @@ pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
     let n = dst[0].len();
     if whole {
         let ins = s.inputs().map(|a| &a[base..base + n]);
-        dispatch::run(tier, Apply { op: s.op(), ins, src, dst })?;
+        let (tier, stream) = (plan.tier, plan.stream);
+        dispatch::run(tier, Apply { op: s.op(), ins, src, dst, stream })?;
         return Ok(BatchReport { len: n, ..BatchReport::default() });
     }
     let mut rep = BatchReport::default();
@@ -281,7 +289,7 @@ pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
     {
         let (a, b) = (c * CHUNK, c * CHUNK + x.len());
         let src = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
-        run_chunk(s, tier, base + a, policy, src, [x, y, z], &mut rep)?;
+        run_chunk(s, plan, base + a, src, [x, y, z], &mut rep)?;
     }
     Ok(rep)
 }
@@ -289,16 +297,15 @@ pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
 /// Elements `base..base + pts.len()`, in place.
 pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
-    tier: Tier,
+    plan: Plan,
     base: usize,
-    policy: Validation,
     whole: bool,
     pts: Dst<'_, T>,
 ) -> Result<BatchReport> {
     let n = pts[0].len();
     if whole {
         let ins = s.inputs().map(|a| &a[base..base + n]);
-        dispatch::run(tier, ApplyInPlace { op: s.op(), ins, pts })?;
+        dispatch::run(plan.tier, ApplyInPlace { op: s.op(), ins, pts })?;
         return Ok(BatchReport { len: n, ..BatchReport::default() });
     }
     let mut rep = BatchReport::default();
@@ -315,7 +322,8 @@ pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
         buf[2][..m].copy_from_slice(z);
         let [b0, b1, b2] = &buf;
         let src = [&b0[..m], &b1[..m], &b2[..m]];
-        run_chunk(s, tier, base + c * CHUNK, policy, src, [x, y, z], &mut rep)?;
+        let plan = Plan { stream: false, ..plan };
+        run_chunk(s, plan, base + c * CHUNK, src, [x, y, z], &mut rep)?;
     }
     Ok(rep)
 }

@@ -309,6 +309,7 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
     ins: [&[T]; K],
     src: [&[T]; 3],
     dst: [&mut [T]; 3],
+    stream: bool,
 ) {
     // Everything cut to one length and the loop bound written as `i + LANES <= n`: the
     // compiler then proves every load and store in bounds and drops the checks.
@@ -320,10 +321,20 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
     let mut i = 0;
     while i + S::LANES <= n {
         let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
-        s.store(&mut dx[i..], r[0]);
-        s.store(&mut dy[i..], r[1]);
-        s.store(&mut dz[i..], r[2]);
+        if stream {
+            // Bypasses the caches where the address is aligned for it, else a plain store.
+            s.store_stream(&mut dx[i..], r[0]);
+            s.store_stream(&mut dy[i..], r[1]);
+            s.store_stream(&mut dz[i..], r[2]);
+        } else {
+            s.store(&mut dx[i..], r[0]);
+            s.store(&mut dy[i..], r[1]);
+            s.store(&mut dz[i..], r[2]);
+        }
         i += S::LANES;
+    }
+    if stream {
+        s.stream_fence();
     }
     if i < n {
         let m = n - i;
@@ -397,6 +408,8 @@ pub(crate) struct Apply<'a, T, O, const K: usize> {
     pub(crate) ins: [&'a [T]; K],
     pub(crate) src: [&'a [T]; 3],
     pub(crate) dst: [&'a mut [T]; 3],
+    /// Streaming (cache-bypassing) stores, for outputs larger than the caches.
+    pub(crate) stream: bool,
 }
 
 impl<T: Real, O, const K: usize> Kernel<T> for Apply<'_, T, O, K>
@@ -406,7 +419,7 @@ where
     type Output = ();
     #[inline(always)]
     fn run<S: Simd<T>>(self, s: S) {
-        O::drive_out(self.op, s, self.ins, self.src, self.dst);
+        O::drive_out(self.op, s, self.ins, self.src, self.dst, self.stream);
     }
 }
 
@@ -431,7 +444,14 @@ where
 /// An op usable on every tier: Rust cannot express "`RotOp<T, S, K>` for all `S`" as a bound,
 /// so each op states it through this trait.
 pub(crate) trait AnyTier<T: Real, const K: usize>: Sized {
-    fn drive_out<S: Simd<T>>(self, s: S, ins: [&[T]; K], src: [&[T]; 3], dst: [&mut [T]; 3]);
+    fn drive_out<S: Simd<T>>(
+        self,
+        s: S,
+        ins: [&[T]; K],
+        src: [&[T]; 3],
+        dst: [&mut [T]; 3],
+        stream: bool,
+    );
     fn drive_in<S: Simd<T>>(self, s: S, ins: [&[T]; K], pts: [&mut [T]; 3]);
 }
 
@@ -445,8 +465,9 @@ macro_rules! any_tier {
                 ins: [&[T]; $k],
                 src: [&[T]; 3],
                 dst: [&mut [T]; 3],
+                stream: bool,
             ) {
-                drive(s, self, ins, src, dst)
+                drive(s, self, ins, src, dst, stream)
             }
             #[inline(always)]
             fn drive_in<S: Simd<T>>(self, s: S, ins: [&[T]; $k], pts: [&mut [T]; 3]) {

@@ -326,3 +326,32 @@ fn fused_euler_beyond_the_vector_sine_range() {
         assert!(super::mat_dist(&quat_mat64(q.get(i).unwrap()), &want) < 1e-9, "{i}");
     }
 }
+
+#[test]
+fn streaming_stores_give_the_same_bits() {
+    use rotbatch::dispatch::StorePolicy;
+    for e in &engines() {
+        let st = e.clone().with_store_policy(StorePolicy::Streaming);
+        let or = e.clone().with_store_policy(StorePolicy::Ordinary);
+        for &n in LENS {
+            let q = quats_f32(&sample_quats(n, 3));
+            let p: [Vec<f32>; 3] = std::array::from_fn(|k| to_f32(&sample_points(n, 4)[k]));
+            let src = [&p[0][..], &p[1][..], &p[2][..]];
+            let (mut a, mut b) = (zeros::<f32>(n), zeros::<f32>(n));
+            {
+                let [x, y, z] = &mut a;
+                w::sandwich_per_point(&st, q.as_ref(), src, [x, y, z]).unwrap();
+                let [x, y, z] = &mut b;
+                w::sandwich_per_point(&or, q.as_ref(), src, [x, y, z]).unwrap();
+            }
+            assert!(a == b, "{} n = {n}", e.tier());
+            {
+                let [x, y, z] = &mut a;
+                w::rotate_points(&st, q.as_ref(), src, [x, y, z], Validation::SkipAndFlag).unwrap();
+                let [x, y, z] = &mut b;
+                w::rotate_points(&or, q.as_ref(), src, [x, y, z], Validation::SkipAndFlag).unwrap();
+            }
+            assert!(a == b, "{} n = {n}, validated", e.tier());
+        }
+    }
+}
