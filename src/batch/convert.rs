@@ -6,7 +6,8 @@ use super::algebra::same_len;
 use super::aligned::AlignedBuf;
 use super::kernels::{self as k, EulerPlan};
 use super::store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
-use super::vector::{sin_cos, trig_limit};
+use super::vector::{EulerOp, EulerToQuat, sin_cos, trig_limit};
+use crate::dispatch::{self, Engine, SimdReal};
 use crate::kernel::Scalar;
 use crate::{Error, ErrorKind, Real, Result};
 
@@ -88,12 +89,15 @@ pub(crate) fn euler_to_quat_slices<T: Real>(
 }
 
 /// Quaternions of per-element Euler angles `angles = [first, second, third]` (SoA, in the
-/// order the convention names its axes) into `out`.
+/// order the convention names its axes) into `out`, on the engine's tier (vectorized sine
+/// and cosine; angles beyond its range, over 8192 rad in f32, take the library's).
+/// [`QuatBatch::from_euler`] is the same conversion as a plain loop.
 ///
 /// # Errors
 /// [`ErrorKind::LengthMismatch`]; [`ErrorKind::NonFinite`] naming the first element with a
 /// NaN or infinite angle (nothing is written then).
-pub fn euler_to_quat_into<T: Real>(
+pub fn euler_to_quat_into<T: SimdReal>(
+    engine: &Engine,
     seq: EulerSeq,
     unit: AngleUnit,
     angles: [&[T]; 3],
@@ -103,8 +107,17 @@ pub fn euler_to_quat_into<T: Real>(
     if let Some(i) = first_nonfinite(&angles) {
         return Err(nonfinite_error("Euler angle triple", i));
     }
-    euler_to_quat_slices(EulerPlan::new(seq), unit, angles, out);
-    Ok(())
+    let plan = EulerPlan::new(seq);
+    let op = EulerOp::new(plan, unit.factor());
+    let lim = op.limit();
+    let in_range = angles.iter().all(|a| a.iter().fold(true, |acc, v| acc & (v.abs() <= lim)));
+    if !in_range {
+        euler_to_quat_slices(plan, unit, angles, out);
+        return Ok(());
+    }
+    let angles = if plan.reversed { [angles[2], angles[1], angles[0]] } else { angles };
+    let QuatBatchMut { w, x, y, z } = out;
+    dispatch::run(engine.tier(), EulerToQuat { op, angles, out: [w, x, y, z] })
 }
 
 /// The threshold of the gimbal-lock mask, radians: the rotation layer's
@@ -291,8 +304,12 @@ impl<T: Real> QuatBatch<T> {
 
     fn from_euler_in(seq: EulerSeq, unit: AngleUnit, angles: &[[T; 3]]) -> Result<Self> {
         let split: [Vec<T>; 3] = std::array::from_fn(|k| angles.iter().map(|a| a[k]).collect());
+        let split = [&split[0][..], &split[1][..], &split[2][..]];
+        if let Some(i) = first_nonfinite(&split) {
+            return Err(nonfinite_error("Euler angle triple", i));
+        }
         let mut out = Self::identity(angles.len());
-        euler_to_quat_into(seq, unit, [&split[0], &split[1], &split[2]], out.as_mut())?;
+        euler_to_quat_slices(EulerPlan::new(seq), unit, split, out.as_mut());
         Ok(out)
     }
 

@@ -482,6 +482,45 @@ any_tier!(MatOp, 9);
 any_tier!(EulerOp<T>, 3);
 any_tier!(TimeOp<T>, 1);
 
+/// Per-element Euler angles to quaternions on one tier: three angle streams in
+/// (composition order), four component streams out.
+pub(crate) struct EulerToQuat<'a, T> {
+    pub(crate) op: EulerOp<T>,
+    pub(crate) angles: [&'a [T]; 3],
+    pub(crate) out: [&'a mut [T]; 4],
+}
+
+impl<T: Real> Kernel<T> for EulerToQuat<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) {
+        let n = self.out[0].len();
+        let a: [&[T]; 3] = std::array::from_fn(|k| &self.angles[k][..n]);
+        let [ow, ox, oy, oz] = self.out;
+        let mut out = [&mut ow[..n], &mut ox[..n], &mut oy[..n], &mut oz[..n]];
+        let mut i = 0;
+        while i + S::LANES <= n {
+            let q = self.op.quat(s, load_k(s, &a, i));
+            for (o, v) in out.iter_mut().zip(q) {
+                s.store(&mut o[i..], v);
+            }
+            i += S::LANES;
+        }
+        if i < n {
+            let m = n - i;
+            let mut b = [[T::ZERO; MAX_LANES]; 4];
+            for k in 0..3 {
+                b[k][..m].copy_from_slice(&a[k][i..]);
+            }
+            let q = self.op.quat(s, std::array::from_fn(|k| s.load(&b[k])));
+            for (k, o) in out.iter_mut().enumerate() {
+                s.store(&mut b[k], q[k]);
+                o[i..].copy_from_slice(&b[k][..m]);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -145,21 +145,49 @@ fn slice_forms_tails_and_errors() {
         let [o0, o1, o2] = &mut out;
         batch::quat_to_euler_into(q.as_ref(), seq, AngleUnit::Radians, [o0, o1, o2], &mut locked)
             .unwrap();
-        let mut back = QuatBatch::identity(n);
-        batch::euler_to_quat_into(
-            seq,
-            AngleUnit::Radians,
-            [&out[0], &out[1], &out[2]],
-            back.as_mut(),
-        )
-        .unwrap();
-        for i in 0..n {
-            let d = mat_dist(&quat_mat64(q.get(i).unwrap()), &quat_mat64(back.get(i).unwrap()));
-            assert!(d < 1e-9, "n = {n}, i = {i}");
+        // Every tier: the tier conversion agrees with the plain loop and with the input.
+        let flat: Vec<[f64; 3]> = (0..n).map(|i| [out[0][i], out[1][i], out[2][i]]).collect();
+        let plain = QuatBatch::from_euler(seq, &flat).unwrap();
+        for e in &super::engines() {
+            let mut back = QuatBatch::identity(n);
+            batch::euler_to_quat_into(
+                e,
+                seq,
+                AngleUnit::Radians,
+                [&out[0], &out[1], &out[2]],
+                back.as_mut(),
+            )
+            .unwrap();
+            for i in 0..n {
+                let (b, q) = (back.get(i).unwrap(), q.get(i).unwrap());
+                let d = mat_dist(&quat_mat64(q), &quat_mat64(b));
+                assert!(d < 1e-9, "{} n = {n}, i = {i}", e.tier());
+                let p = plain.get(i).unwrap();
+                assert!(b.iter().zip(&p).all(|(x, y)| (x - y).abs() < 1e-15), "{}", e.tier());
+            }
         }
+    }
+    // Angles past the vectorized sine's range fall back to the library, still exact.
+    let big = [vec![1e6f32, 0.5], vec![-2e5, 0.25], vec![9000.0, 0.0]];
+    let mut out = QuatBatch::<f32>::identity(2);
+    let eng = rotbatch::Engine::best();
+    batch::euler_to_quat_into(
+        &eng,
+        seq,
+        AngleUnit::Radians,
+        [&big[0], &big[1], &big[2]],
+        out.as_mut(),
+    )
+    .unwrap();
+    for i in 0..2 {
+        let a = [0, 1, 2].map(|k| f64::from(big[k][i]));
+        let d =
+            mat_dist(&quat_mat64(out.get(i).unwrap().map(f64::from)), &super::euler_mat64(seq, a));
+        assert!(d < 1e-5, "{i}: {d}");
     }
     let mut out = QuatBatch::<f32>::identity(2);
     let e = batch::euler_to_quat_into(
+        &eng,
         seq,
         AngleUnit::Degrees,
         [&[0.0, 1.0], &[0.0, f32::NAN], &[0.0, 0.0]],
