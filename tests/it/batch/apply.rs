@@ -331,8 +331,8 @@ fn fused_euler_beyond_the_vector_sine_range() {
 fn streaming_stores_give_the_same_bits() {
     use rotbatch::dispatch::StorePolicy;
     for e in &engines() {
-        let st = e.clone().with_store_policy(StorePolicy::Streaming);
-        let or = e.clone().with_store_policy(StorePolicy::Ordinary);
+        let st = (*e).with_store_policy(StorePolicy::Streaming);
+        let or = (*e).with_store_policy(StorePolicy::Ordinary);
         for &n in LENS {
             let q = quats_f32(&sample_quats(n, 3));
             let p: [Vec<f32>; 3] = std::array::from_fn(|k| to_f32(&sample_points(n, 4)[k]));
