@@ -355,3 +355,54 @@ fn streaming_stores_give_the_same_bits() {
         }
     }
 }
+
+mod props {
+    use super::super::{apply64, engines, normalize64, quat_mat64, w};
+    use proptest::prelude::*;
+    use rotbatch::batch::{QuatBatch, Validation};
+
+    fn quat() -> impl Strategy<Value = [f64; 4]> {
+        prop::array::uniform4(-1.0f64..1.0)
+            .prop_filter("not near zero", |q| q.iter().map(|c| c * c).sum::<f64>() > 1e-3)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+
+        /// Any scale of quaternion, any length, every tier: Normalize rotates by q/|q|,
+        /// SkipAndFlag rotates exactly the unit ones and copies the rest.
+        #[test]
+        fn validated_apply_matches_reference(
+            qs in prop::collection::vec((quat(), prop_oneof![Just(1.0f64), 0.01f64..100.0]), 0..80),
+            pts in prop::collection::vec(prop::array::uniform3(-1e3f64..1e3), 80),
+        ) {
+            let n = qs.len();
+            let q: Vec<[f64; 4]> = qs.iter().map(|(q, s)| normalize64(*q).map(|c| c * s)).collect();
+            let qb = QuatBatch::from_wxyz(&q);
+            let p: [Vec<f64>; 3] = std::array::from_fn(|k| pts[..n].iter().map(|v| v[k]).collect());
+            let src = [&p[0][..], &p[1][..], &p[2][..]];
+            for e in &engines() {
+                let mut o: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n]);
+                let [a, b, c] = &mut o;
+                let r = w::rotate_points(e, qb.as_ref(), src, [a, b, c], Validation::Normalize).unwrap();
+                prop_assert_eq!(r.skipped.len(), 0);
+                let [a, b, c] = &mut o.clone();
+                let s = w::rotate_points(e, qb.as_ref(), src, [a, b, c], Validation::SkipAndFlag).unwrap();
+                for i in 0..n {
+                    let v = [p[0][i], p[1][i], p[2][i]];
+                    let want = apply64(&quat_mat64(q[i]), v);
+                    for k in 0..3 {
+                        prop_assert!((o[k][i] - want[k]).abs() <= 1e-12 * 1e3, "{} {i}", e.tier());
+                    }
+                    let unit = (qs[i].1 - 1.0).abs() < 1e-15;
+                    prop_assert_eq!(s.skipped.contains(&i), !unit);
+                    if !unit {
+                        prop_assert_eq!([a[i], b[i], c[i]], v);
+                    }
+                }
+                let nonunit = qs.iter().filter(|(_, s)| (s - 1.0).abs() >= 1e-15).count();
+                prop_assert_eq!(r.nonunit_rotations, nonunit);
+            }
+        }
+    }
+}
