@@ -13,10 +13,19 @@
 //! crate's row-major order.
 //!
 //! # Tiers and threads
-//! Everything that touches points runs on exactly the [`Engine`](crate::Engine)'s SIMD tier
-//! (Scalar, Wide, AVX2+FMA, AVX-512) and splits across the rayon pool from its parallel
-//! threshold on, bit-identical whatever the thread count. The algebra and conversion
-//! functions are plain loops the compiler vectorizes for the build's target.
+//! Everything that touches points — [`rotate_points`], [`rotate_points_euler`],
+//! [`deskew_points`], their in-place forms, and the benchmark kernels
+//! [`sandwich_per_point`], [`matrix_in_register_per_point`], [`apply_matrices`] — and
+//! [`euler_to_quat_into`] run on exactly the [`Engine`](crate::Engine)'s SIMD tier (Scalar,
+//! Wide, AVX2+FMA, AVX-512) and split across the current rayon pool from its parallel
+//! threshold on (the `par_` kernels and all validated functions), bit-identical whatever the
+//! thread count. Per-point sines and cosines are vectorized (multiplies and adds only, two
+//! ulp of 1). Across tiers, results agree within the engine's documented bounds.
+//!
+//! The quaternion algebra ([`mul_into`], [`slerp_into`], …), [`QuatBatch::from_euler`],
+//! [`quat_to_euler_into`], the validation checks and the per-element path for bad elements
+//! are plain loops that the compiler vectorizes for the build's target where it can (those
+//! with `atan2` or library `sin` stay scalar).
 //!
 //! # Bad input
 //! The functions that take points apply a caller-chosen [`Validation`] and return a
