@@ -232,7 +232,7 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
     dst: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let (src, dst) = (src.slices(), dst.into_slices());
-    let whole = policy == Validation::Strict && strict_check(s, src)?;
+    let whole = policy == Validation::Strict && strict_check(s, engine.tier(), src)?;
     let plan = Plan { tier: engine.tier(), stream: engine.streams(src[0].len()), policy };
     match par_chunk(engine, src[0].len()) {
         None => run_span(s, plan, 0, whole, src, dst),
@@ -249,7 +249,8 @@ fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     pts: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let pts = pts.into_slices();
-    let whole = policy == Validation::Strict && strict_check(s, [&*pts[0], &*pts[1], &*pts[2]])?;
+    let whole = policy == Validation::Strict
+        && strict_check(s, engine.tier(), [&*pts[0], &*pts[1], &*pts[2]])?;
     let plan = Plan { tier: engine.tier(), stream: false, policy };
     match par_chunk(engine, pts[0].len()) {
         None => run_span_in_place(s, plan, 0, whole, pts),

@@ -8,7 +8,10 @@
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::QuatBatchRef;
 use super::validate::{BatchReport, Class, Validation, strict_error, unit_tolerance};
-use super::vector::{AnyTier, Apply, ApplyInPlace, EulerOp, QuatOp, TimeOp, trig_limit};
+use super::vector::{
+    AnyTier, Apply, ApplyInPlace, Check, ChunkCheck, EulerOp, QuatOp, RangeCheck, TimeOp,
+    UnitCheck, trig_limit,
+};
 use crate::dispatch::{self, SimdReal, Tier};
 use crate::kernel::Scalar;
 use crate::{Real, Result};
@@ -36,6 +39,9 @@ fn point_finite<T: Real>(x: T, y: T, z: T) -> bool {
 /// them, a branch-free test that lets a whole chunk use that op, and the per-element path.
 pub(crate) trait Source<T: SimdReal, const K: usize>: Sync {
     type Op: AnyTier<T, K> + Copy;
+    type Check: Check<T, K>;
+    /// The tier-side chunk test, a sufficient condition for `quick` on every element.
+    fn check(&self) -> Self::Check;
     /// Names an element in messages ("quaternion", "Euler angle triple", "time").
     const WHAT: &'static str;
     fn inputs(&self) -> [&[T]; K];
@@ -64,6 +70,10 @@ impl<'a, T: Real> QuatSource<'a, T> {
 
 impl<T: SimdReal> Source<T, 4> for QuatSource<'_, T> {
     type Op = QuatOp;
+    type Check = UnitCheck<T>;
+    fn check(&self) -> UnitCheck<T> {
+        UnitCheck(self.tol)
+    }
     const WHAT: &'static str = "quaternion";
     fn inputs(&self) -> [&[T]; 4] {
         self.q.components()
@@ -115,6 +125,10 @@ impl<'a, T: Real> EulerSource<'a, T> {
 
 impl<T: SimdReal> Source<T, 3> for EulerSource<'_, T> {
     type Op = EulerOp<T>;
+    type Check = RangeCheck<T>;
+    fn check(&self) -> RangeCheck<T> {
+        RangeCheck(self.limit)
+    }
     const WHAT: &'static str = "Euler angle triple";
     fn inputs(&self) -> [&[T]; 3] {
         self.a
@@ -162,6 +176,10 @@ impl<'a, T: Real> TimeSource<'a, T> {
 
 impl<T: SimdReal> Source<T, 1> for TimeSource<'_, T> {
     type Op = TimeOp<T>;
+    type Check = RangeCheck<T>;
+    fn check(&self) -> RangeCheck<T> {
+        RangeCheck(self.limit)
+    }
     const WHAT: &'static str = "time";
     fn inputs(&self) -> [&[T]; 1] {
         [self.t]
@@ -223,6 +241,25 @@ fn count_bad<T: SimdReal, const K: usize, S: Source<T, K>>(
     bad
 }
 
+/// Whether every element can take the tier op: the tier-side sum test on the whole vectors
+/// and the exact test on the tail, or, if the sum test is inconclusive, the exact test on all.
+fn is_clean<T: SimdReal, const K: usize, S: Source<T, K>>(
+    s: &S,
+    tier: Tier,
+    ins: &[&[T]; K],
+    src: &Src<'_, T>,
+) -> Result<bool> {
+    let n = src[0].len();
+    let body = dispatch::run(tier, ChunkCheck { check: s.check(), ins: *ins, src: *src })?;
+    Ok(match body {
+        Some(b) => {
+            let tail_ins: [&[T]; K] = std::array::from_fn(|j| &ins[j][b..n]);
+            count_bad(s, &tail_ins, &[&src[0][b..n], &src[1][b..n], &src[2][b..n]]) == 0
+        }
+        None => count_bad(s, ins, src) == 0,
+    })
+}
+
 /// One chunk: the tier op if every element is clean, else element by element.
 fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
@@ -236,7 +273,7 @@ fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
     let n = dst[0].len();
     let ins: [&[T]; K] = s.inputs().map(|a| &a[base..base + n]);
     rep.len += n;
-    if count_bad(s, &ins, &src) == 0 {
+    if is_clean(s, tier, &ins, &src)? {
         return dispatch::run(tier, Apply { op: s.op(), ins, src, dst, stream });
     }
     let [dx, dy, dz] = dst;
@@ -333,11 +370,22 @@ pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
 /// its range, such as huge angles, go through the per-element path).
 pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
+    tier: Tier,
     src: Src<'_, T>,
 ) -> Result<bool> {
     let n = src[0].len();
     let ins = s.inputs().map(|a| &a[..n]);
-    if count_bad(s, &ins, &src) == 0 {
+    // Chunk by chunk, so the sum test's budget is shared by few elements.
+    let mut clean = true;
+    for a in (0..n).step_by(CHUNK) {
+        let b = (a + CHUNK).min(n);
+        let ci: [&[T]; K] = std::array::from_fn(|j| &ins[j][a..b]);
+        if !is_clean(s, tier, &ci, &[&src[0][a..b], &src[1][a..b], &src[2][a..b]])? {
+            clean = false;
+            break;
+        }
+    }
+    if clean {
         return Ok(true);
     }
     let mut rep = BatchReport { len: n, ..BatchReport::default() };

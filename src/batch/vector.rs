@@ -521,6 +521,83 @@ impl<T: Real> Kernel<T> for EulerToQuat<'_, T> {
     }
 }
 
+/// A per-lane measure of how far an element is from what the tier op handles exactly: the
+/// chunk is clean when the measures sum to at most [`Check::budget`] (a sufficient test —
+/// each term is then within budget — written in adds and multiplies so it runs on every
+/// tier; NaN and infinity make the sum fail).
+pub(crate) trait Check<T: Real, const K: usize>: Copy {
+    fn badness<S: Simd<T>>(&self, s: S, v: [S::V; K]) -> S::V;
+    fn budget(&self) -> T;
+}
+
+/// `(|q|² − 1)²` against `tol²`.
+#[derive(Clone, Copy)]
+pub(crate) struct UnitCheck<T>(pub(crate) T);
+
+impl<T: Real> Check<T, 4> for UnitCheck<T> {
+    #[inline(always)]
+    fn badness<S: Simd<T>>(&self, s: S, q: [S::V; 4]) -> S::V {
+        let n2 =
+            s.mul_add(q[3], q[3], s.mul_add(q[2], q[2], s.mul_add(q[1], q[1], s.mul(q[0], q[0]))));
+        let d = s.sub(n2, s.splat(T::ONE));
+        s.mul(d, d)
+    }
+    fn budget(&self) -> T {
+        // 1% inside the tolerance, so an element at its very edge, where the tier's rounding
+        // of |q|² could differ from the per-element test's, is left to the exact test.
+        let t = self.0 * T::from_f64(0.99);
+        t * t
+    }
+}
+
+/// Sum of squared inputs against `limit²` (angles or times within the vector sine's range).
+#[derive(Clone, Copy)]
+pub(crate) struct RangeCheck<T>(pub(crate) T);
+
+impl<T: Real, const K: usize> Check<T, K> for RangeCheck<T> {
+    #[inline(always)]
+    fn badness<S: Simd<T>>(&self, s: S, v: [S::V; K]) -> S::V {
+        v.iter().fold(s.splat(T::ZERO), |acc, &x| s.mul_add(x, x, acc))
+    }
+    fn budget(&self) -> T {
+        let t = self.0 * T::from_f64(0.99);
+        t * t
+    }
+}
+
+/// Whether the whole-vector part of a chunk (all but the last `n % LANES` elements) is
+/// clean: inputs within the check's budget and every point finite. `Some(body length)`
+/// when clean, `None` when the exact per-element check must decide.
+pub(crate) struct ChunkCheck<'a, T, C, const K: usize> {
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+}
+
+impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for ChunkCheck<'_, T, C, K> {
+    type Output = Option<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Option<usize> {
+        let n = self.src[0].len();
+        let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
+        let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
+        let (mut bad, mut fin) = (s.splat(T::ZERO), s.splat(T::ZERO));
+        let mut i = 0;
+        while i + S::LANES <= n {
+            bad = s.add(bad, self.check.badness(s, load_k(s, &ins, i)));
+            // x − x is 0 for finite x and NaN otherwise: the sum stays exactly 0 or turns NaN.
+            let [x, y, z] = load_k(s, &src, i);
+            fin = s.add(fin, s.add(s.add(s.sub(x, x), s.sub(y, y)), s.sub(z, z)));
+            i += S::LANES;
+        }
+        let mut b = [[T::ZERO; MAX_LANES]; 2];
+        s.store(&mut b[0], bad);
+        s.store(&mut b[1], fin);
+        let sum = |a: &[T]| a[..S::LANES].iter().fold(T::ZERO, |acc, &v| acc + v);
+        (sum(&b[0]) <= self.check.budget() && sum(&b[1]) == T::ZERO).then_some(i)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
