@@ -232,7 +232,8 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
     dst: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let (src, dst) = (src.slices(), dst.into_slices());
-    let whole = policy == Validation::Strict && strict_check(s, engine.tier(), src)?;
+    let par = par_chunk(engine, src[0].len()).is_some();
+    let whole = policy == Validation::Strict && strict_check(s, engine.tier(), par, src)?;
     let plan = Plan { tier: engine.tier(), stream: engine.streams(src[0].len()), policy };
     match par_chunk(engine, src[0].len()) {
         None => run_span(s, plan, 0, whole, src, dst),
@@ -249,8 +250,9 @@ fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     pts: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let pts = pts.into_slices();
+    let par = par_chunk(engine, pts[0].len()).is_some();
     let whole = policy == Validation::Strict
-        && strict_check(s, engine.tier(), [&*pts[0], &*pts[1], &*pts[2]])?;
+        && strict_check(s, engine.tier(), par, [&*pts[0], &*pts[1], &*pts[2]])?;
     let plan = Plan { tier: engine.tier(), stream: false, policy };
     match par_chunk(engine, pts[0].len()) {
         None => run_span_in_place(s, plan, 0, whole, pts),

@@ -15,6 +15,7 @@ use super::vector::{
 use crate::dispatch::{self, SimdReal, Tier};
 use crate::kernel::Scalar;
 use crate::{Real, Result};
+use rayon::prelude::*;
 
 /// Elements checked, then applied, while still in L1: a multiple of every lane width.
 pub(crate) const CHUNK: usize = 512;
@@ -371,20 +372,33 @@ pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
 pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     tier: Tier,
+    par: bool,
     src: Src<'_, T>,
 ) -> Result<bool> {
     let n = src[0].len();
     let ins = s.inputs().map(|a| &a[..n]);
-    // Chunk by chunk, so the sum test's budget is shared by few elements.
-    let mut clean = true;
-    for a in (0..n).step_by(CHUNK) {
+    // Chunk by chunk, so the sum test's budget is shared by few elements; split across the
+    // pool for large batches (rayon sizes the tasks), since this pass reads it all.
+    let chunk_clean = |a: usize| -> Result<bool> {
         let b = (a + CHUNK).min(n);
         let ci: [&[T]; K] = std::array::from_fn(|j| &ins[j][a..b]);
-        if !is_clean(s, tier, &ci, &[&src[0][a..b], &src[1][a..b], &src[2][a..b]])? {
-            clean = false;
-            break;
+        is_clean(s, tier, &ci, &[&src[0][a..b], &src[1][a..b], &src[2][a..b]])
+    };
+    let clean = if par {
+        (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| chunk_clean(c * CHUNK))
+            .try_reduce(|| true, |a, b| Ok(a & b))?
+    } else {
+        let mut all = true;
+        for a in (0..n).step_by(CHUNK) {
+            if !chunk_clean(a)? {
+                all = false;
+                break;
+            }
         }
-    }
+        all
+    };
     if clean {
         return Ok(true);
     }

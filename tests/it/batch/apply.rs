@@ -132,15 +132,20 @@ fn bit_identical_whatever_the_thread_count() {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let mut par = zeros::<f32>(n);
             let mut val = zeros::<f32>(n);
+            let mut strict = zeros::<f32>(n);
             let mut ip = p.clone();
             pool.install(|| {
                 let [a, b, c] = &mut par;
                 w::par_sandwich_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
                 let [a, b, c] = &mut val;
                 w::rotate_points(e, q.as_ref(), src, [a, b, c], Validation::Normalize).unwrap();
+                let [a, b, c] = &mut strict;
+                w::rotate_points(e, q.as_ref(), src, [a, b, c], Validation::Strict).unwrap();
                 let [a, b, c] = &mut ip;
                 w::par_sandwich_per_point_in_place(e, q.as_ref(), [a, b, c]).unwrap();
             });
+            // Clean input: every policy takes the same tier op.
+            assert!(strict == val, "{threads} threads, strict");
             assert!(par == serial, "{threads} threads");
             assert!(ip == serial, "{threads} threads, in place");
             match &val_serial {
