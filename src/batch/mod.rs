@@ -78,5 +78,5 @@ pub use convert::{
     AngleUnit, EulerBatch, euler_to_quat_into, gimbal_threshold, quat_to_euler_into,
 };
 pub use random::Xoshiro256;
-pub use store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
+pub use store::{BatchRotation, MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
 pub use validate::{BatchReport, Validation, unit_tolerance};

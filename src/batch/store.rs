@@ -301,3 +301,68 @@ impl<T: Real> MatBatch<T> {
         (i < self.len()).then(|| std::array::from_fn(|k| self.m[k].as_slice()[i]))
     }
 }
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for crate::Rotation {}
+    impl Sealed for crate::DRotation {}
+}
+
+/// A rotation value of the scalar layer a batch can hold: [`Rotation`](crate::Rotation) in an
+/// f32 batch, [`DRotation`](crate::DRotation) in an f64 batch.
+pub trait BatchRotation: Copy + sealed::Sealed {
+    /// The batch's element type.
+    type Real: Real;
+    /// The unit quaternion `[w, x, y, z]`.
+    fn to_coeffs(self) -> [Self::Real; 4];
+    /// The rotation of `q` (normalized).
+    ///
+    /// # Errors
+    /// [`ErrorKind::InvalidQuaternion`] for a zero or non-finite `q`.
+    fn try_from_coeffs(q: [Self::Real; 4]) -> Result<Self>;
+}
+
+macro_rules! batch_rotation {
+    ($t:ty, $rot:ident) => {
+        impl BatchRotation for crate::$rot {
+            type Real = $t;
+            fn to_coeffs(self) -> [$t; 4] {
+                self.to_quat_coeffs()
+            }
+            fn try_from_coeffs(q: [$t; 4]) -> Result<Self> {
+                crate::$rot::try_from_quat_coeffs(q)
+            }
+        }
+    };
+}
+batch_rotation!(f32, Rotation);
+batch_rotation!(f64, DRotation);
+
+impl<T: Real> QuatBatch<T> {
+    /// A batch of the unit quaternions of scalar-layer rotations.
+    ///
+    /// ```
+    /// use rotbatch::{QuatBatch, Rotation};
+    /// let r = [Rotation::from_rotation_z(0.5), Rotation::from_rotation_x(1.0)];
+    /// let b = QuatBatch::from_rotations(&r);
+    /// let back: Vec<Rotation> = b.to_rotations()?;
+    /// assert!(back[0].approx_eq(r[0], 1e-6));
+    /// # Ok::<(), rotbatch::Error>(())
+    /// ```
+    pub fn from_rotations<R: BatchRotation<Real = T>>(r: &[R]) -> Self {
+        Self::from_fn(r.len(), |i| r[i].to_coeffs())
+    }
+
+    /// Every element as a scalar-layer rotation (normalized).
+    ///
+    /// # Errors
+    /// [`ErrorKind::InvalidQuaternion`] naming the first zero or non-finite element.
+    pub fn to_rotations<R: BatchRotation<Real = T>>(&self) -> Result<Vec<R>> {
+        (0..self.len())
+            .map(|i| {
+                let q = [self.w()[i], self.x()[i], self.y()[i], self.z()[i]];
+                R::try_from_coeffs(q).map_err(|e| e.at_index(i))
+            })
+            .collect()
+    }
+}

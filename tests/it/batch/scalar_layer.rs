@@ -90,3 +90,19 @@ fn products_and_angles_match_the_scalar_layer() {
         assert!((ang[i] - ra.angle_to(rb)).abs() < 1e-9, "{} vs {}", ang[i], ra.angle_to(rb));
     }
 }
+
+#[test]
+fn rotations_in_and_out() {
+    let r: Vec<Rotation> = (0..20).map(|i| Rotation::from_rotation_z(0.1 * i as f32)).collect();
+    let b = QuatBatch::from_rotations(&r);
+    assert_eq!(b.len(), 20);
+    let back: Vec<Rotation> = b.to_rotations().unwrap();
+    for (i, (a, c)) in r.iter().zip(&back).enumerate() {
+        // Stored as given; read back through the scalar layer's normalization (one rounding).
+        assert_eq!(b.get(i), Some(a.to_quat_coeffs()));
+        assert!(a.approx_eq(*c, 1e-6));
+    }
+    let bad = QuatBatch::<f64>::from_wxyz(&[[1.0, 0.0, 0.0, 0.0], [0.0; 4]]);
+    let e = bad.to_rotations::<DRotation>().unwrap_err();
+    assert_eq!((e.kind(), e.index()), (rotbatch::ErrorKind::InvalidQuaternion, Some(1)));
+}
