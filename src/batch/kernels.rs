@@ -1,11 +1,10 @@
-//! Per-element batch kernels, written once for f32 and f64.
+//! Per-element arithmetic for the plain loops: the algebra, the conversions, and the
+//! per-element path of the validated applies (the tier kernels are in `vector`).
 //!
-//! Every function is `#[inline(always)]` plain arithmetic over re-sliced inputs (so bounds
-//! checks vanish and the loop body has no branches the compiler cannot turn into selects);
-//! the compiler vectorizes them for whatever target features the caller was compiled with.
-//! No `mul_add`: without FMA it becomes a libm call, and element results must not depend on
-//! where a chunk boundary falls (bit-identical whatever the thread count).
-//! Trigonometric functions (`sin_cos`, `atan2`) stay scalar library calls.
+//! Every function is `#[inline(always)]` plain arithmetic, with selects rather than branches,
+//! so loops over re-sliced inputs vectorize for the build's target. No `mul_add`: without FMA
+//! in the build it becomes a library call. Trigonometric functions (`sin_cos`, `atan2`) here
+//! are the library's and keep their loops scalar.
 
 use crate::Real;
 
