@@ -220,6 +220,38 @@ pub fn apply_matrices<'a, 'b, T: SimdReal>(
     raw(engine, MatOp, m.coeffs(), src, dst, false)
 }
 
+/// [`matrix_in_register_per_point`] split across the current rayon pool from
+/// [`Engine::par_threshold`] points on; bit-identical to the one-thread result.
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_matrix_in_register_per_point<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    q: QuatBatchRef<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    check_points(q.len(), &src, &dst)?;
+    raw(engine, InRegisterOp, q.components(), src, dst, true)
+}
+
+/// [`apply_matrices`] split across the current rayon pool from [`Engine::par_threshold`]
+/// points on; bit-identical to the one-thread result.
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `m`.
+pub fn par_apply_matrices<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    m: &MatBatch<T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    check_points(m.len(), &src, &dst)?;
+    raw(engine, MatOp, m.coeffs(), src, dst, true)
+}
+
 // ---------------------------------------------------------------------------------------
 // Validated application.
 // ---------------------------------------------------------------------------------------

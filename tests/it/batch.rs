@@ -191,6 +191,22 @@ mod w {
     ) -> Result<()> {
         batch::matrix_in_register_per_point(e, q, r(s)?, m(d)?)
     }
+    pub(super) fn par_matrix_in_register_per_point<T: SimdReal>(
+        e: &Engine,
+        q: QuatBatchRef<'_, T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::par_matrix_in_register_per_point(e, q, r(s)?, m(d)?)
+    }
+    pub(super) fn par_apply_matrices<T: SimdReal>(
+        e: &Engine,
+        mb: &MatBatch<T>,
+        s: Src<'_, T>,
+        d: Dst<'_, T>,
+    ) -> Result<()> {
+        batch::par_apply_matrices(e, mb, r(s)?, m(d)?)
+    }
     pub(super) fn apply_matrices<T: SimdReal>(
         e: &Engine,
         mb: &MatBatch<T>,

@@ -127,6 +127,14 @@ fn bit_identical_whatever_the_thread_count() {
             let [a, b, c] = &mut serial;
             w::sandwich_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
         }
+        let mats = q.to_matrices();
+        let (mut reg, mut mat) = (zeros::<f32>(n), zeros::<f32>(n));
+        {
+            let [a, b, c] = &mut reg;
+            w::matrix_in_register_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
+            let [a, b, c] = &mut mat;
+            w::apply_matrices(e, &mats, src, [a, b, c]).unwrap();
+        }
         let mut val_serial = None;
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -146,6 +154,14 @@ fn bit_identical_whatever_the_thread_count() {
             });
             // Clean input: every policy takes the same tier op.
             assert!(strict == val, "{threads} threads, strict");
+            let (mut reg_p, mut mat_p) = (zeros::<f32>(n), zeros::<f32>(n));
+            pool.install(|| {
+                let [a, b, c] = &mut reg_p;
+                w::par_matrix_in_register_per_point(e, q.as_ref(), src, [a, b, c]).unwrap();
+                let [a, b, c] = &mut mat_p;
+                w::par_apply_matrices(e, &mats, src, [a, b, c]).unwrap();
+            });
+            assert!(reg_p == reg && mat_p == mat, "{threads} threads, matrix kernels");
             assert!(par == serial, "{threads} threads");
             assert!(ip == serial, "{threads} threads, in place");
             match &val_serial {
