@@ -107,9 +107,9 @@ pub use rotation::{
 
 // engine
 pub use dispatch::{Engine, SimdReal, StorePolicy, Tier};
+pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
 // batch
 pub use batch::{BatchReport, QuatBatch, QuatBatchMut, QuatBatchRef, Validation};
-pub use points::{PointCloud, PointCloud2, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
