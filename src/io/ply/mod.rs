@@ -1,0 +1,387 @@
+//! PLY, streamed.
+//!
+//! Written here rather than taken from a crate: the Rust PLY readers available (ply-rs and
+//! its forks) load the whole file into memory, are no longer maintained, and drop
+//! information this tool must carry through (comments, `obj_info`, exact header bytes).
+//! This one reads the header, then walks the body element by element in bounded chunks.
+//! Elements other than `vertex`, and every vertex property other than the positions and
+//! normals, are copied byte for byte (binary) or token for token (ascii).
+
+pub(crate) mod body;
+pub(crate) mod header;
+mod source;
+
+pub(crate) use source::{PlySink, PlySource};
+
+use super::output;
+use super::transform::{ChunkTransform, Coord, apply_checked};
+use crate::{Error, ErrorKind, Result};
+use body::{Body, Records};
+use header::{Element, Encoding, Header, Scalar};
+use std::fmt::Display;
+use std::fs::File;
+use std::io::{BufReader, Write};
+use std::path::Path;
+
+/// Which vertex properties are transformed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct VertexPlan {
+    pub(crate) pos: [usize; 3],
+    pub(crate) ty: Scalar,
+    pub(crate) normals: Option<([usize; 3], Scalar)>,
+}
+
+/// Finds x y z (and nx ny nz) and checks they are floating-point, of one type per triple.
+pub(crate) fn plan(el: &Element) -> Result<VertexPlan> {
+    let triple = |names: [&str; 3]| -> Result<Option<([usize; 3], Scalar)>> {
+        let found = names.map(|n| el.find(n));
+        if found.iter().all(Option::is_none) {
+            return Ok(None);
+        }
+        let mut idx = [0; 3];
+        for (k, f) in found.iter().enumerate() {
+            idx[k] = f.ok_or_else(|| {
+                Error::new(
+                    ErrorKind::Unsupported,
+                    format!(
+                        "element `vertex` has {} but no `{}`; expected all of {}",
+                        names
+                            .iter()
+                            .zip(&found)
+                            .filter(|(_, f)| f.is_some())
+                            .map(|(n, _)| *n)
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        names[k],
+                        names.join(", ")
+                    ),
+                )
+            })?;
+        }
+        let props = idx.map(|i| &el.props[i]);
+        let ty = props[0].ty;
+        for p in props {
+            if p.count.is_some() || !p.ty.is_float() || p.ty != ty {
+                return Err(Error::new(
+                    ErrorKind::Unsupported,
+                    format!(
+                        "vertex properties {} are {}; expected all float or all double",
+                        names.join(", "),
+                        props.map(|p| p.type_name()).join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(Some((idx, ty)))
+    };
+    let (pos, ty) = triple(["x", "y", "z"])?.ok_or_else(|| {
+        Error::new(ErrorKind::Unsupported, "element `vertex` has no x, y, z properties")
+    })?;
+    Ok(VertexPlan { pos, ty, normals: triple(["nx", "ny", "nz"])? })
+}
+
+/// The `vertex` element, which every point cloud has.
+pub(crate) fn vertex_element(h: &Header) -> Result<&Element> {
+    h.elements.iter().find(|e| e.name == "vertex").ok_or_else(|| {
+        Error::new(ErrorKind::Unsupported, "no `vertex` element in the header; not a point cloud")
+    })
+}
+
+/// Reads one coordinate value from a record and writes it back.
+pub(crate) trait PlyCoord: Coord + Display {
+    fn get(recs: &Records, enc: Encoding, i: usize, j: usize) -> Self;
+    fn put(self, buf: &mut [u8], big: bool);
+    /// Decodes the value at the start of `b` (at least the type's size long).
+    fn read(b: &[u8], big: bool) -> Self;
+}
+
+macro_rules! ply_coord {
+    ($t:ty) => {
+        impl PlyCoord for $t {
+            #[inline]
+            fn get(recs: &Records, enc: Encoding, i: usize, j: usize) -> Self {
+                match enc {
+                    // Validated when read.
+                    Encoding::Ascii => recs.tok(i, j).parse().unwrap_or(<$t>::NAN),
+                    _ => {
+                        let p = recs.pos(i, j);
+                        let a = recs.buf[p..p + size_of::<$t>()].try_into().unwrap_or_default();
+                        if enc == Encoding::BinaryBe {
+                            <$t>::from_be_bytes(a)
+                        } else {
+                            <$t>::from_le_bytes(a)
+                        }
+                    }
+                }
+            }
+            #[inline(always)]
+            fn read(b: &[u8], big: bool) -> Self {
+                let a = b[..size_of::<$t>()].try_into().unwrap_or_default();
+                if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }
+            }
+            #[inline(always)]
+            fn put(self, buf: &mut [u8], big: bool) {
+                let b = if big { self.to_be_bytes() } else { self.to_le_bytes() };
+                buf[..size_of::<$t>()].copy_from_slice(&b);
+            }
+        }
+    };
+}
+ply_coord!(f32);
+ply_coord!(f64);
+
+/// SoA scratch arrays for one triple.
+struct Soa<T>([Vec<T>; 3]);
+
+impl<T: PlyCoord> Soa<T> {
+    fn new() -> Self {
+        Self([Vec::new(), Vec::new(), Vec::new()])
+    }
+
+    fn gather(&mut self, recs: &Records, enc: Encoding, idx: [usize; 3]) {
+        if let Some((stride, rel)) = recs.fixed().filter(|_| enc != Encoding::Ascii) {
+            // The hot path: fixed-size binary records, one pass over the buffer.
+            let big = enc == Encoding::BinaryBe;
+            let o = idx.map(|j| rel[j]);
+            let [x, y, z] = &mut self.0;
+            let n = recs.buf.len() / stride;
+            for v in [&mut *x, &mut *y, &mut *z] {
+                v.clear();
+                v.resize(n, T::ZERO);
+            }
+            // Zipped iterators: no capacity or bounds checks in the loop.
+            let recs_iter = recs.buf.chunks_exact(stride);
+            for (((r, x), y), z) in recs_iter.zip(x.iter_mut()).zip(y.iter_mut()).zip(z.iter_mut())
+            {
+                *x = T::read(&r[o[0]..], big);
+                *y = T::read(&r[o[1]..], big);
+                *z = T::read(&r[o[2]..], big);
+            }
+            return;
+        }
+        for (k, v) in self.0.iter_mut().enumerate() {
+            v.clear();
+            v.extend((0..recs.n).map(|i| T::get(recs, enc, i, idx[k])));
+        }
+    }
+
+    fn apply(&mut self, t: &dyn ChunkTransform, normals: bool, base: u64) -> Result<()> {
+        let [x, y, z] = &mut self.0;
+        apply_checked(t, normals, base, x, y, z)
+    }
+
+    fn scatter(&self, recs: &mut Records, big: bool, idx: [usize; 3]) {
+        if let Some((stride, rel)) = recs.fixed() {
+            let o = idx.map(|j| rel[j]);
+            let [x, y, z] = &self.0;
+            let recs_iter = recs.buf.chunks_exact_mut(stride);
+            for (((r, x), y), z) in recs_iter.zip(x).zip(y).zip(z) {
+                x.put(&mut r[o[0]..], big);
+                y.put(&mut r[o[1]..], big);
+                z.put(&mut r[o[2]..], big);
+            }
+            return;
+        }
+        for (k, v) in self.0.iter().enumerate() {
+            for (i, &c) in v.iter().enumerate() {
+                let p = recs.pos(i, idx[k]);
+                c.put(&mut recs.buf[p..], big);
+            }
+        }
+    }
+}
+
+/// Rewrites a PLY file with positions and normals transformed; returns the vertex count.
+pub(crate) fn transform(
+    input: &Path,
+    file: File,
+    temp: &Path,
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<u64> {
+    let f = File::open(input).map_err(|e| Error::io("opening", e))?;
+    let mut r = BufReader::with_capacity(1 << 16, f);
+    let h = Header::read(&mut r)?;
+    let vertex = vertex_element(&h)?;
+    let plan = plan(vertex)?;
+    let mut w = output::buffered(file);
+    let werr = |e| Error::io(format!("writing {}", temp.display()), e);
+    w.write_all(&h.raw).map_err(werr)?;
+    let mut body = Body::new(r, h.encoding, h.raw.len() as u64, h.lines);
+    let mut recs = Records::default();
+    for el in &h.elements {
+        if el.name != "vertex" {
+            body.copy(el, &mut w, &mut recs, chunk)?;
+            continue;
+        }
+        let normal_ty = plan.normals.map(|n| n.1);
+        match (plan.ty, normal_ty) {
+            (Scalar::F32, None | Some(Scalar::F32)) => {
+                vertices::<f32, f32>(&mut body, el, &plan, &mut w, t, chunk, progress)
+            }
+            (Scalar::F32, _) => {
+                vertices::<f32, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
+            }
+            (_, None | Some(Scalar::F64)) => {
+                vertices::<f64, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
+            }
+            _ => vertices::<f64, f32>(&mut body, el, &plan, &mut w, t, chunk, progress),
+        }?;
+    }
+    body.expect_end()?;
+    output::finish(w, temp)?;
+    Ok(vertex.count)
+}
+
+/// Rewrites the vertex element in a three-stage pipeline, so reading the next chunk and
+/// writing the previous one overlap the transform of the current one: a reader thread fills
+/// record buffers, this thread transforms them in place, a writer thread drains them and
+/// hands them back. Three buffers circulate, so memory stays at three chunks.
+#[allow(clippy::too_many_arguments)]
+fn vertices<T: PlyCoord, U: PlyCoord>(
+    body: &mut Body<BufReader<File>>,
+    el: &Element,
+    plan: &VertexPlan,
+    w: &mut (impl Write + Send),
+    t: &dyn ChunkTransform,
+    chunk: usize,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<()> {
+    use std::sync::mpsc::sync_channel;
+    let enc = body.encoding;
+    let big = enc == Encoding::BinaryBe;
+    let (mut pos, mut nrm) = (Soa::<T>::new(), Soa::<U>::new());
+    let lost = || Error::new(ErrorKind::Io, "a reader or writer thread stopped unexpectedly");
+    std::thread::scope(|sc| {
+        let (full_tx, full_rx) = sync_channel::<Result<(u64, Records)>>(1);
+        let (free_tx, free_rx) = sync_channel::<Records>(3);
+        let (out_tx, out_rx) = sync_channel::<Records>(1);
+        for _ in 0..3 {
+            let _ = free_tx.send(Records::default());
+        }
+        let reader = sc.spawn(move || {
+            let mut done = 0u64;
+            while done < el.count {
+                let Ok(mut recs) = free_rx.recv() else { return };
+                let n = (el.count - done).min(chunk as u64) as usize;
+                let r = body.read(el, done, n, &mut recs);
+                let failed = r.is_err();
+                if full_tx.send(r.map(|()| (done, recs))).is_err() || failed {
+                    return;
+                }
+                done += n as u64;
+            }
+        });
+        let writer = sc.spawn(move || -> Result<()> {
+            for recs in out_rx {
+                w.write_all(&recs.buf).map_err(|e| Error::io("writing the output", e))?;
+                let _ = free_tx.send(recs);
+            }
+            Ok(())
+        });
+        let mut result = Ok(());
+        for item in full_rx.iter() {
+            let (done, mut recs) = match item {
+                Ok(v) => v,
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            };
+            let mut step = || -> Result<()> {
+                pos.gather(&recs, enc, plan.pos);
+                pos.apply(t, false, done).map_err(|e| locate(e, &recs, done))?;
+                if let Some((idx, _)) = plan.normals {
+                    nrm.gather(&recs, enc, idx);
+                    nrm.apply(t, true, done).map_err(|e| locate(e, &recs, done))?;
+                }
+                Ok(())
+            };
+            if let Err(e) = step() {
+                result = Err(e);
+                break;
+            }
+            if enc == Encoding::Ascii {
+                let mut out = std::mem::take(&mut recs.buf);
+                out.clear();
+                write_ascii(&recs, &mut out, plan, &pos, &nrm);
+                recs.buf = out;
+            } else {
+                pos.scatter(&mut recs, big, plan.pos);
+                if let Some((idx, _)) = plan.normals {
+                    nrm.scatter(&mut recs, big, idx);
+                }
+            }
+            let n = recs.n as u64;
+            if out_tx.send(recs).is_err() {
+                break;
+            }
+            progress(done + n);
+        }
+        // Closing the channels lets both threads finish.
+        drop(out_tx);
+        drop(full_rx);
+        let written = writer.join().map_err(|_| lost())?;
+        reader.join().map_err(|_| lost())?;
+        result.and(written)
+    })
+}
+
+/// Adds the line (ascii) or the byte offset (binary) of the point an error names.
+fn locate(e: Error, recs: &Records, base: u64) -> Error {
+    let Some(i) = point_index(&e).and_then(|p| p.checked_sub(base)).map(|i| i as usize) else {
+        return e;
+    };
+    if i >= recs.n {
+        return e;
+    }
+    if let Some(l) = recs.line_no.get(i).filter(|_| !recs.lines.is_empty()) {
+        e.context(format_args!("line {l}"))
+    } else {
+        e.context(format_args!("byte {}", recs.offset + recs.pos(i, 0) as u64))
+    }
+}
+
+/// The point index in a "point N: …" message.
+fn point_index(e: &Error) -> Option<u64> {
+    e.message().strip_prefix("point ")?.split(':').next()?.parse().ok()
+}
+
+fn write_ascii<T: PlyCoord, U: PlyCoord>(
+    recs: &Records,
+    out: &mut Vec<u8>,
+    plan: &VertexPlan,
+    pos: &Soa<T>,
+    nrm: &Soa<U>,
+) {
+    // (token index, which array, which component) for the replaced tokens of a record.
+    let mut line = String::new();
+    for i in 0..recs.n {
+        let mut subst: [(usize, u8, usize); 6] = [(usize::MAX, 0, 0); 6];
+        for k in 0..3 {
+            subst[k] = (recs.pos(i, plan.pos[k]), 0, k);
+            if let Some((idx, _)) = plan.normals {
+                subst[3 + k] = (recs.pos(i, idx[k]), 1, k);
+            }
+        }
+        line.clear();
+        for (ti, &(a, b)) in recs.toks[i].iter().enumerate() {
+            if ti > 0 {
+                line.push(' ');
+            }
+            use std::fmt::Write as _;
+            match subst.iter().find(|s| s.0 == ti) {
+                Some(&(_, 0, k)) => {
+                    let _ = write!(line, "{}", pos.0[k][i]);
+                }
+                Some(&(_, _, k)) => {
+                    let _ = write!(line, "{}", nrm.0[k][i]);
+                }
+                None => line.push_str(&recs.lines[i][a..b]),
+            }
+        }
+        line.push('\n');
+        out.extend_from_slice(line.as_bytes());
+    }
+}
