@@ -9,17 +9,23 @@
 //!   pass each) vs the fused matrix T (eqs. 6–7, one pass) vs the compound-quaternion sandwich
 //!   (eqs. 24–25) vs quaternion → matrix (eq. 26) then the matrix kernel. The conversion from
 //!   the angles is inside the timing: it is part of what each method costs per call.
-//! - `per_point` (benches/pending/per_point.rs until the batch module is on main): N points,
-//!   each with its own rotation: the sandwich, the matrix built in registers, and nine
-//!   materialized matrix arrays (built inside the timing).
+//! - `per_point`: N points, each with its own rotation (`rotbatch::batch`): the sandwich and
+//!   the matrix built in registers on every tier, nine materialized matrix arrays (built
+//!   inside the timing) on the widest; two threads on the widest tier.
 //! - `layout`: SoA in place vs interleaved (AoS) in place vs AoS converted to SoA and back.
 
 mod common;
 
 use std::hint::black_box;
 
-use common::{ALPHA, BETA, GAMMA, Soa, check, config, pool, roof_copy, sampling_for, sizes};
+use common::{
+    ALPHA, BETA, GAMMA, Soa, SplitMix, check, config, pool, roof_copy, sampling_for, sizes,
+};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rotbatch::batch::{
+    QuatBatch, apply_matrices, matrix_in_register_per_point, par_apply_matrices,
+    par_matrix_in_register_per_point, par_sandwich_per_point, sandwich_per_point,
+};
 use rotbatch::kernel::{Kernel, Simd};
 use rotbatch::rotation::matrix::{rot_x, rot_y, rot_z};
 use rotbatch::{Engine, EulerSeq, PointCloud, Rotation, Tier};
@@ -165,6 +171,63 @@ fn bench_euler(c: &mut Criterion) {
     g.finish();
 }
 
+/// Deterministic unit quaternions, one per point, spread over all orientations.
+fn random_quats(n: usize) -> QuatBatch<f32> {
+    let mut rng = SplitMix(0x9e37);
+    QuatBatch::from_fn(n, |_| {
+        let v = [0; 4].map(|_| rng.unit() * 2.0 - 1.0);
+        let len = v.iter().map(|c| c * c).sum::<f32>().sqrt().max(1e-3);
+        v.map(|c| c / len)
+    })
+}
+
+fn bench_per_point(c: &mut Criterion) {
+    let mut g = c.benchmark_group("per_point");
+    let two = pool(2);
+    for &n in sizes() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let src = cloud(&Soa::points(n));
+        let mut dst = PointCloud::zeros(n);
+        let q = random_quats(n);
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy");
+        for tier in Tier::available() {
+            let e = engine(tier);
+            let t = tier.name();
+            g.bench_function(BenchmarkId::new(format!("sandwich/{t}"), n), |b| {
+                b.iter(|| sandwich_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
+            });
+            g.bench_function(BenchmarkId::new(format!("matrix_in_register/{t}"), n), |b| {
+                b.iter(|| matrix_in_register_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
+            });
+        }
+        let e = engine(Tier::best());
+        let t = Tier::best().name();
+        // The nine matrix arrays are built inside the timing: that is the method's cost. At
+        // 10M that is 360 MB a call, so only the widest tier runs it.
+        g.bench_function(BenchmarkId::new(format!("materialized_matrices/{t}"), n), |b| {
+            b.iter(|| apply_matrices(&e, &q.to_matrices(), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new(format!("sandwich/{t}/2t"), n), |b| {
+            two.install(|| {
+                b.iter(|| par_sandwich_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
+            })
+        });
+        g.bench_function(BenchmarkId::new(format!("matrix_in_register/{t}/2t"), n), |b| {
+            two.install(|| {
+                b.iter(|| par_matrix_in_register_per_point(&e, q.as_ref(), &src, &mut dst).unwrap())
+            })
+        });
+        g.bench_function(BenchmarkId::new(format!("materialized_matrices/{t}/2t"), n), |b| {
+            two.install(|| {
+                b.iter(|| par_apply_matrices(&e, &q.to_matrices(), &src, &mut dst).unwrap())
+            })
+        });
+        roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy_after");
+    }
+    g.finish();
+}
+
 /// The in-place memory roof on the engine's tier: every coordinate loaded, multiplied by a
 /// factor the compiler cannot see (1.0) and stored, at full vector width. (An identity map
 /// would not do: a store of the value just loaded from the same place can be optimized out.)
@@ -230,6 +293,6 @@ fn bench_layout(c: &mut Criterion) {
 criterion_group! {
     name = paper;
     config = config();
-    targets = bench_axis, bench_euler, bench_layout
+    targets = bench_axis, bench_euler, bench_per_point, bench_layout
 }
 criterion_main!(paper);

@@ -16,11 +16,7 @@ pub(crate) const EXPECTED: [(&str, &str); 9] = [
     ("renormalize", "benches/compose.rs"),
     ("axis", "benches/paper.rs"),
     ("euler", "benches/paper.rs"),
-    (
-        "per_point",
-        "benches/pending/per_point.rs, which waits for the per-point batch API \
-         (`rotbatch::batch`) to reach main",
-    ),
+    ("per_point", "benches/paper.rs"),
     ("layout", "benches/paper.rs"),
 ];
 
