@@ -165,11 +165,27 @@ pub(crate) fn rotbatch_errors(points: usize) -> (Vec<ErrorStat>, Vec<String>) {
             }
         };
         let mut dst = PointCloud::zeros(points);
-        for method in ["rotbatch_matrix", "rotbatch_quat"] {
-            let run = if method == "rotbatch_matrix" {
-                e.matrix(&m, &src, &mut dst)
-            } else {
-                e.quat(&q, &src, &mut dst)
+        // The per-point kernels get the benchmark rotation at every point, so their error is
+        // comparable with the one-rotation kernels'.
+        let per_point = rotbatch::batch::QuatBatch::from_fn(points, |_| q);
+        for method in [
+            "rotbatch_matrix",
+            "rotbatch_quat",
+            "per_point_sandwich",
+            "per_point_matrix_in_register",
+        ] {
+            let run = match method {
+                "rotbatch_matrix" => e.matrix(&m, &src, &mut dst),
+                "rotbatch_quat" => e.quat(&q, &src, &mut dst),
+                "per_point_sandwich" => {
+                    rotbatch::batch::sandwich_per_point(&e, per_point.as_ref(), &src, &mut dst)
+                }
+                _ => rotbatch::batch::matrix_in_register_per_point(
+                    &e,
+                    per_point.as_ref(),
+                    &src,
+                    &mut dst,
+                ),
             };
             match run {
                 Ok(()) => stats.push(stat(

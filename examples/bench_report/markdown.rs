@@ -97,6 +97,8 @@ pub(crate) fn label(method: &str) -> String {
         ("ultraviolet_rotor3x8", "ultraviolet Rotor3x8"),
         ("rotbatch_matrix", "rotbatch matrix"),
         ("rotbatch_quat", "rotbatch quaternion"),
+        ("per_point_sandwich", "rotbatch per-point sandwich"),
+        ("per_point_matrix_in_register", "rotbatch per-point matrix in registers"),
         ("copy", "memory roof: copy"),
         ("in_place", "memory roof: in place"),
         ("matrix_product", "3×3 matrix product (eq. 6)"),
