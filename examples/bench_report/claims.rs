@@ -213,17 +213,30 @@ fn memory(o: &mut String, inp: &Inputs<'_>) {
         2 * point + mat,
         (2 * point + mat) as f64 / (2 * point + q) as f64
     );
-    let per_point: Vec<f64> = ratios(inp.m)
-        .into_iter()
-        .filter(|r| r.0.starts_with("per-point: nine"))
-        .map(|r| r.2)
-        .collect();
-    match span(&per_point, 2) {
-        Some(s) => {
-            let _ =
-                write!(o, "Measured, materialized matrices take {s}× the time of the sandwich.");
+    let per_point = |prefix: &str| -> Vec<f64> {
+        ratios(inp.m)
+            .into_iter()
+            .filter(|r| r.0.starts_with(prefix) && !r.0.contains("threads"))
+            .map(|r| r.2)
+            .collect()
+    };
+    match (span(&per_point("per-point: nine"), 2), span(&per_point("per-point: matrix in"), 2)) {
+        (Some(nine), Some(reg)) => {
+            let _ = write!(
+                o,
+                "Measured on one thread: converting the stored quaternions to nine matrix \
+                 arrays and applying those takes {nine}× the time of the sandwich, while a \
+                 matrix built in registers from each quaternion takes {reg}×"
+            );
+            let slowest_gain =
+                per_point("per-point: nine").into_iter().fold(f64::INFINITY, f64::min);
+            if slowest_gain > 1.0 {
+                o.push_str(": per point, the quaternion is the representation to store and move.");
+            } else {
+                o.push('.');
+            }
         }
-        None => {
+        _ => {
             let _ = write!(o, "The per-point benchmark is {NOT_MEASURED}.");
         }
     }
