@@ -197,7 +197,7 @@ fn bench_convert(c: &mut Criterion) {
                 }
             })
         });
-        g.bench_function(BenchmarkId::new("quat_to_matrix", n), |b| {
+        g.bench_function(BenchmarkId::new("quat_to_matrix_eq26", n), |b| {
             b.iter(|| {
                 for (o, a) in out9.iter_mut().zip(black_box(&q)) {
                     *o = quat_to_matrix(a);

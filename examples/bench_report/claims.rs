@@ -308,7 +308,7 @@ fn composition(o: &mut String, inp: &Inputs<'_>) {
             "From Euler angles, a matrix (eq. 7) takes {em:.1} ns and a quaternion (eq. 25) \
              {eq:.1} ns per triple"
         );
-        match conv("quat_to_matrix") {
+        match conv("quat_to_matrix_eq26") {
             Some(qm) => {
                 let _ = write!(o, "; quaternion → matrix (eq. 26) adds {qm:.1} ns. ");
             }

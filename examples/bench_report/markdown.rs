@@ -102,6 +102,15 @@ pub(crate) fn label(method: &str) -> String {
         ("copy", "memory roof: copy"),
         ("in_place", "memory roof: in place"),
         ("matrix_product", "3×3 matrix product (eq. 6)"),
+        ("quat_to_matrix_eq26", "quaternion → matrix (eq. 26)"),
+        ("euler_to_matrix", "Euler → matrix (eq. 7)"),
+        ("euler_to_quat", "Euler → quaternion (eq. 25)"),
+        ("rotbatch_from_euler", "rotbatch Rotation::from_euler (\"ZYX\")"),
+        ("rotbatch_rotation", "rotbatch Rotation product (re-normalizes)"),
+        ("matrix_gram_schmidt", "matrix re-normalization (Gram–Schmidt)"),
+        ("quat_normalize", "quaternion re-normalization (q/‖q‖)"),
+        ("matrix_compose_step", "matrix composition step"),
+        ("quat_compose_step", "quaternion composition step"),
         ("quat_product", "quaternion product (eq. 11)"),
         ("quat_sandwich", "quaternion sandwich (eq. 24)"),
         ("quat_to_matrix", "quaternion → matrix (eq. 26), matrix kernel"),
@@ -239,6 +248,12 @@ fn group_table(out: &mut String, m: &Measurements, group: &str, points: bool) {
             keys.push(k);
         }
     }
+    // rotbatch first, the roofs last, everything else in between (stable: tiers stay in order).
+    keys.sort_by_key(|k| match &k.0 {
+        m if m.starts_with("rotbatch") => 0,
+        m if m.starts_with("roof_") => 2,
+        _ => 1,
+    });
     let unit = if points { "N" } else { "k / count" };
     let mut head = vec![format!("method \\ {unit}")];
     head.extend(sizes.iter().map(|&n| size(n)));
