@@ -4,7 +4,8 @@
 //! Groups (function ids `method[/tier][/<n>t]`, parameter N points, f32, out of place unless
 //! the method says `in_place`):
 //! - `axis`: one axis rotation as the matrix of eq. (3) vs the quaternion operator of
-//!   eq. (20), on every tier this host runs, and on two threads on the widest tier.
+//!   eq. (20) (about z), on every tier this host runs and on two threads on the widest tier;
+//!   about x (eqs. 5, 22) and y (eqs. 4, 21) on the widest tier.
 //! - `euler`: a general rotation from Z-Y-X Euler angles: three axis passes (eqs. 3–5, one
 //!   pass each) vs the fused matrix T (eqs. 6–7, one pass) vs the compound-quaternion sandwich
 //!   (eqs. 24–25) vs quaternion → matrix (eq. 26) then the matrix kernel. The conversion from
@@ -73,6 +74,27 @@ fn bench_axis(c: &mut Criterion) {
         }
         let e = engine(best);
         let t = best.name();
+        // The other two axes (eqs. 4–5 vs 21–22) on the widest tier: the kernels are the same,
+        // so one tier shows that the axis does not matter.
+        let (alpha, beta) = (ALPHA as f32, BETA as f32);
+        g.bench_function(BenchmarkId::new(format!("matrix_about_x/{t}"), n), |b| {
+            b.iter(|| e.matrix(&rows(rot_x(black_box(alpha))), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new(format!("quaternion_about_x/{t}"), n), |b| {
+            b.iter(|| {
+                let q = Rotation::from_rotation_x(black_box(alpha)).to_quat_coeffs();
+                e.quat(&q, &src, &mut dst).unwrap()
+            })
+        });
+        g.bench_function(BenchmarkId::new(format!("matrix_about_y/{t}"), n), |b| {
+            b.iter(|| e.matrix(&rows(rot_y(black_box(beta))), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new(format!("quaternion_about_y/{t}"), n), |b| {
+            b.iter(|| {
+                let q = Rotation::from_rotation_y(black_box(beta)).to_quat_coeffs();
+                e.quat(&q, &src, &mut dst).unwrap()
+            })
+        });
         // Two threads: the timing loop runs inside the pool, as in a rayon program.
         g.bench_function(BenchmarkId::new(format!("matrix/{t}/2t"), n), |b| {
             two.install(|| {

@@ -127,7 +127,7 @@ fn speed(o: &mut String, inp: &Inputs<'_>) {
             .map(|r| (r.2.clone(), r.4))
     };
     if let (Some((tier, a)), Some((_, b))) =
-        (pick("axis", "axis", small), pick("axis", "axis", large))
+        (pick("axis", "about z", small), pick("axis", "about z", large))
     {
         let _ = write!(
             o,

@@ -21,8 +21,10 @@ pub(crate) const EXPECTED: [(&str, &str); 9] = [
 ];
 
 /// (group, matrix method, quaternion method, scenario) for the matrix ÷ quaternion table.
-pub(crate) const PAIRS: [(&str, &str, &str, &str); 16] = [
-    ("axis", "matrix", "quaternion", "axis rotation: eqs. 3–5 vs eqs. 20–22"),
+pub(crate) const PAIRS: [(&str, &str, &str, &str); 18] = [
+    ("axis", "matrix", "quaternion", "about z: eq. 3 vs eq. 20"),
+    ("axis", "matrix_about_x", "quaternion_about_x", "about x: eq. 5 vs eq. 22"),
+    ("axis", "matrix_about_y", "quaternion_about_y", "about y: eq. 4 vs eq. 21"),
     ("euler", "fused_matrix", "quat_sandwich", "Euler: fused T (eq. 7) vs sandwich (eq. 24)"),
     ("euler", "three_axis_passes", "quat_sandwich", "Euler: three axis passes vs sandwich"),
     ("euler", "quat_to_matrix", "quat_sandwich", "Euler: eq. 26 then matrix vs sandwich"),
@@ -116,8 +118,12 @@ pub(crate) fn label(method: &str) -> String {
         ("quat_to_matrix", "quaternion → matrix (eq. 26), matrix kernel"),
         ("fused_matrix", "fused matrix T (eq. 7)"),
         ("three_axis_passes", "three axis passes (eqs. 3–5)"),
-        ("matrix", "matrix (eq. 3)"),
-        ("quaternion", "quaternion operator (eq. 20)"),
+        ("matrix", "matrix about z (eq. 3)"),
+        ("quaternion", "quaternion operator about z (eq. 20)"),
+        ("matrix_about_x", "matrix about x (eq. 5)"),
+        ("quaternion_about_x", "quaternion operator about x (eq. 22)"),
+        ("matrix_about_y", "matrix about y (eq. 4)"),
+        ("quaternion_about_y", "quaternion operator about y (eq. 21)"),
         ("copy_engine", "memory roof: rotbatch copy"),
         ("roof_copy", "memory roof: rotbatch copy, this group"),
         ("roof_copy_after", "memory roof: rotbatch copy, this group, after the methods"),
@@ -308,7 +314,10 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
          criterion's samples; in parentheses the fraction of the memory roof: the best copy \
          (or, for in-place methods, read-modify-write) of the same x, y, z arrays at the same \
          N with at most as many threads, measured in the same group right before the \
-         methods when the group has one, else in the `roof` group.\n"
+         methods (and again after them) when the group has one, else in the `roof` group. \
+         The roof is timed at other moments than the methods on a shared machine, so a \
+         fraction above 100% means the roof's own timing was disturbed: read it as \
+         \"at the roof\".\n"
     );
     for group in ["peers", "roof", "axis", "euler", "per_point", "layout"] {
         if m.group(group).next().is_some() {

@@ -146,15 +146,17 @@ fn tiers_and_threads_keep_their_own_rows_and_ratios() {
     let outcome = run(&options(&crit, &out)).unwrap();
     assert!(outcome.warnings.is_empty(), "{:?}", outcome.warnings);
     let md = fs::read_to_string(out.join("benchmarks.md")).unwrap();
-    assert!(md.contains("| matrix (eq. 3) [scalar] | 1000 (10%) |"), "{md}");
-    assert!(md.contains("| matrix (eq. 3) [avx512], 2 threads | 3333 (33%) |"), "{md}");
-    assert!(md.contains("| axis rotation: eqs. 3–5 vs eqs. 20–22 [scalar] | 0.50 |"), "{md}");
-    assert!(md.contains("| axis rotation: eqs. 3–5 vs eqs. 20–22 [avx512] | 1.25 |"), "{md}");
+    assert!(md.contains("| matrix about z (eq. 3) [scalar] | 1000 (10%) |"), "{md}");
+    assert!(md.contains("| matrix about z (eq. 3) [avx512], 2 threads | 3333 (33%) |"), "{md}");
+    assert!(md.contains("| about z: eq. 3 vs eq. 20 [scalar] | 0.50 |"), "{md}");
+    assert!(md.contains("| about z: eq. 3 vs eq. 20 [avx512] | 1.25 |"), "{md}");
     // No quaternion partner on two threads: no ratio row for it.
-    assert!(!md.contains("20–22 [avx512], 2 threads"), "{md}");
+    assert!(!md.contains("eq. 20 [avx512], 2 threads"), "{md}");
     // Scalar rows come before avx512 rows (tier order, not alphabetical).
-    let (s, a) =
-        (md.find("matrix (eq. 3) [scalar]").unwrap(), md.find("matrix (eq. 3) [avx512]").unwrap());
+    let (s, a) = (
+        md.find("matrix about z (eq. 3) [scalar]").unwrap(),
+        md.find("matrix about z (eq. 3) [avx512]").unwrap(),
+    );
     assert!(s < a);
     assert!(out.join("throughput_axis.svg").is_file());
 }
