@@ -42,6 +42,7 @@ macro_rules! impl_x86 {
     (
         $tok:ty, $feat:literal, $t:ty, $v:ty, $n:literal, $align:literal,
         $set1:ident, $loadu:ident, $storeu:ident, $stream:ident,
+        $mask:ident, $maskload:ident, $maskstore:ident,
         $add:ident, $sub:ident, $mul:ident, $fmadd:ident, $fnmadd:ident
     ) => {
         impl Simd<$t> for $tok {
@@ -71,6 +72,24 @@ macro_rules! impl_x86 {
                     // store is fine); the token proves the CPU has $feat.
                     unsafe { $storeu(a.as_mut_ptr(), v) }
                 }
+            }
+            #[inline(always)]
+            fn load_partial(self, s: &[$t]) -> $v {
+                let r = s.len().min($n);
+                let m = $mask(self, r);
+                // SAFETY: only the first `r` lanes are enabled by the mask and they lie
+                // within `s`; masked-off lanes are neither read nor able to fault. The token
+                // proves the CPU has $feat.
+                unsafe { $maskload(s.as_ptr(), m) }
+            }
+            #[inline(always)]
+            fn store_partial(self, d: &mut [$t], v: $v) {
+                let r = d.len().min($n);
+                let m = $mask(self, r);
+                // SAFETY: only the first `r` lanes are enabled and they lie within the
+                // exclusively borrowed `d`; masked-off lanes are not written. The token
+                // proves $feat.
+                unsafe { $maskstore(d.as_mut_ptr(), m, v) }
             }
             #[inline(always)]
             fn store_stream(self, d: &mut [$t], v: $v) {
@@ -131,6 +150,9 @@ impl_x86!(
     _mm256_loadu_ps,
     _mm256_storeu_ps,
     _mm256_stream_ps,
+    mask_avx2_ps,
+    _mm256_maskload_ps_,
+    _mm256_maskstore_ps_,
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
@@ -148,6 +170,9 @@ impl_x86!(
     _mm256_loadu_pd,
     _mm256_storeu_pd,
     _mm256_stream_pd,
+    mask_avx2_pd,
+    _mm256_maskload_pd_,
+    _mm256_maskstore_pd_,
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
@@ -165,6 +190,9 @@ impl_x86!(
     _mm512_loadu_ps,
     _mm512_storeu_ps,
     _mm512_stream_ps,
+    mask16,
+    _mm512_maskz_loadu_ps_,
+    _mm512_mask_storeu_ps_,
     _mm512_add_ps,
     _mm512_sub_ps,
     _mm512_mul_ps,
@@ -182,12 +210,79 @@ impl_x86!(
     _mm512_loadu_pd,
     _mm512_storeu_pd,
     _mm512_stream_pd,
+    mask8,
+    _mm512_maskz_loadu_pd_,
+    _mm512_mask_storeu_pd_,
     _mm512_add_pd,
     _mm512_sub_pd,
     _mm512_mul_pd,
     _mm512_fmadd_pd,
     _mm512_fnmadd_pd
 );
+
+// Lane masks for the partial (tail) loads and stores, and argument-order shims so the
+// macro can call every masked intrinsic as `f(ptr, mask[, v])`.
+
+#[inline(always)]
+fn mask16(_: Avx512, r: usize) -> __mmask16 {
+    if r >= 16 { !0 } else { (1u16 << r) - 1 }
+}
+#[inline(always)]
+fn mask8(_: Avx512, r: usize) -> __mmask8 {
+    if r >= 8 { !0 } else { (1u8 << r) - 1 }
+}
+#[inline(always)]
+fn mask_avx2_ps(_: Avx2, r: usize) -> __m256i {
+    // SAFETY: AVX2 intrinsics under an `Avx2` token (detected at run time).
+    unsafe {
+        _mm256_cmpgt_epi32(_mm256_set1_epi32(r as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7))
+    }
+}
+#[inline(always)]
+fn mask_avx2_pd(_: Avx2, r: usize) -> __m256i {
+    // SAFETY: AVX2 intrinsics under an `Avx2` token (detected at run time).
+    unsafe { _mm256_cmpgt_epi64(_mm256_set1_epi64x(r as i64), _mm256_setr_epi64x(0, 1, 2, 3)) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskload_ps_(p: *const f32, m: __m256i) -> __m256 {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskload_ps(p, m) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskstore_ps_(p: *mut f32, m: __m256i, v: __m256) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskstore_ps(p, m, v) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskload_pd_(p: *const f64, m: __m256i) -> __m256d {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskload_pd(p, m) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskstore_pd_(p: *mut f64, m: __m256i, v: __m256d) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskstore_pd(p, m, v) }
+}
+#[inline(always)]
+unsafe fn _mm512_maskz_loadu_ps_(p: *const f32, m: __mmask16) -> __m512 {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_maskz_loadu_ps(m, p) }
+}
+#[inline(always)]
+unsafe fn _mm512_mask_storeu_ps_(p: *mut f32, m: __mmask16, v: __m512) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_mask_storeu_ps(p, m, v) }
+}
+#[inline(always)]
+unsafe fn _mm512_maskz_loadu_pd_(p: *const f64, m: __mmask8) -> __m512d {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_maskz_loadu_pd(m, p) }
+}
+#[inline(always)]
+unsafe fn _mm512_mask_storeu_pd_(p: *mut f64, m: __mmask8, v: __m512d) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_mask_storeu_pd(p, m, v) }
+}
 
 // The entry points: the generic kernel, all `#[inline(always)]`, collapses into these
 // functions and is compiled with the tier's features.

@@ -1,12 +1,13 @@
 //! Block drivers: walk SoA (or AoS) arrays a vector at a time and apply a per-point map.
 //!
 //! One tail policy everywhere: the last partial block (and, for streaming stores, the short
-//! head before the first aligned output address) is copied into zero-padded stack buffers,
-//! run through the *same* vector code, and copied back. So every point sees exactly the
+//! head before the first aligned output address) goes through [`Simd::load_partial`] /
+//! [`Simd::store_partial`] (masked loads and stores on the AVX tiers, a zero-padded stack
+//! buffer elsewhere) and the *same* vector code. So every point sees exactly the
 //! same instruction sequence wherever it falls — results are bit-identical whatever the
 //! chunking, alignment or thread count.
 
-use super::simd::{MAX_LANES, Simd};
+use super::simd::Simd;
 use crate::Real;
 
 /// A per-point map on (x, y, z), prepared (coefficients splatted) for one tier.
@@ -29,21 +30,15 @@ fn common_len<T>(a: &[T], b: &[T], c: &[T]) -> usize {
     a.len().min(b.len()).min(c.len())
 }
 
-/// Runs `op` on fewer than `LANES` points through zero-padded buffers.
+/// Runs `op` on fewer than `LANES` points with partial loads and stores.
 #[inline(always)]
 fn partial3<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, src: [&[T]; 3], dst: [&mut [T]; 3]) {
-    let r = src[0].len();
-    let mut b = [[T::ZERO; MAX_LANES]; 3];
-    for (buf, src) in b.iter_mut().zip(src) {
-        buf[..r].copy_from_slice(&src[..r]);
-    }
-    let (a, bb, c) = op.apply(s, s.load(&b[0]), s.load(&b[1]), s.load(&b[2]));
-    s.store(&mut b[0], a);
-    s.store(&mut b[1], bb);
-    s.store(&mut b[2], c);
-    for (buf, dst) in b.iter().zip(dst) {
-        dst[..r].copy_from_slice(&buf[..r]);
-    }
+    let [sx, sy, sz] = src;
+    let [dx, dy, dz] = dst;
+    let (a, b, c) = op.apply(s, s.load_partial(sx), s.load_partial(sy), s.load_partial(sz));
+    s.store_partial(dx, a);
+    s.store_partial(dy, b);
+    s.store_partial(dz, c);
 }
 
 /// Applies `op` to every point of (x, y, z) in place. Lengths must be equal (views check
@@ -76,21 +71,14 @@ pub fn map3_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(
     }
 }
 
-/// Runs `op` in place on fewer than `LANES` points through zero-padded buffers.
+/// Runs `op` in place on fewer than `LANES` points with partial loads and stores.
 #[inline(always)]
 fn partial3_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, p: [&mut [T]; 3]) {
-    let r = p[0].len();
-    let mut b = [[T::ZERO; MAX_LANES]; 3];
-    for (buf, src) in b.iter_mut().zip(p.iter()) {
-        buf[..r].copy_from_slice(&src[..r]);
-    }
-    let (a, bb, c) = op.apply(s, s.load(&b[0]), s.load(&b[1]), s.load(&b[2]));
-    s.store(&mut b[0], a);
-    s.store(&mut b[1], bb);
-    s.store(&mut b[2], c);
-    for (buf, dst) in b.iter().zip(p) {
-        dst[..r].copy_from_slice(&buf[..r]);
-    }
+    let [x, y, z] = p;
+    let (a, b, c) = op.apply(s, s.load_partial(x), s.load_partial(y), s.load_partial(z));
+    s.store_partial(x, a);
+    s.store_partial(y, b);
+    s.store_partial(z, c);
 }
 
 /// Applies `op` to every point of `src`, writing `dst`. With `stream`, the body uses
@@ -184,17 +172,11 @@ pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &
 
 #[inline(always)]
 fn partial2<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, src: [&[T]; 2], dst: [&mut [T]; 2]) {
-    let r = src[0].len();
-    let mut b = [[T::ZERO; MAX_LANES]; 2];
-    for (buf, src) in b.iter_mut().zip(src) {
-        buf[..r].copy_from_slice(&src[..r]);
-    }
-    let (a, bb) = op.apply(s, s.load(&b[0]), s.load(&b[1]));
-    s.store(&mut b[0], a);
-    s.store(&mut b[1], bb);
-    for (buf, dst) in b.iter().zip(dst) {
-        dst[..r].copy_from_slice(&buf[..r]);
-    }
+    let [sx, sy] = src;
+    let [dx, dy] = dst;
+    let (a, b) = op.apply(s, s.load_partial(sx), s.load_partial(sy));
+    s.store_partial(dx, a);
+    s.store_partial(dy, b);
 }
 
 /// Applies a planar `op` to every point of (x, y) in place.
@@ -210,15 +192,9 @@ pub fn map2_in_place<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, x: &mut [T
         s.store(yc, b);
     }
     if !xt.is_empty() {
-        let r = xt.len();
-        let mut b = [[T::ZERO; MAX_LANES]; 2];
-        b[0][..r].copy_from_slice(xt);
-        b[1][..r].copy_from_slice(yt);
-        let (a, bb) = op.apply(s, s.load(&b[0]), s.load(&b[1]));
-        s.store(&mut b[0], a);
-        s.store(&mut b[1], bb);
-        xt.copy_from_slice(&b[0][..r]);
-        yt.copy_from_slice(&b[1][..r]);
+        let (a, b) = op.apply(s, s.load_partial(xt), s.load_partial(yt));
+        s.store_partial(xt, a);
+        s.store_partial(yt, b);
     }
 }
 

@@ -33,6 +33,25 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn load(self, s: &[T]) -> Self::V;
     /// Stores into the first `LANES` elements of `d` (no alignment needed).
     fn store(self, d: &mut [T], v: Self::V);
+    /// Loads the first `min(s.len(), LANES)` elements of `s`; the other lanes are zero.
+    /// The tail path: must give the lanes exactly what [`Simd::load`] would.
+    #[inline(always)]
+    fn load_partial(self, s: &[T]) -> Self::V {
+        let mut b = [T::ZERO; MAX_LANES];
+        for (d, v) in b.iter_mut().zip(s.iter().take(Self::LANES)) {
+            *d = *v;
+        }
+        self.load(&b)
+    }
+    /// Stores the first `min(d.len(), LANES)` lanes of `v` into `d`.
+    #[inline(always)]
+    fn store_partial(self, d: &mut [T], v: Self::V) {
+        let mut b = [T::ZERO; MAX_LANES];
+        self.store(&mut b, v);
+        for (d, v) in d.iter_mut().zip(b.iter().take(Self::LANES)) {
+            *d = *v;
+        }
+    }
     /// Stores bypassing the caches when `d` is aligned to [`Simd::STREAM_ALIGN`] bytes,
     /// an ordinary store otherwise. Call [`Simd::stream_fence`] after the last one.
     #[inline(always)]
