@@ -3,6 +3,7 @@
 //! because the token it runs under proves the features it uses are present.
 
 use crate::Real;
+use crate::kernel::simd::{load_aos3_elementwise, store_aos3_elementwise};
 use crate::kernel::{Kernel, Simd};
 use core::arch::x86_64::*;
 
@@ -43,6 +44,7 @@ macro_rules! impl_x86 {
         $tok:ty, $feat:literal, $t:ty, $v:ty, $n:literal, $align:literal,
         $set1:ident, $loadu:ident, $storeu:ident, $stream:ident,
         $mask:ident, $maskload:ident, $maskstore:ident,
+        { $($extra:tt)* },
         $add:ident, $sub:ident, $mul:ident, $fmadd:ident, $fnmadd:ident
     ) => {
         impl Simd<$t> for $tok {
@@ -50,6 +52,7 @@ macro_rules! impl_x86 {
             const LANES: usize = $n;
             const FMA: bool = true;
             const STREAM_ALIGN: usize = $align;
+            $($extra)*
 
             #[inline(always)]
             fn splat(self, v: $t) -> $v {
@@ -153,6 +156,7 @@ impl_x86!(
     mask_avx2_ps,
     _mm256_maskload_ps_,
     _mm256_maskstore_ps_,
+    {},
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
@@ -173,6 +177,7 @@ impl_x86!(
     mask_avx2_pd,
     _mm256_maskload_pd_,
     _mm256_maskstore_pd_,
+    {},
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
@@ -193,6 +198,17 @@ impl_x86!(
     mask16,
     _mm512_maskz_loadu_ps_,
     _mm512_mask_storeu_ps_,
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f32]) -> (__m512, __m512, __m512) {
+            aos_load_512_ps(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f32], x: __m512, y: __m512, z: __m512) {
+            aos_store_512_ps(self, d, x, y, z)
+        }
+    },
     _mm512_add_ps,
     _mm512_sub_ps,
     _mm512_mul_ps,
@@ -213,6 +229,17 @@ impl_x86!(
     mask8,
     _mm512_maskz_loadu_pd_,
     _mm512_mask_storeu_pd_,
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f64]) -> (__m512d, __m512d, __m512d) {
+            aos_load_512_pd(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f64], x: __m512d, y: __m512d, z: __m512d) {
+            aos_store_512_pd(self, d, x, y, z)
+        }
+    },
     _mm512_add_pd,
     _mm512_sub_pd,
     _mm512_mul_pd,
@@ -282,6 +309,124 @@ unsafe fn _mm512_maskz_loadu_pd_(p: *const f64, m: __mmask8) -> __m512d {
 unsafe fn _mm512_mask_storeu_pd_(p: *mut f64, m: __mmask8, v: __m512d) {
     // SAFETY: forwarded; the caller upholds the intrinsic's contract.
     unsafe { _mm512_mask_storeu_pd(p, m, v) }
+}
+
+// AoS ↔ SoA for 3D points. AVX-512 has two-source lane permutes (vpermt2ps/pd): each
+// coordinate vector of LANES points is gathered from the three input registers with two
+// permutes (the first covers elements < 2·LANES, the second takes the rest from the third
+// register), and each output register is built from x, y, z the same way. AVX2 lacks a
+// cheap two-source permute over 8 lanes; it uses the stack-block path (NATIVE_AOS3 false).
+
+macro_rules! aos_index_tables {
+    ($name:ident, $int:ty, $l:literal) => {
+        /// Permute indices for LANES = $l: [load1 x,y,z; load2 x,y,z; store1 0..3; store2 0..3].
+        const fn $name() -> [[$int; $l]; 12] {
+            let l = $l;
+            let mut t = [[0 as $int; $l]; 12];
+            let mut c = 0;
+            while c < 3 {
+                let mut i = 0;
+                while i < l {
+                    let g = 3 * i + c;
+                    t[c][i] = if g < 2 * l { g as $int } else { 0 };
+                    t[3 + c][i] = if g < 2 * l { i as $int } else { (l + g - 2 * l) as $int };
+                    let g = l * c + i;
+                    let (p, k) = (g / 3, g % 3);
+                    t[6 + c][i] = match k {
+                        0 => p as $int,
+                        1 => (l + p) as $int,
+                        _ => 0,
+                    };
+                    t[9 + c][i] = if k == 2 { (l + p) as $int } else { i as $int };
+                    i += 1;
+                }
+                c += 1;
+            }
+            t
+        }
+    };
+}
+aos_index_tables!(aos_idx_ps, i32, 16);
+aos_index_tables!(aos_idx_pd, i64, 8);
+static AOS_IDX_PS: [[i32; 16]; 12] = aos_idx_ps();
+static AOS_IDX_PD: [[i64; 8]; 12] = aos_idx_pd();
+
+#[inline(always)]
+fn aos_load_512_ps(s: Avx512, src: &[f32]) -> (__m512, __m512, __m512) {
+    let Some(a) = src.first_chunk::<48>() else {
+        return load_aos3_elementwise::<f32, _>(s, src);
+    };
+    let p = a.as_ptr();
+    let t = &AOS_IDX_PS;
+    // SAFETY: `a` holds 48 readable f32, read as three unaligned vectors; each index table
+    // row has 16 i32; the token proves AVX-512F.
+    unsafe {
+        let r = [_mm512_loadu_ps(p), _mm512_loadu_ps(p.add(16)), _mm512_loadu_ps(p.add(32))];
+        let ix = |k: usize| _mm512_loadu_epi32(t[k].as_ptr());
+        let c = |k: usize| {
+            _mm512_permutex2var_ps(_mm512_permutex2var_ps(r[0], ix(k), r[1]), ix(3 + k), r[2])
+        };
+        (c(0), c(1), c(2))
+    }
+}
+
+#[inline(always)]
+fn aos_store_512_ps(s: Avx512, dst: &mut [f32], x: __m512, y: __m512, z: __m512) {
+    let Some(a) = dst.first_chunk_mut::<48>() else {
+        return store_aos3_elementwise::<f32, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    let t = &AOS_IDX_PS;
+    // SAFETY: `a` holds 48 writable f32 exclusively borrowed, written as three unaligned
+    // vectors; each index table row has 16 i32; the token proves AVX-512F.
+    unsafe {
+        let ix = |k: usize| _mm512_loadu_epi32(t[k].as_ptr());
+        let o = |k: usize| {
+            _mm512_permutex2var_ps(_mm512_permutex2var_ps(x, ix(6 + k), y), ix(9 + k), z)
+        };
+        _mm512_storeu_ps(p, o(0));
+        _mm512_storeu_ps(p.add(16), o(1));
+        _mm512_storeu_ps(p.add(32), o(2));
+    }
+}
+
+#[inline(always)]
+fn aos_load_512_pd(s: Avx512, src: &[f64]) -> (__m512d, __m512d, __m512d) {
+    let Some(a) = src.first_chunk::<24>() else {
+        return load_aos3_elementwise::<f64, _>(s, src);
+    };
+    let p = a.as_ptr();
+    let t = &AOS_IDX_PD;
+    // SAFETY: `a` holds 24 readable f64, read as three unaligned vectors; each index table
+    // row has 8 i64; the token proves AVX-512F.
+    unsafe {
+        let r = [_mm512_loadu_pd(p), _mm512_loadu_pd(p.add(8)), _mm512_loadu_pd(p.add(16))];
+        let ix = |k: usize| _mm512_loadu_epi64(t[k].as_ptr());
+        let c = |k: usize| {
+            _mm512_permutex2var_pd(_mm512_permutex2var_pd(r[0], ix(k), r[1]), ix(3 + k), r[2])
+        };
+        (c(0), c(1), c(2))
+    }
+}
+
+#[inline(always)]
+fn aos_store_512_pd(s: Avx512, dst: &mut [f64], x: __m512d, y: __m512d, z: __m512d) {
+    let Some(a) = dst.first_chunk_mut::<24>() else {
+        return store_aos3_elementwise::<f64, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    let t = &AOS_IDX_PD;
+    // SAFETY: `a` holds 24 writable f64 exclusively borrowed, written as three unaligned
+    // vectors; each index table row has 8 i64; the token proves AVX-512F.
+    unsafe {
+        let ix = |k: usize| _mm512_loadu_epi64(t[k].as_ptr());
+        let o = |k: usize| {
+            _mm512_permutex2var_pd(_mm512_permutex2var_pd(x, ix(6 + k), y), ix(9 + k), z)
+        };
+        _mm512_storeu_pd(p, o(0));
+        _mm512_storeu_pd(p.add(8), o(1));
+        _mm512_storeu_pd(p.add(16), o(2));
+    }
 }
 
 // The entry points: the generic kernel, all `#[inline(always)]`, collapses into these

@@ -7,7 +7,7 @@
 //! same instruction sequence wherever it falls — results are bit-identical whatever the
 //! chunking, alignment or thread count.
 
-use super::simd::Simd;
+use super::simd::{MAX_LANES, Simd};
 use crate::Real;
 
 /// A per-point map on (x, y, z), prepared (coefficients splatted) for one tier.
@@ -150,10 +150,31 @@ pub fn map3<T: Real, S: Simd<T>, O: Op3<T, S>>(
     }
 }
 
-/// Applies `op` to interleaved points in place: each block of [`AOS_BLOCK`] points is
-/// split into a stack SoA buffer, mapped, and interleaved back.
+/// Applies `op` to interleaved points in place. Tiers with register shuffles
+/// ([`Simd::NATIVE_AOS3`]) deinterleave `LANES` points at a time; the others split each
+/// block of [`AOS_BLOCK`] points into a stack SoA buffer, map it, and interleave it back.
 #[inline(always)]
 pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &mut [[T; 3]]) {
+    if S::NATIVE_AOS3 {
+        let flat = pts.as_flattened_mut();
+        let mut chunks = flat.chunks_exact_mut(3 * S::LANES);
+        for c in &mut chunks {
+            let (x, y, z) = s.load_aos3(c);
+            let (a, b, cc) = op.apply(s, x, y, z);
+            s.store_aos3(c, a, b, cc);
+        }
+        let rem = chunks.into_remainder();
+        if !rem.is_empty() {
+            let mut buf = [T::ZERO; 3 * MAX_LANES];
+            let r = rem.len().min(buf.len());
+            buf[..r].copy_from_slice(&rem[..r]);
+            let (x, y, z) = s.load_aos3(&buf);
+            let (a, b, cc) = op.apply(s, x, y, z);
+            s.store_aos3(&mut buf, a, b, cc);
+            rem[..r].copy_from_slice(&buf[..r]);
+        }
+        return;
+    }
     let mut b = [[T::ZERO; AOS_BLOCK]; 3];
     for block in pts.chunks_mut(AOS_BLOCK) {
         let r = block.len();

@@ -51,7 +51,7 @@
 
 pub mod drive;
 pub mod ops;
-mod simd;
+pub(crate) mod simd;
 
 pub use drive::{Op2, Op3};
 pub use ops::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};

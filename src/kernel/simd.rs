@@ -63,6 +63,22 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn stream_fence(self) {}
     /// Alignment in bytes [`Simd::store_stream`] needs to bypass the caches.
     const STREAM_ALIGN: usize = 1;
+    /// Whether [`Simd::load_aos3`] / [`Simd::store_aos3`] are register shuffles; if not,
+    /// AoS kernels go through stack SoA blocks instead, which is faster than the default
+    /// element-by-element methods.
+    const NATIVE_AOS3: bool = false;
+    /// Splits the first `3·LANES` elements `x0 y0 z0 x1 y1 z1 …` of `s` into (x, y, z);
+    /// missing elements read as zero.
+    #[inline(always)]
+    fn load_aos3(self, s: &[T]) -> (Self::V, Self::V, Self::V) {
+        load_aos3_elementwise(self, s)
+    }
+    /// Interleaves (x, y, z) into the first `3·LANES` elements of `d` (fewer if `d` is
+    /// shorter).
+    #[inline(always)]
+    fn store_aos3(self, d: &mut [T], x: Self::V, y: Self::V, z: Self::V) {
+        store_aos3_elementwise(self, d, x, y, z)
+    }
     /// `a + b`.
     fn add(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a - b`.
@@ -73,6 +89,36 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
     /// `c - a * b`: fused when [`Simd::FMA`], else a multiply then a subtract.
     fn neg_mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+}
+
+/// [`Simd::load_aos3`] element by element through a stack buffer (any tier).
+#[inline(always)]
+pub(crate) fn load_aos3_elementwise<T: Real, S: Simd<T>>(s: S, src: &[T]) -> (S::V, S::V, S::V) {
+    let mut b = [[T::ZERO; MAX_LANES]; 3];
+    for (i, p) in src.chunks_exact(3).take(S::LANES).enumerate() {
+        b[0][i] = p[0];
+        b[1][i] = p[1];
+        b[2][i] = p[2];
+    }
+    (s.load(&b[0]), s.load(&b[1]), s.load(&b[2]))
+}
+
+/// [`Simd::store_aos3`] element by element through a stack buffer (any tier).
+#[inline(always)]
+pub(crate) fn store_aos3_elementwise<T: Real, S: Simd<T>>(
+    s: S,
+    dst: &mut [T],
+    x: S::V,
+    y: S::V,
+    z: S::V,
+) {
+    let mut b = [[T::ZERO; MAX_LANES]; 3];
+    s.store(&mut b[0], x);
+    s.store(&mut b[1], y);
+    s.store(&mut b[2], z);
+    for (i, p) in dst.chunks_exact_mut(3).take(S::LANES).enumerate() {
+        p.copy_from_slice(&[b[0][i], b[1][i], b[2][i]]);
+    }
 }
 
 /// A kernel runnable on any tier: the unit [`crate::dispatch::run`] instantiates inside
