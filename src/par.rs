@@ -51,7 +51,7 @@ pub(crate) fn map3<T: SimdReal, M: Map3<T>>(
 ) -> Result<()> {
     // The store policy follows the whole batch, not the chunk: it is the batch that does or
     // does not fit in cache.
-    let stream = e.streams(src.len());
+    let stream = e.streams::<T>(src.len());
     let Some(c) = chunk_len(src.len(), e.par_threshold()) else {
         return e.run_out_of_place(map, src, dst, stream);
     };

@@ -4,13 +4,14 @@ use super::{SimdReal, Tier};
 use crate::kernel::ops::{AosInPlace3, InPlace2, InPlace3, OutOfPlace2, OutOfPlace3};
 use crate::kernel::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};
 use crate::points::{AosPoints, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
-use crate::{Error, ErrorKind, Result, par};
+use crate::{Error, ErrorKind, Real, Result, par};
 
 /// Which stores out-of-place kernels use for their output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum StorePolicy {
-    /// Streaming (non-temporal) stores from [`Engine::stream_threshold`] points on,
-    /// ordinary stores below (streaming is ~1.8× faster out of cache, much slower in it).
+    /// Streaming (non-temporal) stores once the output reaches
+    /// [`Engine::stream_threshold_bytes`], ordinary stores below (streaming is ~1.8× faster
+    /// out of cache, slower in it).
     #[default]
     Auto,
     /// Always ordinary stores.
@@ -20,11 +21,17 @@ pub enum StorePolicy {
 }
 
 /// Default parallel threshold in points: below it two threads lose to one on these
-/// machines (rayon costs ~0.6 µs per call; measured crossover ~100k points, f32).
+/// machines (rayon costs ~0.6 µs per call inside its pool, ~2.7 µs from outside; measured
+/// at 100k f32 points: 1 thread 1.63–1.65 Gpoints/s, 2 threads 1.58–1.80 — a tie).
 pub const DEFAULT_PAR_THRESHOLD: usize = 1 << 17;
 
-/// Default streaming-store threshold in points (output larger than the caches).
-pub const DEFAULT_STREAM_THRESHOLD: usize = 1 << 20;
+/// Default streaming-store threshold: bytes of output (3 MiB = 262 144 f32 points).
+///
+/// Measured on the 2-vCPU Sapphire Rapids box (AVX-512, f32, min of 15 runs): at 100k points
+/// ordinary stores copy at 1.63 Gpoints/s and streaming at 1.38; at 250k–1M they tie on one
+/// thread and streaming wins on two (250k: 2.42 vs 2.03; 1M: 2.07 vs 1.07); at 10M streaming
+/// is ~1.8× faster. The output then no longer fits in one core's 2 MiB L2.
+pub const DEFAULT_STREAM_THRESHOLD_BYTES: usize = 3 << 20;
 
 /// Points per parallel chunk are a multiple of this: a multiple of every tier's lane count,
 /// and 64 points × 4 bytes keeps every chunk start 64-byte aligned in an aligned cloud.
@@ -97,7 +104,7 @@ impl Engine {
         Engine {
             tier,
             stores: StorePolicy::Auto,
-            stream_threshold: DEFAULT_STREAM_THRESHOLD,
+            stream_threshold: DEFAULT_STREAM_THRESHOLD_BYTES,
             par_threshold: DEFAULT_PAR_THRESHOLD,
         }
     }
@@ -119,15 +126,16 @@ impl Engine {
         self.stores
     }
 
-    /// The same engine with [`StorePolicy::Auto`] switching to streaming stores at `n` points.
+    /// The same engine with [`StorePolicy::Auto`] switching to streaming stores once an
+    /// operation writes `bytes` bytes of output (all three coordinate arrays together).
     #[must_use]
-    pub fn with_stream_threshold(mut self, n: usize) -> Self {
-        self.stream_threshold = n;
+    pub fn with_stream_threshold_bytes(mut self, bytes: usize) -> Self {
+        self.stream_threshold = bytes;
         self
     }
 
-    /// Points from which [`StorePolicy::Auto`] uses streaming stores.
-    pub fn stream_threshold(&self) -> usize {
+    /// Output size in bytes from which [`StorePolicy::Auto`] uses streaming stores.
+    pub fn stream_threshold_bytes(&self) -> usize {
         self.stream_threshold
     }
 
@@ -143,10 +151,13 @@ impl Engine {
         self.par_threshold
     }
 
-    /// Whether an out-of-place operation over `n` points uses streaming stores.
-    pub fn streams(&self, n: usize) -> bool {
+    /// Whether an out-of-place operation over `n` 3D points of type `T` uses streaming
+    /// stores.
+    pub fn streams<T: Real>(&self, n: usize) -> bool {
         match self.stores {
-            StorePolicy::Auto => n >= self.stream_threshold,
+            StorePolicy::Auto => {
+                n.saturating_mul(3 * std::mem::size_of::<T>()) >= self.stream_threshold
+            }
             StorePolicy::Ordinary => false,
             StorePolicy::Streaming => true,
         }
@@ -182,7 +193,7 @@ impl Engine {
         let (src, dst) = (src.into(), dst.into());
         check_finite("transform", map.coeffs())?;
         check_same_len(src.len(), dst.len())?;
-        let stream = self.streams(src.len());
+        let stream = self.streams::<T>(src.len());
         self.run_out_of_place(map, src, dst, stream)
     }
 

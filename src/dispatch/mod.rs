@@ -34,7 +34,7 @@ mod engine;
 mod x86;
 
 pub use engine::{
-    CHUNK_QUANTUM, DEFAULT_PAR_THRESHOLD, DEFAULT_STREAM_THRESHOLD, Engine, StorePolicy,
+    CHUNK_QUANTUM, DEFAULT_PAR_THRESHOLD, DEFAULT_STREAM_THRESHOLD_BYTES, Engine, StorePolicy,
 };
 #[cfg(target_arch = "x86_64")]
 pub use x86::{Avx2, Avx512};

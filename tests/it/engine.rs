@@ -540,3 +540,22 @@ fn point_cloud_store() {
     assert!(PointCloud::<f64>::default().is_empty());
     assert_eq!(c.chunks(0).count(), 1000);
 }
+
+#[test]
+fn store_policy_auto_switches_on_output_bytes() {
+    let e = Engine::best();
+    assert_eq!(e.store_policy(), StorePolicy::Auto);
+    let t = e.stream_threshold_bytes();
+    assert!(!e.streams::<f32>(t / 12 - 1) && e.streams::<f32>(t / 12));
+    assert!(e.streams::<f64>(t / 24) && !e.streams::<f64>(t / 24 - 1));
+    assert!(e.with_store_policy(StorePolicy::Streaming).streams::<f32>(0));
+    assert!(!e.with_store_policy(StorePolicy::Ordinary).streams::<f32>(usize::MAX));
+    // A lowered threshold makes Auto stream: same bits as ordinary stores, serial and parallel.
+    let (_, m) = rotation::<f32>();
+    let p = points::<f32>(2000, 8);
+    let auto = e.with_stream_threshold_bytes(1).with_par_threshold(512);
+    let ord = e.with_store_policy(StorePolicy::Ordinary);
+    let want = run_out(&ord, &p, |e, s, d| e.matrix(&m, s, d));
+    assert_eq!(run_out(&auto, &p, |e, s, d| e.matrix(&m, s, d)), want);
+    pool(2).install(|| assert_eq!(run_out(&auto, &p, |e, s, d| e.par_matrix(&m, s, d)), want));
+}
