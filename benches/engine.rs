@@ -102,18 +102,8 @@ fn large(c: &mut Criterion) {
             g.bench_function(format!("matrix_auto/t{t}"), |b| {
                 b.iter(|| pool.install(|| best.par_matrix(black_box(&M), &src, &mut dst).unwrap()))
             });
-            g.bench_function(format!("identity_in_place/t{t}"), |b| {
-                let id = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
-                b.iter(|| {
-                    pool.install(|| best.par_matrix_in_place(black_box(&id), &mut ip).unwrap())
-                })
-            });
-            g.bench_function(format!("copy_in_place/t{t}"), |b| {
-                b.iter(|| {
-                    pool.install(|| {
-                        best.par_map_in_place(rotbatch::kernel::Identity, &mut ip).unwrap()
-                    })
-                })
+            g.bench_function(format!("touch_in_place/t{t}"), |b| {
+                b.iter(|| pool.install(|| best.par_touch_in_place(&mut ip).unwrap()))
             });
             g.bench_function(format!("matrix_in_place/t{t}"), |b| {
                 b.iter(|| {

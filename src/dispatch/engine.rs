@@ -2,7 +2,7 @@
 
 use super::{SimdReal, Tier};
 use crate::kernel::ops::{AosInPlace3, InPlace2, InPlace3, OutOfPlace2, OutOfPlace3};
-use crate::kernel::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};
+use crate::kernel::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich, Touch};
 use crate::points::{AosPoints, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
 use crate::{Error, ErrorKind, Real, Result, par};
 
@@ -478,5 +478,16 @@ impl Engine {
         dst: impl Into<SoaMut<'b, T>>,
     ) -> Result<()> {
         self.par_map(Identity, src, dst)
+    }
+
+    /// The in-place memory roof: reads and rewrites every coordinate unchanged (see
+    /// [`Touch`]), so in-place kernels can be quoted as a fraction of it.
+    pub fn touch_in_place<'a, T: SimdReal>(&self, pts: impl Into<SoaMut<'a, T>>) -> Result<()> {
+        self.map_in_place(Touch, pts)
+    }
+
+    /// [`Engine::touch_in_place`] across the current rayon pool.
+    pub fn par_touch_in_place<'a, T: SimdReal>(&self, pts: impl Into<SoaMut<'a, T>>) -> Result<()> {
+        self.par_map_in_place(Touch, pts)
     }
 }

@@ -54,5 +54,5 @@ pub mod ops;
 pub(crate) mod simd;
 
 pub use drive::{Op2, Op3};
-pub use ops::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};
+pub use ops::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich, Touch};
 pub use simd::{Kernel, MAX_LANES, Scalar, Simd, Wide};

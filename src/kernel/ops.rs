@@ -73,6 +73,34 @@ impl<T: Real> Affine2<T> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Identity;
 
+/// Rewrites every coordinate with itself (`v·1 + (−0)`, a bit-exact identity the compiler
+/// cannot see through): the in-place memory roof, one load and one store per coordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Touch;
+
+/// [`Touch`] prepared for a tier.
+#[derive(Clone, Copy)]
+pub struct TouchOp<V>([V; 2]);
+
+impl<T: Real> Map3<T> for Touch {
+    type Op<S: Simd<T>> = TouchOp<S::V>;
+    #[inline(always)]
+    fn prepare<S: Simd<T>>(self, s: S) -> TouchOp<S::V> {
+        // Opaque 1 and −0: an in-place identity would otherwise be deleted outright.
+        let one = std::hint::black_box(T::ONE);
+        let neg_zero = std::hint::black_box(-T::ZERO);
+        TouchOp([s.splat(one), s.splat(neg_zero)])
+    }
+}
+
+impl<T: Real, S: Simd<T>> Op3<T, S> for TouchOp<S::V> {
+    #[inline(always)]
+    fn apply(&self, s: S, x: S::V, y: S::V, z: S::V) -> (S::V, S::V, S::V) {
+        let [one, nz] = self.0;
+        (s.mul_add(x, one, nz), s.mul_add(y, one, nz), s.mul_add(z, one, nz))
+    }
+}
+
 /// Planar affine, row-major `[T; 6]`: `x' = m0 x + m1 y + m2`, `y' = m3 x + m4 y + m5`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Affine2<T>(pub [T; 6]);

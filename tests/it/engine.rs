@@ -211,6 +211,8 @@ fn check_linear<T: SimdReal>() {
 
                 let copy = run_out(&e, &p, |e, s, d| e.copy(s, d));
                 assert_eq!(copy, p, "{}", tag("copy"));
+                let touched = run_in(&e, &p, |e, d| e.touch_in_place(d));
+                assert_eq!(touched, p, "{}", tag("touch"));
             }
         }
     }
