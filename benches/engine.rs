@@ -1,12 +1,14 @@
 //! Engine kernels against the memory roof measured on the same arrays, per tier, size and
 //! thread count. Quick settings (the machine is shared): quote ratios within one run.
 //!
-//! `cargo bench --bench engine -- 'l1/'` etc.
+//! `cargo bench --bench engine -- 'l1/'` etc. for criterion;
+//! `ENGINE_RATIOS=1 cargo bench --bench engine` for the roof ratios instead: every kernel and
+//! its roof timed interleaved in one loop, best of 11 rounds (robust on a shared machine).
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
 use rotbatch::{Engine, PointCloud, StorePolicy, Tier};
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 fn cloud(n: usize) -> PointCloud<f32> {
     // Deterministic, cheap, no RNG dependency: a scrambled lattice in [-1, 1).
@@ -115,5 +117,112 @@ fn large(c: &mut Criterion) {
     }
 }
 
+/// Best-of-`rounds` seconds per call for each op, the ops interleaved round by round so a
+/// noisy neighbour hits all of them alike.
+fn interleaved(rounds: usize, ops: &mut [&mut dyn FnMut()]) -> Vec<f64> {
+    let iters: Vec<usize> = ops
+        .iter_mut()
+        .map(|f| {
+            let mut k = 1;
+            loop {
+                let t = Instant::now();
+                for _ in 0..k {
+                    f();
+                }
+                if t.elapsed().as_secs_f64() > 2e-3 {
+                    break k;
+                }
+                k *= 2;
+            }
+        })
+        .collect();
+    let mut best = vec![f64::MAX; ops.len()];
+    for _ in 0..rounds {
+        for ((f, &k), b) in ops.iter_mut().zip(&iters).zip(best.iter_mut()) {
+            let t = Instant::now();
+            for _ in 0..k {
+                f();
+            }
+            *b = b.min(t.elapsed().as_secs_f64() / k as f64);
+        }
+    }
+    best
+}
+
+fn ratios() {
+    let e = Engine::best();
+    println!("tier {} (f32, Gpoints/s, best of 11 interleaved rounds)", e.tier());
+    println!("{:>9} {:>2}  {:<28} {:>7} {:>7} {:>6}", "n", "t", "op", "Gpts/s", "roof", "ratio");
+    for n in [1_000usize, 100_000, 1_000_000, 10_000_000] {
+        let src = cloud(n);
+        let mut d: Vec<PointCloud<f32>> = (0..6).map(|_| PointCloud::zeros(n)).collect();
+        let mut ip = src.clone();
+        let mut ip2 = src.clone();
+        let mut serial = [0.0f64; 2];
+        for t in [1usize, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+            let ord = e.with_store_policy(StorePolicy::Ordinary);
+            let st = e.with_store_policy(StorePolicy::Streaming);
+            let [d0, d1, d2, d3, d4, d5] = &mut d[..] else { unreachable!() };
+            let r = pool.install(|| {
+                interleaved(
+                    11,
+                    &mut [
+                        &mut || e.par_copy(&src, &mut *d0).unwrap(),
+                        &mut || e.par_matrix(black_box(&M), &src, &mut *d1).unwrap(),
+                        &mut || e.par_affine(black_box(&A), &src, &mut *d2).unwrap(),
+                        &mut || e.par_quat(black_box(&Q), &src, &mut *d3).unwrap(),
+                        &mut || ord.par_copy(&src, &mut *d4).unwrap(),
+                        &mut || st.par_copy(&src, &mut *d5).unwrap(),
+                        &mut || e.par_touch_in_place(&mut ip).unwrap(),
+                        &mut || e.par_matrix_in_place(black_box(&M), &mut ip2).unwrap(),
+                    ],
+                )
+            });
+            let g = |i: usize| n as f64 / r[i] / 1e9;
+            let stores = if e.streams::<f32>(n) { "stream" } else { "ordinary" };
+            for (i, name) in [(1, "matrix"), (2, "affine"), (3, "quat")] {
+                println!(
+                    "{n:>9} {t:>2}  {:<28} {:>7.3} {:>7.3} {:>6.3}",
+                    format!("{name} ({stores})"),
+                    g(i),
+                    g(0),
+                    g(i) / g(0)
+                );
+            }
+            println!(
+                "{n:>9} {t:>2}  {:<28} {:>7.3} {:>7.3} {:>6.3}",
+                "matrix in place",
+                g(7),
+                g(6),
+                g(7) / g(6)
+            );
+            println!(
+                "{n:>9} {t:>2}  {:<28} {:>7.3} {:>7.3} {:>6.3}",
+                "copy stream / ordinary",
+                g(5),
+                g(4),
+                g(5) / g(4)
+            );
+            serial[t - 1] = g(1);
+        }
+        println!(
+            "{n:>9}     {:<28} {:>7.3} {:>7.3} {:>6.3}",
+            "matrix 2 threads / 1",
+            serial[1],
+            serial[0],
+            serial[1] / serial[0]
+        );
+    }
+}
+
 criterion_group! { name = benches; config = config(); targets = l1, large }
-criterion_main!(benches);
+
+fn main() {
+    if std::env::var_os("ENGINE_RATIOS").is_some() {
+        ratios();
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
