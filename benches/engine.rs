@@ -2,11 +2,11 @@
 //! thread count. Quick settings (the machine is shared): quote ratios within one run.
 //!
 //! `cargo bench --bench engine -- 'l1/'` etc. for criterion;
-//! `ENGINE_RATIOS=1 cargo bench --bench engine` for the roof ratios instead: every kernel and
+//! `ENGINE_RATIOS=1 cargo bench --bench engine` (or `=f32`, `=f64`) for the roof ratios instead: every kernel and
 //! its roof timed interleaved in one loop, best of 11 rounds (robust on a shared machine).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group};
-use rotbatch::{Engine, PointCloud, StorePolicy, Tier};
+use rotbatch::{Engine, PointCloud, SimdReal, StorePolicy, Tier};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -149,15 +149,24 @@ fn interleaved(rounds: usize, ops: &mut [&mut dyn FnMut()]) -> Vec<f64> {
     best
 }
 
-fn ratios() {
+fn cloud_t<T: SimdReal>(n: usize) -> PointCloud<T> {
+    let c = cloud(n);
+    PointCloud::from_fn(n, |i| c.get(i).unwrap_or_default().map(|v| T::from_f64(v as f64)))
+}
+
+fn ratios<T: SimdReal>() {
     let e = Engine::best();
-    println!("tier {} (f32, Gpoints/s, best of 11 interleaved rounds)", e.tier());
+    let m = M.map(|v| T::from_f64(v as f64));
+    let a = A.map(|v| T::from_f64(v as f64));
+    let q = Q.map(|v| T::from_f64(v as f64));
+    println!("tier {} ({}, Gpoints/s, best of 11 interleaved rounds)", e.tier(), T::NAME);
     println!("{:>9} {:>2}  {:<28} {:>7} {:>7} {:>6}", "n", "t", "op", "Gpts/s", "roof", "ratio");
     for n in [1_000usize, 100_000, 1_000_000, 10_000_000] {
-        let src = cloud(n);
-        let mut d: Vec<PointCloud<f32>> = (0..6).map(|_| PointCloud::zeros(n)).collect();
+        let src = cloud_t::<T>(n);
+        let mut d: Vec<PointCloud<T>> = (0..6).map(|_| PointCloud::zeros(n)).collect();
         let mut ip = src.clone();
         let mut ip2 = src.clone();
+        let mut aos = src.to_aos();
         let mut serial = [0.0f64; 2];
         for t in [1usize, 2] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
@@ -169,18 +178,19 @@ fn ratios() {
                     11,
                     &mut [
                         &mut || e.par_copy(&src, &mut *d0).unwrap(),
-                        &mut || e.par_matrix(black_box(&M), &src, &mut *d1).unwrap(),
-                        &mut || e.par_affine(black_box(&A), &src, &mut *d2).unwrap(),
-                        &mut || e.par_quat(black_box(&Q), &src, &mut *d3).unwrap(),
+                        &mut || e.par_matrix(black_box(&m), &src, &mut *d1).unwrap(),
+                        &mut || e.par_affine(black_box(&a), &src, &mut *d2).unwrap(),
+                        &mut || e.par_quat(black_box(&q), &src, &mut *d3).unwrap(),
                         &mut || ord.par_copy(&src, &mut *d4).unwrap(),
                         &mut || st.par_copy(&src, &mut *d5).unwrap(),
                         &mut || e.par_touch_in_place(&mut ip).unwrap(),
-                        &mut || e.par_matrix_in_place(black_box(&M), &mut ip2).unwrap(),
+                        &mut || e.par_matrix_in_place(black_box(&m), &mut ip2).unwrap(),
+                        &mut || e.par_aos_matrix_in_place(black_box(&m), &mut aos[..]).unwrap(),
                     ],
                 )
             });
             let g = |i: usize| n as f64 / r[i] / 1e9;
-            let stores = if e.streams::<f32>(n) { "stream" } else { "ordinary" };
+            let stores = if e.streams::<T>(n) { "stream" } else { "ordinary" };
             for (i, name) in [(1, "matrix"), (2, "affine"), (3, "quat")] {
                 println!(
                     "{n:>9} {t:>2}  {:<28} {:>7.3} {:>7.3} {:>6.3}",
@@ -196,6 +206,13 @@ fn ratios() {
                 g(7),
                 g(6),
                 g(7) / g(6)
+            );
+            println!(
+                "{n:>9} {t:>2}  {:<28} {:>7.3} {:>7.3} {:>6.3}",
+                "aos matrix in place",
+                g(8),
+                g(6),
+                g(8) / g(6)
             );
             println!(
                 "{n:>9} {t:>2}  {:<28} {:>7.3} {:>7.3} {:>6.3}",
@@ -219,8 +236,13 @@ fn ratios() {
 criterion_group! { name = benches; config = config(); targets = l1, large }
 
 fn main() {
-    if std::env::var_os("ENGINE_RATIOS").is_some() {
-        ratios();
+    if let Some(v) = std::env::var_os("ENGINE_RATIOS") {
+        if v != "f64" {
+            ratios::<f32>();
+        }
+        if v != "f32" {
+            ratios::<f64>();
+        }
         return;
     }
     benches();

@@ -83,6 +83,13 @@ fn check_same_len(src: usize, dst: usize) -> Result<()> {
     }
 }
 
+impl Default for Engine {
+    /// [`Engine::best`].
+    fn default() -> Self {
+        Engine::best()
+    }
+}
+
 impl Engine {
     /// The engine on the tier `ROTBATCH_TIER` names, or [`Tier::best`] if it is unset;
     /// an [`ErrorKind::Tier`] error if the variable names an unknown or unsupported tier.
