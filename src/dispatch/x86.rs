@@ -156,7 +156,17 @@ impl_x86!(
     mask_avx2_ps,
     _mm256_maskload_ps_,
     _mm256_maskstore_ps_,
-    {},
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f32]) -> (__m256, __m256, __m256) {
+            aos_load_256_ps(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f32], x: __m256, y: __m256, z: __m256) {
+            aos_store_256_ps(self, d, x, y, z)
+        }
+    },
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
@@ -177,7 +187,17 @@ impl_x86!(
     mask_avx2_pd,
     _mm256_maskload_pd_,
     _mm256_maskstore_pd_,
-    {},
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f64]) -> (__m256d, __m256d, __m256d) {
+            aos_load_256_pd(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f64], x: __m256d, y: __m256d, z: __m256d) {
+            aos_store_256_pd(self, d, x, y, z)
+        }
+    },
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
@@ -311,11 +331,108 @@ unsafe fn _mm512_mask_storeu_pd_(p: *mut f64, m: __mmask8, v: __m512d) {
     unsafe { _mm512_mask_storeu_pd(p, m, v) }
 }
 
-// AoS ↔ SoA for 3D points. AVX-512 has two-source lane permutes (vpermt2ps/pd): each
-// coordinate vector of LANES points is gathered from the three input registers with two
-// permutes (the first covers elements < 2·LANES, the second takes the rest from the third
-// register), and each output register is built from x, y, z the same way. AVX2 lacks a
-// cheap two-source permute over 8 lanes; it uses the stack-block path (NATIVE_AOS3 false).
+// AoS ↔ SoA for 3D points, LANES points (3 registers) at a time.
+//
+// AVX-512 has two-source lane permutes (vpermt2ps/pd): each coordinate vector is gathered
+// from the three input registers with two permutes (the first covers elements < 2·LANES,
+// the second takes the rest from the third register), and each output register is built
+// from x, y, z the same way. (The blend scheme below was tried for AVX-512 too: 512-bit
+// blends share ports 0 and 5 with the permutes and FMAs, 27 uops there per 16 points
+// against 21, and it measured slower.) The index tables are `const`, not `static`: the instantiating crate then
+// sees their values and keeps them in registers (2.2 → 3.6 Gpoints/s at N = 1k).
+//
+// AVX2 has no two-source permute over 8 lanes, but each lane position p of the three input
+// registers holds every coordinate exactly once (8k + p for k = 0, 1, 2 are distinct mod 3;
+// likewise 4k + p for f64). So two blends gather coordinate c into one register, in lane
+// order p = (3i + c) mod LANES, and one cross-lane permute puts point i in lane i; storing
+// runs the inverse permute, then the blends. 256-bit blends also run on port 1, so this is
+// cheap: 1.2 → 2.4 Gpoints/s at N = 1k against the stack-block path.
+
+#[inline(always)]
+fn aos_load_256_ps(s: Avx2, src: &[f32]) -> (__m256, __m256, __m256) {
+    let Some(a) = src.first_chunk::<24>() else {
+        return load_aos3_elementwise::<f32, _>(s, src);
+    };
+    let p = a.as_ptr();
+    // SAFETY: `a` holds 24 readable f32, read as three unaligned vectors; the token proves
+    // AVX2 (blend, permutevar8x32).
+    unsafe {
+        let (r0, r1, r2) =
+            (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)), _mm256_loadu_ps(p.add(16)));
+        let x = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(r0, r1), r2);
+        let y = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(r0, r1), r2);
+        let z = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(r0, r1), r2);
+        (
+            _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5)),
+            _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6)),
+            _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7)),
+        )
+    }
+}
+
+#[inline(always)]
+fn aos_store_256_ps(s: Avx2, dst: &mut [f32], x: __m256, y: __m256, z: __m256) {
+    let Some(a) = dst.first_chunk_mut::<24>() else {
+        return store_aos3_elementwise::<f32, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    // SAFETY: `a` holds 24 writable f32 exclusively borrowed, written as three unaligned
+    // vectors; the token proves AVX2.
+    unsafe {
+        let u0 = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+        let u1 = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
+        let u2 = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+        _mm256_storeu_ps(p, _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(u0, u1), u2));
+        _mm256_storeu_ps(p.add(8), _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(u0, u1), u2));
+        _mm256_storeu_ps(p.add(16), _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(u0, u1), u2));
+    }
+}
+
+#[inline(always)]
+fn aos_load_256_pd(s: Avx2, src: &[f64]) -> (__m256d, __m256d, __m256d) {
+    let Some(a) = src.first_chunk::<12>() else {
+        return load_aos3_elementwise::<f64, _>(s, src);
+    };
+    let p = a.as_ptr();
+    // SAFETY: `a` holds 12 readable f64, read as three unaligned vectors; the token proves
+    // AVX2 (blend, permute4x64).
+    unsafe {
+        let (r0, r1, r2) =
+            (_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)), _mm256_loadu_pd(p.add(8)));
+        let x = _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b0100>(r0, r1), r2);
+        let y = _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b1001>(r0, r1), r2);
+        let z = _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0010>(r0, r1), r2);
+        (
+            _mm256_permute4x64_pd::<108>(x),
+            _mm256_permute4x64_pd::<177>(y),
+            _mm256_permute4x64_pd::<198>(z),
+        )
+    }
+}
+
+#[inline(always)]
+fn aos_store_256_pd(s: Avx2, dst: &mut [f64], x: __m256d, y: __m256d, z: __m256d) {
+    let Some(a) = dst.first_chunk_mut::<12>() else {
+        return store_aos3_elementwise::<f64, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    // SAFETY: `a` holds 12 writable f64 exclusively borrowed, written as three unaligned
+    // vectors; the token proves AVX2.
+    unsafe {
+        let u0 = _mm256_permute4x64_pd::<108>(x);
+        let u1 = _mm256_permute4x64_pd::<177>(y);
+        let u2 = _mm256_permute4x64_pd::<198>(z);
+        _mm256_storeu_pd(p, _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b0010>(u0, u1), u2));
+        _mm256_storeu_pd(
+            p.add(4),
+            _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b1001>(u0, u1), u2),
+        );
+        _mm256_storeu_pd(
+            p.add(8),
+            _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0100>(u0, u1), u2),
+        );
+    }
+}
 
 macro_rules! aos_index_tables {
     ($name:ident, $int:ty, $l:literal) => {
@@ -348,8 +465,8 @@ macro_rules! aos_index_tables {
 }
 aos_index_tables!(aos_idx_ps, i32, 16);
 aos_index_tables!(aos_idx_pd, i64, 8);
-static AOS_IDX_PS: [[i32; 16]; 12] = aos_idx_ps();
-static AOS_IDX_PD: [[i64; 8]; 12] = aos_idx_pd();
+const AOS_IDX_PS: [[i32; 16]; 12] = aos_idx_ps();
+const AOS_IDX_PD: [[i64; 8]; 12] = aos_idx_pd();
 
 #[inline(always)]
 fn aos_load_512_ps(s: Avx512, src: &[f32]) -> (__m512, __m512, __m512) {
