@@ -21,13 +21,33 @@
 //! Scalar and Wide give bit-identical results. The FMA tiers round less often, so they
 //! differ from Scalar by at most the sum of both error bounds. For the matrix and affine
 //! kernels every tier satisfies, per output coordinate `i`,
-//! `|p'_i − exact_i| ≤ 4·ε·(Σ_j |m_ij|·|p_j| + |t_i|)` (ε = `T::EPSILON`; the row is three
-//! products and three additions, each rounding contributes at most ε/2 of the partial sums,
-//! so 3ε would do; 4ε leaves room for the fused tiers' different order). For the quaternion
-//! sandwich with `|q| = 1` the bound is `16·ε·|p|` (two nested cross products, each ≤ 2|u||p|).
+//! `|p'_i − exact_i| ≤ 4·ε·(Σ_j |m_ij|·|p_j| + |t_i|)` (ε = `T::EPSILON` = 2u). The row is
+//! evaluated as `m_i2·z + (m_i1·y + (m_i0·x + t_i))`: each term passes through at most four
+//! roundings, so the classical bound is γ₄ ≈ 4u = 2ε (Higham, *Accuracy and Stability of
+//! Numerical Algorithms*, §3.1); fused tiers round less. The stated 4ε is that with a factor
+//! 2 to spare, and is what the tests check. For the quaternion sandwich with a unit `q`
+//! rounded to `T`, the bound is `16·ε·|p|` (|q|² = 1 + O(ε) scales the result, then two
+//! nested cross products, each at most 2|u||p|).
 //!
 //! Within one tier results are bit-identical whatever the thread count, chunking or
 //! alignment (see [`crate::kernel::drive`]).
+//!
+//! # Alignment
+//!
+//! No operation needs aligned buffers, so none returns [`ErrorKind::Misaligned`]: loads and
+//! stores are unaligned, and streaming stores start at the first 64-byte (AVX-512) or
+//! 32-byte (AVX2) aligned output address, the head before it going through the tail path;
+//! an output array aligned differently from x falls back to ordinary stores. A
+//! [`crate::PointCloud`] is 64-byte aligned, so it streams all the way.
+//!
+//! # Stores and threads
+//!
+//! Out-of-place operations use streaming stores from
+//! [`DEFAULT_STREAM_THRESHOLD_BYTES`] of output on ([`StorePolicy`]). `par_*` operations
+//! split the batch across the *current* rayon pool (run them inside
+//! `ThreadPool::install` to choose the threads) from [`DEFAULT_PAR_THRESHOLD`] points on,
+//! in chunks that are multiples of [`CHUNK_QUANTUM`] points; below it they run on the
+//! calling thread.
 
 mod engine;
 #[cfg(target_arch = "x86_64")]

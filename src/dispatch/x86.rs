@@ -338,8 +338,9 @@ unsafe fn _mm512_mask_storeu_pd_(p: *mut f64, m: __mmask8, v: __m512d) {
 // the second takes the rest from the third register), and each output register is built
 // from x, y, z the same way. (The blend scheme below was tried for AVX-512 too: 512-bit
 // blends share ports 0 and 5 with the permutes and FMAs, 27 uops there per 16 points
-// against 21, and it measured slower.) The index tables are `const`, not `static`: the instantiating crate then
-// sees their values and keeps them in registers (2.2 → 3.6 Gpoints/s at N = 1k).
+// against 21, and it measured slower, both with `static` tables.) The index tables are
+// `const`, not `static`: the instantiating crate then sees their values and keeps them in
+// registers (2.2 → 3.6 Gpoints/s at N = 1k).
 //
 // AVX2 has no two-source permute over 8 lanes, but each lane position p of the three input
 // registers holds every coordinate exactly once (8k + p for k = 0, 1, 2 are distinct mod 3;
