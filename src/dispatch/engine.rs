@@ -449,6 +449,24 @@ impl Engine {
         self.par_map_aos_in_place(Matrix(*m), pts)
     }
 
+    /// [`Engine::aos_affine_in_place`] across the current rayon pool.
+    pub fn par_aos_affine_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        a: &[T; 12],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.par_map_aos_in_place(Affine(*a), pts)
+    }
+
+    /// Quaternion sandwich on interleaved points in place, `q = [w, x, y, z]`.
+    pub fn aos_quat_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        q: &[T; 4],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.map_aos_in_place(QuatSandwich(*q), pts)
+    }
+
     /// Applies the planar row-major 2×3 affine `a` in place (see [`Affine2::rotation`]).
     pub fn affine2_in_place<'a, T: SimdReal>(
         &self,

@@ -208,6 +208,10 @@ fn check_linear<T: SimdReal>() {
                 e.aos_affine_in_place(&a, &mut aos[..]).unwrap();
                 let soa = run_in(&e, &p, |e, d| e.affine_in_place(&a, d));
                 assert_eq!(aos, soa, "{}", tag("aos affine"));
+                let mut aos = p.clone();
+                e.aos_quat_in_place(&q, &mut aos[..]).unwrap();
+                let soa = run_in(&e, &p, |e, d| e.quat_in_place(&q, d));
+                assert_eq!(aos, soa, "{}", tag("aos quat"));
 
                 let copy = run_out(&e, &p, |e, s, d| e.copy(s, d));
                 assert_eq!(copy, p, "{}", tag("copy"));
@@ -398,6 +402,11 @@ fn parallel_is_bit_identical_to_serial() {
                         let mut aos = p.clone();
                         e.par_aos_matrix_in_place(&m, &mut aos[..]).unwrap();
                         assert_eq!(aos, serial_aos, "{tag} aos");
+                        let mut aos = p.clone();
+                        e.par_aos_affine_in_place(&a, &mut aos[..]).unwrap();
+                        let mut want = p.clone();
+                        base.aos_affine_in_place(&a, &mut want[..]).unwrap();
+                        assert_eq!(aos, want, "{tag} aos affine");
                     });
                 }
             }
