@@ -17,9 +17,14 @@ use rayon::prelude::*;
 const CHUNKS_PER_THREAD: usize = 4;
 
 /// Points per chunk for `n` points, or `None` to run on one thread.
+#[inline]
 pub(crate) fn chunk_len(n: usize, threshold: usize) -> Option<usize> {
+    // The length test first: asking rayon for the pool size costs ~10 ns outside a pool.
+    if n < threshold.max(2 * CHUNK_QUANTUM) {
+        return None;
+    }
     let threads = rayon::current_num_threads();
-    if threads < 2 || n < threshold.max(2 * CHUNK_QUANTUM) {
+    if threads < 2 {
         return None;
     }
     let per = n.div_ceil(threads * CHUNKS_PER_THREAD);

@@ -61,7 +61,12 @@ pub struct Engine {
     par_threshold: usize,
 }
 
+#[inline]
 fn check_finite<T: SimdReal>(what: &str, c: &[T]) -> Result<()> {
+    // Branch-free fast path; the position is only looked for on failure.
+    if c.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return Ok(());
+    }
     match c.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) => Err(Error::new(

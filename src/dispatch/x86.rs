@@ -6,6 +6,7 @@ use crate::Real;
 use crate::kernel::simd::{load_aos3_elementwise, store_aos3_elementwise};
 use crate::kernel::{Kernel, Simd};
 use core::arch::x86_64::*;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Proof that this CPU has AVX2 and FMA. Obtain with [`Avx2::try_new`].
 #[derive(Debug, Clone, Copy)]
@@ -19,22 +20,43 @@ pub struct Avx512 {
     _private: (),
 }
 
+/// A detection result cached in one byte: 0 = not yet known, 1 = absent, 2 = present.
+/// One relaxed load per call instead of three calls into std's detection (this sits on the
+/// path of every kernel call; ~6 ns of a 16-point call).
+#[inline(always)]
+fn cached(cell: &AtomicU8, detect: fn() -> bool) -> bool {
+    match cell.load(Ordering::Relaxed) {
+        2 => true,
+        1 => false,
+        _ => {
+            let yes = detect();
+            cell.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
+            yes
+        }
+    }
+}
+
+static HAS_AVX2: AtomicU8 = AtomicU8::new(0);
+static HAS_AVX512: AtomicU8 = AtomicU8::new(0);
+
 impl Avx2 {
-    /// The token, if the CPU has AVX2 and FMA (std caches the detection).
+    /// The token, if the CPU has AVX2 and FMA (detected once, cached).
     #[inline]
     pub fn try_new() -> Option<Self> {
-        (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+        cached(&HAS_AVX2, || is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
             .then_some(Avx2 { _private: () })
     }
 }
 
 impl Avx512 {
-    /// The token, if the CPU has AVX-512F, AVX2 and FMA (std caches the detection).
+    /// The token, if the CPU has AVX-512F, AVX2 and FMA (detected once, cached).
     #[inline]
     pub fn try_new() -> Option<Self> {
-        (is_x86_feature_detected!("avx512f")
-            && is_x86_feature_detected!("avx2")
-            && is_x86_feature_detected!("fma"))
+        cached(&HAS_AVX512, || {
+            is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("fma")
+        })
         .then_some(Avx512 { _private: () })
     }
 }
