@@ -161,7 +161,12 @@ fn ratios<T: SimdReal>() {
     let q = Q.map(|v| T::from_f64(v as f64));
     println!("tier {} ({}, Gpoints/s, best of 11 interleaved rounds)", e.tier(), T::NAME);
     println!("{:>9} {:>2}  {:<28} {:>7} {:>7} {:>6}", "n", "t", "op", "Gpts/s", "roof", "ratio");
-    for n in [1_000usize, 100_000, 1_000_000, 10_000_000] {
+    // ENGINE_RATIOS_N=1000000,10000000 restricts the sizes.
+    let sizes: Vec<usize> = match std::env::var("ENGINE_RATIOS_N") {
+        Ok(v) => v.split(',').filter_map(|s| s.trim().parse().ok()).collect(),
+        Err(_) => vec![1_000, 100_000, 1_000_000, 10_000_000],
+    };
+    for n in sizes {
         let src = cloud_t::<T>(n);
         let mut d: Vec<PointCloud<T>> = (0..6).map(|_| PointCloud::zeros(n)).collect();
         let mut ip = src.clone();

@@ -22,7 +22,8 @@ pub const MAX_LANES: usize = 16;
 pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     /// The vector type.
     type V: Copy;
-    /// Elements per vector.
+    /// Elements per vector: between 1 and [`MAX_LANES`] (the drivers' stack buffers are
+    /// that long).
     const LANES: usize;
     /// Whether [`Simd::mul_add`] is a fused multiply-add (one rounding) on this tier.
     const FMA: bool;
