@@ -88,3 +88,18 @@ pub(crate) fn map3_aos_in_place<T: SimdReal, M: Map3<T>>(
     };
     pts.par_chunks_mut(c).try_for_each(|p| e.run_aos(map, p))
 }
+
+pub(crate) fn map2_in_place<T: SimdReal, F>(
+    threshold: usize,
+    x: &mut [T],
+    y: &mut [T],
+    run: F,
+) -> Result<()>
+where
+    F: Fn(&mut [T], &mut [T]) -> Result<()> + Sync,
+{
+    let Some(c) = chunk_len(x.len(), threshold) else {
+        return run(x, y);
+    };
+    x.par_chunks_mut(c).zip(y.par_chunks_mut(c)).try_for_each(|(x, y)| run(x, y))
+}

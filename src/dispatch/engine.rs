@@ -284,6 +284,20 @@ impl Engine {
         super::run(self.tier, InPlace2 { map, xy: pts.into().into_slices() })
     }
 
+    /// [`Engine::map2_in_place`] split across the current rayon pool above
+    /// [`Engine::par_threshold`].
+    pub fn par_map2_in_place<'a, T: SimdReal, M: Map2<T>>(
+        &self,
+        map: M,
+        pts: impl Into<Soa2Mut<'a, T>>,
+    ) -> Result<()> {
+        check_finite("planar transform", map.coeffs())?;
+        let [x, y] = pts.into().into_slices();
+        par::map2_in_place(self.par_threshold, x, y, |x: &mut [T], y: &mut [T]| {
+            super::run(self.tier, InPlace2 { map, xy: [x, y] })
+        })
+    }
+
     /// Applies a planar `map` to every point of `src`, writing `dst`.
     pub fn map2<'a, 'b, T: SimdReal, M: Map2<T>>(
         &self,
@@ -479,6 +493,15 @@ impl Engine {
         pts: impl Into<Soa2Mut<'a, T>>,
     ) -> Result<()> {
         self.map2_in_place(Affine2(*a), pts)
+    }
+
+    /// [`Engine::affine2_in_place`] across the current rayon pool.
+    pub fn par_affine2_in_place<'a, T: SimdReal>(
+        &self,
+        a: &[T; 6],
+        pts: impl Into<Soa2Mut<'a, T>>,
+    ) -> Result<()> {
+        self.par_map2_in_place(Affine2(*a), pts)
     }
 
     /// Planar `dst = A · [src; 1]` for the row-major 2×3 affine `a`.

@@ -324,6 +324,17 @@ fn planar_affine_every_tier() {
             }
         }
     }
+    // Parallel planar == serial, bit for bit.
+    let p: Vec<[f32; 2]> = points::<f32>(3001, 12).iter().map(|p| [p[0], p[1]]).collect();
+    let a32 = Affine2::<f32>::rotation(-1.1).0;
+    for tier in tiers() {
+        let e = Engine::with_tier(tier).unwrap().with_par_threshold(256);
+        let mut serial = PointCloud2::from_aos(&p);
+        e.affine2_in_place(&a32, &mut serial).unwrap();
+        let mut par = PointCloud2::from_aos(&p);
+        pool(2).install(|| e.par_affine2_in_place(&a32, &mut par).unwrap());
+        assert_eq!(par.to_aos(), serial.to_aos(), "{tier} planar parallel");
+    }
     // Eqs. (1)–(2): a quarter turn takes (1, 0) to (0, 1).
     let mut c = PointCloud2::from_aos(&[[1.0f64, 0.0]]);
     Engine::best()
