@@ -131,6 +131,12 @@ macro_rules! impl_x86 {
                 }
             }
             #[inline(always)]
+            fn prefetch(self, p: *const $t) {
+                // SAFETY: a prefetch is a hint: it never faults and has no effect on the
+                // abstract machine, whatever the address; SSE is implied by x86-64.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.cast::<i8>()) }
+            }
+            #[inline(always)]
             fn stream_fence(self) {
                 // SAFETY: sfence is SSE, implied by x86-64 and by the token's features.
                 unsafe { _mm_sfence() }

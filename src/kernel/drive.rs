@@ -22,6 +22,11 @@ pub trait Op2<T: Real, S: Simd<T>>: Copy {
     fn apply(&self, s: S, x: S::V, y: S::V) -> (S::V, S::V);
 }
 
+/// How far ahead the AoS loop prefetches, in bytes. Measured (AVX-512, f32, in place):
+/// none 1.45, 1 KiB 1.84, 2 KiB 1.83, 4 KiB 1.80 Gpoints/s at 1M points (SoA: 2.2); at 100k
+/// points none 3.6, 2 KiB 4.65–5.0, 1 and 4 KiB ~3.4–3.5.
+pub const AOS_PREFETCH_BYTES: usize = 2048;
+
 /// Points per AoS block: a multiple of every tier's lane count, small enough for the stack.
 pub const AOS_BLOCK: usize = 64;
 
@@ -157,8 +162,13 @@ pub fn map3<T: Real, S: Simd<T>, O: Op3<T, S>>(
 pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &mut [[T; 3]]) {
     if S::NATIVE_AOS3 {
         let flat = pts.as_flattened_mut();
+        // One interleaved stream gets fewer lines in flight from the hardware prefetcher
+        // than SoA's three; a software prefetch this far ahead closes part of the gap.
+        let ahead = AOS_PREFETCH_BYTES / std::mem::size_of::<T>();
+        let base = flat.as_ptr();
         let mut chunks = flat.chunks_exact_mut(3 * S::LANES);
-        for c in &mut chunks {
+        for (i, c) in (&mut chunks).enumerate() {
+            s.prefetch(base.wrapping_add(i * 3 * S::LANES + ahead));
             let (x, y, z) = s.load_aos3(c);
             let (a, b, cc) = op.apply(s, x, y, z);
             s.store_aos3(c, a, b, cc);

@@ -59,6 +59,12 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn store_stream(self, d: &mut [T], v: Self::V) {
         self.store(d, v);
     }
+    /// Hints the CPU to fetch the cache line at `p` into the caches; never faults, never
+    /// dereferences in the Rust sense (any address is fine). No-op by default.
+    #[inline(always)]
+    fn prefetch(self, p: *const T) {
+        let _ = p;
+    }
     /// Orders the preceding streaming stores before any later store (an `sfence` on x86).
     #[inline(always)]
     fn stream_fence(self) {}
