@@ -51,6 +51,14 @@ pub const CHUNK_QUANTUM: usize = 64;
 /// engine.matrix_in_place(&m, &mut cloud)?;
 /// assert_eq!(cloud.to_aos(), vec![[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]);
 /// assert_eq!(engine.tier(), Tier::Scalar);
+///
+/// // Caller-owned SoA slices, no copy; the best tier; two threads from the caller's pool.
+/// let (mut x, mut y, mut z) = (vec![1.0_f32; 300_000], vec![0.0; 300_000], vec![0.0; 300_000]);
+/// let pts = rotbatch::SoaMut::new(&mut x, &mut y, &mut z)?;
+/// let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+/// let best = Engine::best();
+/// pool.install(|| best.par_matrix_in_place(&m, pts))?;
+/// assert!(y.iter().all(|&v| v == 1.0) && x.iter().all(|&v| v == 0.0));
 /// # Ok::<(), rotbatch::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
