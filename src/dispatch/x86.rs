@@ -67,7 +67,7 @@ macro_rules! impl_x86 {
         $set1:ident, $loadu:ident, $storeu:ident, $stream:ident,
         $mask:ident, $maskload:ident, $maskstore:ident,
         { $($extra:tt)* },
-        $add:ident, $sub:ident, $mul:ident, $fmadd:ident, $fnmadd:ident
+        $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident, $fmadd:ident, $fnmadd:ident
     ) => {
         impl Simd<$t> for $tok {
             type V = $v;
@@ -157,6 +157,16 @@ macro_rules! impl_x86 {
                 unsafe { $mul(a, b) }
             }
             #[inline(always)]
+            fn div(self, a: $v, b: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $div(a, b) }
+            }
+            #[inline(always)]
+            fn sqrt(self, a: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $sqrt(a) }
+            }
+            #[inline(always)]
             fn mul_add(self, a: $v, b: $v, c: $v) -> $v {
                 // SAFETY: the token proves the CPU has $feat (FMA included).
                 unsafe { $fmadd(a, b, c) }
@@ -198,6 +208,8 @@ impl_x86!(
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
+    _mm256_div_ps,
+    _mm256_sqrt_ps,
     _mm256_fmadd_ps,
     _mm256_fnmadd_ps
 );
@@ -229,6 +241,8 @@ impl_x86!(
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
+    _mm256_div_pd,
+    _mm256_sqrt_pd,
     _mm256_fmadd_pd,
     _mm256_fnmadd_pd
 );
@@ -260,6 +274,8 @@ impl_x86!(
     _mm512_add_ps,
     _mm512_sub_ps,
     _mm512_mul_ps,
+    _mm512_div_ps,
+    _mm512_sqrt_ps,
     _mm512_fmadd_ps,
     _mm512_fnmadd_ps
 );
@@ -291,6 +307,8 @@ impl_x86!(
     _mm512_add_pd,
     _mm512_sub_pd,
     _mm512_mul_pd,
+    _mm512_div_pd,
+    _mm512_sqrt_pd,
     _mm512_fmadd_pd,
     _mm512_fnmadd_pd
 );

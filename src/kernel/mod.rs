@@ -6,8 +6,11 @@
 //!
 //! # Adding a kernel
 //!
-//! 1. Write the per-element arithmetic against [`Simd`] (`splat`, `load`, `store`, `add`,
-//!    `sub`, `mul`, `mul_add`, `neg_mul_add`), every function `#[inline(always)]`. For a
+//! 1. Write the per-element arithmetic against [`Simd`] (`splat`, `load`, `store`,
+//!    `load_partial`, `store_partial`, `add`, `sub`, `mul`, `div`, `sqrt`, `neg`, `mul_add`,
+//!    `neg_mul_add`), every function `#[inline(always)]`. `add`/`sub`/`mul`/`div`/`sqrt` are
+//!    correctly rounded, hence bit-identical on every tier; `mul_add` is fused on the FMA
+//!    tiers only. For a
 //!    per-point map of 3D points implement [`Map3`] + [`Op3`] and reuse the drivers in
 //!    [`drive`] (tails, streaming, AoS come for free); for anything else walk the slices
 //!    with `chunks_exact(S::LANES)` and finish the tail through a zero-padded

@@ -92,6 +92,15 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn sub(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a * b`.
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a / b` (correctly rounded on every tier).
+    fn div(self, a: Self::V, b: Self::V) -> Self::V;
+    /// Square root (correctly rounded on every tier).
+    fn sqrt(self, a: Self::V) -> Self::V;
+    /// `-a` (exact: multiplies by −1).
+    #[inline(always)]
+    fn neg(self, a: Self::V) -> Self::V {
+        self.mul(self.splat(-T::ONE), a)
+    }
     /// `a * b + c`: fused (one rounding) when [`Simd::FMA`], else a multiply then an add.
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
     /// `c - a * b`: fused when [`Simd::FMA`], else a multiply then a subtract.
@@ -176,6 +185,14 @@ impl<T: Real> Simd<T> for Scalar {
         a * b
     }
     #[inline(always)]
+    fn div(self, a: T, b: T) -> T {
+        a / b
+    }
+    #[inline(always)]
+    fn sqrt(self, a: T) -> T {
+        a.sqrt()
+    }
+    #[inline(always)]
     fn mul_add(self, a: T, b: T, c: T) -> T {
         // Deliberately unfused: `f32::mul_add` without FMA in the build is a libm call.
         a * b + c
@@ -228,6 +245,14 @@ macro_rules! impl_wide {
             #[inline(always)]
             fn mul(self, a: $v, b: $v) -> $v {
                 a * b
+            }
+            #[inline(always)]
+            fn div(self, a: $v, b: $v) -> $v {
+                a / b
+            }
+            #[inline(always)]
+            fn sqrt(self, a: $v) -> $v {
+                a.sqrt()
             }
             #[inline(always)]
             fn mul_add(self, a: $v, b: $v, c: $v) -> $v {

@@ -581,3 +581,47 @@ fn store_policy_auto_switches_on_output_bytes() {
     assert_eq!(run_out(&auto, &p, |e, s, d| e.matrix(&m, s, d)), want);
     pool(2).install(|| assert_eq!(run_out(&auto, &p, |e, s, d| e.par_matrix(&m, s, d)), want));
 }
+
+/// Normalizes (x, y) pairs with the correctly rounded operations only, so every tier must
+/// agree with the scalar tier bit for bit: a check of `div`, `sqrt`, `neg` and the tails.
+struct Normalize2<'a, T> {
+    x: &'a mut [T],
+    y: &'a mut [T],
+}
+
+impl<T: SimdReal> rotbatch::kernel::Kernel<T> for Normalize2<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: rotbatch::kernel::Simd<T>>(self, s: S) {
+        let l = S::LANES;
+        let n = self.x.len().min(self.y.len());
+        let mut i = 0;
+        while i < n {
+            let (xs, ys) = (&mut self.x[i..n], &mut self.y[i..n]);
+            let (x, y) = (s.load_partial(xs), s.load_partial(ys));
+            let r = s.sqrt(s.add(s.mul(x, x), s.mul(y, y)));
+            s.store_partial(xs, s.div(x, r));
+            s.store_partial(ys, s.neg(s.div(y, r)));
+            i += l;
+        }
+    }
+}
+
+#[test]
+fn correctly_rounded_ops_agree_on_every_tier() {
+    fn run<T: SimdReal>(tier: Tier, p: &[[T; 3]]) -> (Vec<T>, Vec<T>) {
+        let mut x: Vec<T> = p.iter().map(|p| p[0]).collect();
+        let mut y: Vec<T> = p.iter().map(|p| p[1]).collect();
+        rotbatch::dispatch::run(tier, Normalize2 { x: &mut x, y: &mut y }).unwrap();
+        (x, y)
+    }
+    let p32 = points::<f32>(1023, 21);
+    let p64 = points::<f64>(77, 22);
+    let (s32, s64) = (run(Tier::Scalar, &p32), run(Tier::Scalar, &p64));
+    assert!((s32.0[5] * s32.0[5] + s32.1[5] * s32.1[5] - 1.0).abs() < 1e-6);
+    assert!(s64.1[3] == -(p64[3][1] / (p64[3][0].powi(2) + p64[3][1].powi(2)).sqrt()));
+    for tier in tiers() {
+        assert_eq!(run(tier, &p32), s32, "{tier} f32");
+        assert_eq!(run(tier, &p64), s64, "{tier} f64");
+    }
+}
