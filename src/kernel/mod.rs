@@ -10,14 +10,15 @@
 //!    `load_partial`, `store_partial`, `add`, `sub`, `mul`, `div`, `sqrt`, `neg`, `mul_add`,
 //!    `neg_mul_add`), every function `#[inline(always)]`. `add`/`sub`/`mul`/`div`/`sqrt` are
 //!    correctly rounded, hence bit-identical on every tier; `mul_add` is fused on the FMA
-//!    tiers only. For a
-//!    per-point map of 3D points implement [`Map3`] + [`Op3`] and reuse the drivers in
-//!    [`drive`] (tails, streaming, AoS come for free); for anything else walk the slices
-//!    with `chunks_exact(S::LANES)` and finish the tail through a zero-padded
-//!    `[T; MAX_LANES]` buffer with the same vector code (bit-identical tails).
+//!    tiers only. For a per-point map of 3D points implement [`Map3`] + [`Op3`] and reuse
+//!    the drivers in [`drive`] (tails, streaming, AoS come for free); otherwise walk the slices
+//!    with `chunks_exact(S::LANES)` and finish the tail with `load_partial` /
+//!    `store_partial` and the same vector code (bit-identical tails).
 //! 2. Wrap the arrays and coefficients in a struct implementing [`Kernel<T>`] whose
 //!    `run` is `#[inline(always)]`.
-//! 3. Call it with [`crate::dispatch::run`]`(tier, kernel)`, which picks the entry point.
+//! 3. Call it with [`crate::dispatch::run`]`(tier, kernel)`, which picks the entry point
+//!    (generic code over `T` needs the bound `T: `[`crate::SimdReal`]). Test it on every
+//!    tier of [`crate::Tier::available`] against [`Scalar`].
 //!
 //! ```
 //! use rotbatch::dispatch::{Tier, run};
@@ -36,14 +37,10 @@
 //!             let r = s.mul(s.load(c), k);
 //!             s.store(c, r);
 //!         }
-//!         // Tail: same vector code on a zero-padded buffer.
+//!         // Tail: the same vector code through partial (masked) loads and stores.
 //!         let tail = chunks.into_remainder();
-//!         let mut b = [0.0; rotbatch::kernel::MAX_LANES];
-//!         b[..tail.len()].copy_from_slice(tail);
-//!         let r = s.mul(s.load(&b), k);
-//!         s.store(&mut b, r);
-//!         let n = tail.len();
-//!         tail.copy_from_slice(&b[..n]);
+//!         let r = s.mul(s.load_partial(tail), k);
+//!         s.store_partial(tail, r);
 //!     }
 //! }
 //!
