@@ -4,7 +4,10 @@
 //! reference, within the bound documented in `rotbatch::dispatch` (4ε per matrix row, 16ε
 //! for the quaternion sandwich); tiers the CPU cannot run are skipped with a message.
 
-use rotbatch::dispatch::{CHUNK_QUANTUM, Engine, SimdReal, StorePolicy, Tier};
+use rotbatch::dispatch::{
+    CHUNK_QUANTUM, DEFAULT_PAR_THRESHOLD, DEFAULT_STREAM_THRESHOLD_BYTES, Engine, SimdReal,
+    StorePolicy, Tier,
+};
 use rotbatch::kernel::{Affine, Affine2};
 use rotbatch::points::{ALIGN, PointCloud, PointCloud2, SoaMut, SoaRef};
 use rotbatch::{ErrorKind, Real};
@@ -624,4 +627,25 @@ fn correctly_rounded_ops_agree_on_every_tier() {
         assert_eq!(run(tier, &p32), s32, "{tier} f32");
         assert_eq!(run(tier, &p64), s64, "{tier} f64");
     }
+}
+
+/// Once at a size above the default thresholds: Auto streams, `par_*` splits in a pool of
+/// two, and the result still equals the one-thread, ordinary-store result bit for bit.
+#[test]
+fn default_thresholds_at_moderate_size() {
+    let n =
+        (DEFAULT_STREAM_THRESHOLD_BYTES / 12).max(DEFAULT_PAR_THRESHOLD) + 3 * CHUNK_QUANTUM + 5;
+    let e = Engine::best();
+    assert!(e.streams::<f32>(n) && n >= e.par_threshold());
+    let (_, m) = rotation::<f32>();
+    let p = points::<f32>(n, 31);
+    let src = PointCloud::from_aos(&p);
+    let mut want = PointCloud::zeros(n);
+    e.with_store_policy(StorePolicy::Ordinary).matrix(&m, &src, &mut want).unwrap();
+    let mut got = PointCloud::zeros(n);
+    pool(2).install(|| e.par_matrix(&m, &src, &mut got).unwrap());
+    assert!(got == want, "parallel streaming result differs");
+    let mut ip = src.clone();
+    pool(2).install(|| e.par_matrix_in_place(&m, &mut ip).unwrap());
+    assert!(ip == want, "parallel in-place result differs");
 }
