@@ -85,6 +85,7 @@ fn check_finite<T: SimdReal>(what: &str, c: &[T]) -> Result<()> {
     }
 }
 
+#[inline]
 fn check_same_len(src: usize, dst: usize) -> Result<()> {
     if src == dst {
         Ok(())
