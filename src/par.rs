@@ -103,3 +103,24 @@ where
     };
     x.par_chunks_mut(c).zip(y.par_chunks_mut(c)).try_for_each(|(x, y)| run(x, y))
 }
+
+pub(crate) fn map2<T: SimdReal, F>(
+    threshold: usize,
+    src: [&[T]; 2],
+    dst: [&mut [T]; 2],
+    run: F,
+) -> Result<()>
+where
+    F: Fn([&[T]; 2], [&mut [T]; 2]) -> Result<()> + Sync,
+{
+    let Some(c) = chunk_len(src[0].len(), threshold) else {
+        return run(src, dst);
+    };
+    let [sx, sy] = src;
+    let [dx, dy] = dst;
+    sx.par_chunks(c)
+        .zip(sy.par_chunks(c))
+        .zip(dx.par_chunks_mut(c))
+        .zip(dy.par_chunks_mut(c))
+        .try_for_each(|(((sx, sy), dx), dy)| run([sx, sy], [dx, dy]))
+}

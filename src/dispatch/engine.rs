@@ -504,6 +504,33 @@ impl Engine {
         self.map2_in_place(Affine2(*a), pts)
     }
 
+    /// [`Engine::map2`] split across the current rayon pool above [`Engine::par_threshold`].
+    pub fn par_map2<'a, 'b, T: SimdReal, M: Map2<T>>(
+        &self,
+        map: M,
+        src: impl Into<Soa2Ref<'a, T>>,
+        dst: impl Into<Soa2Mut<'b, T>>,
+    ) -> Result<()> {
+        let (src, dst) = (src.into(), dst.into());
+        check_finite("planar transform", map.coeffs())?;
+        check_same_len(src.len(), dst.len())?;
+        let [sx, sy] = src.slices();
+        let [dx, dy] = dst.into_slices();
+        par::map2(self.par_threshold, [sx, sy], [dx, dy], |s: [&[T]; 2], d: [&mut [T]; 2]| {
+            super::run(self.tier, OutOfPlace2 { map, src: s, dst: d })
+        })
+    }
+
+    /// [`Engine::affine2`] across the current rayon pool.
+    pub fn par_affine2<'a, 'b, T: SimdReal>(
+        &self,
+        a: &[T; 6],
+        src: impl Into<Soa2Ref<'a, T>>,
+        dst: impl Into<Soa2Mut<'b, T>>,
+    ) -> Result<()> {
+        self.par_map2(Affine2(*a), src, dst)
+    }
+
     /// [`Engine::affine2_in_place`] across the current rayon pool.
     pub fn par_affine2_in_place<'a, T: SimdReal>(
         &self,

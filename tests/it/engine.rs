@@ -337,6 +337,13 @@ fn planar_affine_every_tier() {
         let mut par = PointCloud2::from_aos(&p);
         pool(2).install(|| e.par_affine2_in_place(&a32, &mut par).unwrap());
         assert_eq!(par.to_aos(), serial.to_aos(), "{tier} planar parallel");
+        let src = PointCloud2::from_aos(&p);
+        let mut out = PointCloud2::zeros(p.len());
+        pool(2).install(|| e.par_affine2(&a32, &src, &mut out).unwrap());
+        assert_eq!(out.to_aos(), serial.to_aos(), "{tier} planar parallel out of place");
+        let mut short = PointCloud2::zeros(p.len() - 1);
+        let err = e.par_affine2(&a32, &src, &mut short).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::LengthMismatch);
     }
     // Eqs. (1)–(2): a quarter turn takes (1, 0) to (0, 1).
     let mut c = PointCloud2::from_aos(&[[1.0f64, 0.0]]);
