@@ -1,8 +1,9 @@
 //! Block drivers: walk SoA (or AoS) arrays a vector at a time and apply a per-point map.
 //!
 //! One tail policy everywhere: the last partial block (and, for streaming stores, the short
-//! head before the first aligned output address) is copied into zero-padded stack buffers,
-//! run through the *same* vector code, and copied back. So every point sees exactly the
+//! head before the first aligned output address) goes through [`Simd::load_partial`] /
+//! [`Simd::store_partial`] (masked loads and stores on the AVX tiers, a zero-padded stack
+//! buffer elsewhere) and the *same* vector code. So every point sees exactly the
 //! same instruction sequence wherever it falls — results are bit-identical whatever the
 //! chunking, alignment or thread count.
 
@@ -21,6 +22,11 @@ pub trait Op2<T: Real, S: Simd<T>>: Copy {
     fn apply(&self, s: S, x: S::V, y: S::V) -> (S::V, S::V);
 }
 
+/// How far ahead the AoS loop prefetches, in bytes. Measured (AVX-512, f32, in place):
+/// none 1.45, 1 KiB 1.84, 2 KiB 1.83, 4 KiB 1.80 Gpoints/s at 1M points (SoA: 2.2); at 100k
+/// points none 3.6, 2 KiB 4.65–5.0, 1 and 4 KiB ~3.4–3.5.
+pub const AOS_PREFETCH_BYTES: usize = 2048;
+
 /// Points per AoS block: a multiple of every tier's lane count, small enough for the stack.
 pub const AOS_BLOCK: usize = 64;
 
@@ -29,21 +35,15 @@ fn common_len<T>(a: &[T], b: &[T], c: &[T]) -> usize {
     a.len().min(b.len()).min(c.len())
 }
 
-/// Runs `op` on fewer than `LANES` points through zero-padded buffers.
+/// Runs `op` on fewer than `LANES` points with partial loads and stores.
 #[inline(always)]
 fn partial3<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, src: [&[T]; 3], dst: [&mut [T]; 3]) {
-    let r = src[0].len();
-    let mut b = [[T::ZERO; MAX_LANES]; 3];
-    for (buf, src) in b.iter_mut().zip(src) {
-        buf[..r].copy_from_slice(&src[..r]);
-    }
-    let (a, bb, c) = op.apply(s, s.load(&b[0]), s.load(&b[1]), s.load(&b[2]));
-    s.store(&mut b[0], a);
-    s.store(&mut b[1], bb);
-    s.store(&mut b[2], c);
-    for (buf, dst) in b.iter().zip(dst) {
-        dst[..r].copy_from_slice(&buf[..r]);
-    }
+    let [sx, sy, sz] = src;
+    let [dx, dy, dz] = dst;
+    let (a, b, c) = op.apply(s, s.load_partial(sx), s.load_partial(sy), s.load_partial(sz));
+    s.store_partial(dx, a);
+    s.store_partial(dy, b);
+    s.store_partial(dz, c);
 }
 
 /// Applies `op` to every point of (x, y, z) in place. Lengths must be equal (views check
@@ -76,21 +76,14 @@ pub fn map3_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(
     }
 }
 
-/// Runs `op` in place on fewer than `LANES` points through zero-padded buffers.
+/// Runs `op` in place on fewer than `LANES` points with partial loads and stores.
 #[inline(always)]
 fn partial3_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, p: [&mut [T]; 3]) {
-    let r = p[0].len();
-    let mut b = [[T::ZERO; MAX_LANES]; 3];
-    for (buf, src) in b.iter_mut().zip(p.iter()) {
-        buf[..r].copy_from_slice(&src[..r]);
-    }
-    let (a, bb, c) = op.apply(s, s.load(&b[0]), s.load(&b[1]), s.load(&b[2]));
-    s.store(&mut b[0], a);
-    s.store(&mut b[1], bb);
-    s.store(&mut b[2], c);
-    for (buf, dst) in b.iter().zip(p) {
-        dst[..r].copy_from_slice(&buf[..r]);
-    }
+    let [x, y, z] = p;
+    let (a, b, c) = op.apply(s, s.load_partial(x), s.load_partial(y), s.load_partial(z));
+    s.store_partial(x, a);
+    s.store_partial(y, b);
+    s.store_partial(z, c);
 }
 
 /// Applies `op` to every point of `src`, writing `dst`. With `stream`, the body uses
@@ -162,10 +155,36 @@ pub fn map3<T: Real, S: Simd<T>, O: Op3<T, S>>(
     }
 }
 
-/// Applies `op` to interleaved points in place: each block of [`AOS_BLOCK`] points is
-/// split into a stack SoA buffer, mapped, and interleaved back.
+/// Applies `op` to interleaved points in place. Tiers with register shuffles
+/// ([`Simd::NATIVE_AOS3`]) deinterleave `LANES` points at a time; the others split each
+/// block of [`AOS_BLOCK`] points into a stack SoA buffer, map it, and interleave it back.
 #[inline(always)]
 pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &mut [[T; 3]]) {
+    if S::NATIVE_AOS3 {
+        let flat = pts.as_flattened_mut();
+        // One interleaved stream gets fewer lines in flight from the hardware prefetcher
+        // than SoA's three; a software prefetch this far ahead closes part of the gap.
+        let ahead = AOS_PREFETCH_BYTES / std::mem::size_of::<T>();
+        let base = flat.as_ptr();
+        let mut chunks = flat.chunks_exact_mut(3 * S::LANES);
+        for (i, c) in (&mut chunks).enumerate() {
+            s.prefetch(base.wrapping_add(i * 3 * S::LANES + ahead));
+            let (x, y, z) = s.load_aos3(c);
+            let (a, b, cc) = op.apply(s, x, y, z);
+            s.store_aos3(c, a, b, cc);
+        }
+        let rem = chunks.into_remainder();
+        if !rem.is_empty() {
+            let mut buf = [T::ZERO; 3 * MAX_LANES];
+            let r = rem.len().min(buf.len());
+            buf[..r].copy_from_slice(&rem[..r]);
+            let (x, y, z) = s.load_aos3(&buf);
+            let (a, b, cc) = op.apply(s, x, y, z);
+            s.store_aos3(&mut buf, a, b, cc);
+            rem[..r].copy_from_slice(&buf[..r]);
+        }
+        return;
+    }
     let mut b = [[T::ZERO; AOS_BLOCK]; 3];
     for block in pts.chunks_mut(AOS_BLOCK) {
         let r = block.len();
@@ -184,17 +203,11 @@ pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &
 
 #[inline(always)]
 fn partial2<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, src: [&[T]; 2], dst: [&mut [T]; 2]) {
-    let r = src[0].len();
-    let mut b = [[T::ZERO; MAX_LANES]; 2];
-    for (buf, src) in b.iter_mut().zip(src) {
-        buf[..r].copy_from_slice(&src[..r]);
-    }
-    let (a, bb) = op.apply(s, s.load(&b[0]), s.load(&b[1]));
-    s.store(&mut b[0], a);
-    s.store(&mut b[1], bb);
-    for (buf, dst) in b.iter().zip(dst) {
-        dst[..r].copy_from_slice(&buf[..r]);
-    }
+    let [sx, sy] = src;
+    let [dx, dy] = dst;
+    let (a, b) = op.apply(s, s.load_partial(sx), s.load_partial(sy));
+    s.store_partial(dx, a);
+    s.store_partial(dy, b);
 }
 
 /// Applies a planar `op` to every point of (x, y) in place.
@@ -210,15 +223,9 @@ pub fn map2_in_place<T: Real, S: Simd<T>, O: Op2<T, S>>(s: S, op: &O, x: &mut [T
         s.store(yc, b);
     }
     if !xt.is_empty() {
-        let r = xt.len();
-        let mut b = [[T::ZERO; MAX_LANES]; 2];
-        b[0][..r].copy_from_slice(xt);
-        b[1][..r].copy_from_slice(yt);
-        let (a, bb) = op.apply(s, s.load(&b[0]), s.load(&b[1]));
-        s.store(&mut b[0], a);
-        s.store(&mut b[1], bb);
-        xt.copy_from_slice(&b[0][..r]);
-        yt.copy_from_slice(&b[1][..r]);
+        let (a, b) = op.apply(s, s.load_partial(xt), s.load_partial(yt));
+        s.store_partial(xt, a);
+        s.store_partial(yt, b);
     }
 }
 
