@@ -94,7 +94,7 @@ fn raw<T: SimdReal, O: AnyTier<T, K> + Copy + Sync, const K: usize>(
     let (src, dst) = (src.slices(), dst.into_slices());
     let tier = engine.tier();
     // The store policy follows the whole batch: it is the batch that does or does not fit.
-    let stream = engine.streams(dst[0].len());
+    let stream = engine.streams::<T>(dst[0].len());
     match par_chunk(engine, dst[0].len()).filter(|_| par) {
         None => dispatch::run(tier, Apply { op, ins, src, dst, stream }),
         Some(c) => par_split(c, src, dst, |s, src, dst| {
@@ -266,7 +266,7 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
     let (src, dst) = (src.slices(), dst.into_slices());
     let par = par_chunk(engine, src[0].len()).is_some();
     let whole = policy == Validation::Strict && strict_check(s, engine.tier(), par, src)?;
-    let plan = Plan { tier: engine.tier(), stream: engine.streams(src[0].len()), policy };
+    let plan = Plan { tier: engine.tier(), stream: engine.streams::<T>(src[0].len()), policy };
     match par_chunk(engine, src[0].len()) {
         None => run_span(s, plan, 0, whole, src, dst),
         Some(c) => {
