@@ -3,7 +3,7 @@
 
 use super::EulerSeq;
 use super::algebra::same_len;
-use super::aligned::AlignedBuf;
+use crate::points::aligned::AlignedBuf;
 use super::kernels::{self as k, EulerPlan};
 use super::store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
 use super::vector::{EulerOp, EulerToQuat, sin_cos, trig_limit};

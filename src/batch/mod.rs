@@ -52,7 +52,6 @@
 //! ```
 
 mod algebra;
-mod aligned;
 mod apply;
 mod convert;
 mod drive;

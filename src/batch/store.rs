@@ -1,6 +1,6 @@
 //! The SoA quaternion batch, its borrowed views, and the SoA batch of 3×3 matrices.
 
-use super::aligned::AlignedBuf;
+use crate::points::aligned::AlignedBuf;
 use crate::{Error, ErrorKind, Real, Result};
 
 /// N quaternions stored as four 64-byte aligned arrays `w`, `x`, `y`, `z` (scalar first, as in

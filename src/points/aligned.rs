@@ -16,8 +16,13 @@ pub(crate) struct AlignedBuf<T> {
 
 impl<T: Real> AlignedBuf<T> {
     pub(crate) fn zeroed(len: usize) -> Self {
+        Self::filled(len, T::ZERO)
+    }
+
+    /// `len` copies of `value`.
+    pub(crate) fn filled(len: usize, value: T) -> Self {
         let pad = ALIGN / std::mem::size_of::<T>();
-        let buf = vec![T::ZERO; len.saturating_add(pad)];
+        let buf = vec![value; len.saturating_add(pad)];
         let off = buf.as_ptr().align_offset(ALIGN);
         // align_offset may in principle give up (usize::MAX); the data is then merely
         // unaligned, which every kernel tolerates (streaming stores fall back to ordinary).
@@ -53,5 +58,29 @@ impl<T: Real> AlignedBuf<T> {
 impl<T: Real> Clone for AlignedBuf<T> {
     fn clone(&self) -> Self {
         Self::from_slice(self.as_slice())
+    }
+}
+
+impl<T: Real> std::fmt::Debug for AlignedBuf<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.as_slice()).finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn aligned_for_every_length() {
+        for n in [0usize, 1, 15, 16, 17, 1023] {
+            let a = AlignedBuf::<f32>::filled(n, 1.5);
+            assert_eq!(a.as_slice().len(), n);
+            assert_eq!(a.as_slice().as_ptr() as usize % ALIGN, 0);
+            assert!(a.as_slice().iter().all(|&v| v == 1.5));
+            let b = AlignedBuf::<f64>::from_slice(&vec![2.0; n]).clone();
+            assert_eq!(b.as_slice().as_ptr() as usize % ALIGN, 0);
+            assert!(b.as_slice().iter().all(|&v| v == 2.0));
+        }
     }
 }

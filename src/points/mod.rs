@@ -11,7 +11,7 @@
 //! assert_eq!(cloud.to_aos(), vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
 //! ```
 
-mod aligned;
+pub(crate) mod aligned;
 mod view;
 
 pub use aligned::ALIGN;
