@@ -120,10 +120,9 @@ macro_rules! impl_x86 {
             fn store_stream(self, d: &mut [$t], v: $v) {
                 if let Some(a) = d.first_chunk_mut::<$n>() {
                     if (a.as_ptr() as usize) % $align == 0 {
+                        // The caller fences (`stream_fence`) before the data is relied on.
                         // SAFETY: `a` is $n writable elements exclusively borrowed and
-                        // $align-byte aligned (checked just above), as the non-temporal
-                        // store requires; the token proves $feat. The caller fences
-                        // (`stream_fence`) before the data is relied on.
+                        // $align-byte aligned (checked above); the token proves $feat.
                         unsafe { $stream(a.as_mut_ptr(), v) }
                     } else {
                         <Self as Simd<$t>>::store(self, a, v)
