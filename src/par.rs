@@ -17,9 +17,14 @@ use rayon::prelude::*;
 const CHUNKS_PER_THREAD: usize = 4;
 
 /// Points per chunk for `n` points, or `None` to run on one thread.
+#[inline]
 pub(crate) fn chunk_len(n: usize, threshold: usize) -> Option<usize> {
+    // The length test first: asking rayon for the pool size costs ~10 ns outside a pool.
+    if n < threshold.max(2 * CHUNK_QUANTUM) {
+        return None;
+    }
     let threads = rayon::current_num_threads();
-    if threads < 2 || n < threshold.max(2 * CHUNK_QUANTUM) {
+    if threads < 2 {
         return None;
     }
     let per = n.div_ceil(threads * CHUNKS_PER_THREAD);
@@ -51,7 +56,7 @@ pub(crate) fn map3<T: SimdReal, M: Map3<T>>(
 ) -> Result<()> {
     // The store policy follows the whole batch, not the chunk: it is the batch that does or
     // does not fit in cache.
-    let stream = e.streams(src.len());
+    let stream = e.streams::<T>(src.len());
     let Some(c) = chunk_len(src.len(), e.par_threshold()) else {
         return e.run_out_of_place(map, src, dst, stream);
     };
@@ -82,4 +87,40 @@ pub(crate) fn map3_aos_in_place<T: SimdReal, M: Map3<T>>(
         return e.run_aos(map, pts);
     };
     pts.par_chunks_mut(c).try_for_each(|p| e.run_aos(map, p))
+}
+
+pub(crate) fn map2_in_place<T: SimdReal, F>(
+    threshold: usize,
+    x: &mut [T],
+    y: &mut [T],
+    run: F,
+) -> Result<()>
+where
+    F: Fn(&mut [T], &mut [T]) -> Result<()> + Sync,
+{
+    let Some(c) = chunk_len(x.len(), threshold) else {
+        return run(x, y);
+    };
+    x.par_chunks_mut(c).zip(y.par_chunks_mut(c)).try_for_each(|(x, y)| run(x, y))
+}
+
+pub(crate) fn map2<T: SimdReal, F>(
+    threshold: usize,
+    src: [&[T]; 2],
+    dst: [&mut [T]; 2],
+    run: F,
+) -> Result<()>
+where
+    F: Fn([&[T]; 2], [&mut [T]; 2]) -> Result<()> + Sync,
+{
+    let Some(c) = chunk_len(src[0].len(), threshold) else {
+        return run(src, dst);
+    };
+    let [sx, sy] = src;
+    let [dx, dy] = dst;
+    sx.par_chunks(c)
+        .zip(sy.par_chunks(c))
+        .zip(dx.par_chunks_mut(c))
+        .zip(dy.par_chunks_mut(c))
+        .try_for_each(|(((sx, sy), dx), dy)| run([sx, sy], [dx, dy]))
 }

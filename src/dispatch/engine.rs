@@ -2,15 +2,16 @@
 
 use super::{SimdReal, Tier};
 use crate::kernel::ops::{AosInPlace3, InPlace2, InPlace3, OutOfPlace2, OutOfPlace3};
-use crate::kernel::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich};
+use crate::kernel::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich, Touch};
 use crate::points::{AosPoints, Soa2Mut, Soa2Ref, SoaMut, SoaRef};
-use crate::{Error, ErrorKind, Result, par};
+use crate::{Error, ErrorKind, Real, Result, par};
 
 /// Which stores out-of-place kernels use for their output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum StorePolicy {
-    /// Streaming (non-temporal) stores from [`Engine::stream_threshold`] points on,
-    /// ordinary stores below (streaming is ~1.8× faster out of cache, much slower in it).
+    /// Streaming (non-temporal) stores once the output reaches
+    /// [`Engine::stream_threshold_bytes`], ordinary stores below (streaming is ~1.8× faster
+    /// out of cache, slower in it).
     #[default]
     Auto,
     /// Always ordinary stores.
@@ -20,11 +21,17 @@ pub enum StorePolicy {
 }
 
 /// Default parallel threshold in points: below it two threads lose to one on these
-/// machines (rayon costs ~0.6 µs per call; measured crossover ~100k points, f32).
+/// machines (rayon costs ~0.6 µs per call inside its pool, ~2.7 µs from outside; measured
+/// at 100k f32 points: 1 thread 1.63–1.65 Gpoints/s, 2 threads 1.58–1.80 — a tie).
 pub const DEFAULT_PAR_THRESHOLD: usize = 1 << 17;
 
-/// Default streaming-store threshold in points (output larger than the caches).
-pub const DEFAULT_STREAM_THRESHOLD: usize = 1 << 20;
+/// Default streaming-store threshold: bytes of output (3 MiB = 262 144 f32 points).
+///
+/// Measured on the 2-vCPU Sapphire Rapids box (AVX-512, f32, min of 15 runs): at 100k points
+/// ordinary stores copy at 1.63 Gpoints/s and streaming at 1.38; at 250k–1M they tie on one
+/// thread and streaming wins on two (250k: 2.42 vs 2.03; 1M: 2.07 vs 1.07); at 10M streaming
+/// is ~1.8× faster. The output then no longer fits in one core's 2 MiB L2.
+pub const DEFAULT_STREAM_THRESHOLD_BYTES: usize = 3 << 20;
 
 /// Points per parallel chunk are a multiple of this: a multiple of every tier's lane count,
 /// and 64 points × 4 bytes keeps every chunk start 64-byte aligned in an aligned cloud.
@@ -44,6 +51,14 @@ pub const CHUNK_QUANTUM: usize = 64;
 /// engine.matrix_in_place(&m, &mut cloud)?;
 /// assert_eq!(cloud.to_aos(), vec![[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]);
 /// assert_eq!(engine.tier(), Tier::Scalar);
+///
+/// // Caller-owned SoA slices, no copy; the best tier; two threads from the caller's pool.
+/// let (mut x, mut y, mut z) = (vec![1.0_f32; 300_000], vec![0.0; 300_000], vec![0.0; 300_000]);
+/// let pts = rotbatch::SoaMut::new(&mut x, &mut y, &mut z)?;
+/// let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+/// let best = Engine::best();
+/// pool.install(|| best.par_matrix_in_place(&m, pts))?;
+/// assert!(y.iter().all(|&v| v == 1.0) && x.iter().all(|&v| v == 0.0));
 /// # Ok::<(), rotbatch::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,7 +69,12 @@ pub struct Engine {
     par_threshold: usize,
 }
 
+#[inline]
 fn check_finite<T: SimdReal>(what: &str, c: &[T]) -> Result<()> {
+    // Branch-free fast path; the position is only looked for on failure.
+    if c.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return Ok(());
+    }
     match c.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) => Err(Error::new(
@@ -65,6 +85,7 @@ fn check_finite<T: SimdReal>(what: &str, c: &[T]) -> Result<()> {
     }
 }
 
+#[inline]
 fn check_same_len(src: usize, dst: usize) -> Result<()> {
     if src == dst {
         Ok(())
@@ -73,6 +94,13 @@ fn check_same_len(src: usize, dst: usize) -> Result<()> {
             ErrorKind::LengthMismatch,
             format!("source has {src} points but destination has {dst}"),
         ))
+    }
+}
+
+impl Default for Engine {
+    /// [`Engine::best`].
+    fn default() -> Self {
+        Engine::best()
     }
 }
 
@@ -97,7 +125,7 @@ impl Engine {
         Engine {
             tier,
             stores: StorePolicy::Auto,
-            stream_threshold: DEFAULT_STREAM_THRESHOLD,
+            stream_threshold: DEFAULT_STREAM_THRESHOLD_BYTES,
             par_threshold: DEFAULT_PAR_THRESHOLD,
         }
     }
@@ -119,15 +147,16 @@ impl Engine {
         self.stores
     }
 
-    /// The same engine with [`StorePolicy::Auto`] switching to streaming stores at `n` points.
+    /// The same engine with [`StorePolicy::Auto`] switching to streaming stores once an
+    /// operation writes `bytes` bytes of output (all three coordinate arrays together).
     #[must_use]
-    pub fn with_stream_threshold(mut self, n: usize) -> Self {
-        self.stream_threshold = n;
+    pub fn with_stream_threshold_bytes(mut self, bytes: usize) -> Self {
+        self.stream_threshold = bytes;
         self
     }
 
-    /// Points from which [`StorePolicy::Auto`] uses streaming stores.
-    pub fn stream_threshold(&self) -> usize {
+    /// Output size in bytes from which [`StorePolicy::Auto`] uses streaming stores.
+    pub fn stream_threshold_bytes(&self) -> usize {
         self.stream_threshold
     }
 
@@ -143,10 +172,13 @@ impl Engine {
         self.par_threshold
     }
 
-    /// Whether an out-of-place operation over `n` points uses streaming stores.
-    pub fn streams(&self, n: usize) -> bool {
+    /// Whether an out-of-place operation over `n` 3D points of type `T` uses streaming
+    /// stores.
+    pub fn streams<T: Real>(&self, n: usize) -> bool {
         match self.stores {
-            StorePolicy::Auto => n >= self.stream_threshold,
+            StorePolicy::Auto => {
+                n.saturating_mul(3 * std::mem::size_of::<T>()) >= self.stream_threshold
+            }
             StorePolicy::Ordinary => false,
             StorePolicy::Streaming => true,
         }
@@ -182,7 +214,7 @@ impl Engine {
         let (src, dst) = (src.into(), dst.into());
         check_finite("transform", map.coeffs())?;
         check_same_len(src.len(), dst.len())?;
-        let stream = self.streams(src.len());
+        let stream = self.streams::<T>(src.len());
         self.run_out_of_place(map, src, dst, stream)
     }
 
@@ -259,6 +291,20 @@ impl Engine {
     ) -> Result<()> {
         check_finite("planar transform", map.coeffs())?;
         super::run(self.tier, InPlace2 { map, xy: pts.into().into_slices() })
+    }
+
+    /// [`Engine::map2_in_place`] split across the current rayon pool above
+    /// [`Engine::par_threshold`].
+    pub fn par_map2_in_place<'a, T: SimdReal, M: Map2<T>>(
+        &self,
+        map: M,
+        pts: impl Into<Soa2Mut<'a, T>>,
+    ) -> Result<()> {
+        check_finite("planar transform", map.coeffs())?;
+        let [x, y] = pts.into().into_slices();
+        par::map2_in_place(self.par_threshold, x, y, |x: &mut [T], y: &mut [T]| {
+            super::run(self.tier, InPlace2 { map, xy: [x, y] })
+        })
     }
 
     /// Applies a planar `map` to every point of `src`, writing `dst`.
@@ -431,6 +477,24 @@ impl Engine {
         self.par_map_aos_in_place(Matrix(*m), pts)
     }
 
+    /// [`Engine::aos_affine_in_place`] across the current rayon pool.
+    pub fn par_aos_affine_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        a: &[T; 12],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.par_map_aos_in_place(Affine(*a), pts)
+    }
+
+    /// Quaternion sandwich on interleaved points in place, `q = [w, x, y, z]`.
+    pub fn aos_quat_in_place<T: SimdReal, P: AosPoints<T> + ?Sized>(
+        &self,
+        q: &[T; 4],
+        pts: &mut P,
+    ) -> Result<()> {
+        self.map_aos_in_place(QuatSandwich(*q), pts)
+    }
+
     /// Applies the planar row-major 2×3 affine `a` in place (see [`Affine2::rotation`]).
     pub fn affine2_in_place<'a, T: SimdReal>(
         &self,
@@ -438,6 +502,42 @@ impl Engine {
         pts: impl Into<Soa2Mut<'a, T>>,
     ) -> Result<()> {
         self.map2_in_place(Affine2(*a), pts)
+    }
+
+    /// [`Engine::map2`] split across the current rayon pool above [`Engine::par_threshold`].
+    pub fn par_map2<'a, 'b, T: SimdReal, M: Map2<T>>(
+        &self,
+        map: M,
+        src: impl Into<Soa2Ref<'a, T>>,
+        dst: impl Into<Soa2Mut<'b, T>>,
+    ) -> Result<()> {
+        let (src, dst) = (src.into(), dst.into());
+        check_finite("planar transform", map.coeffs())?;
+        check_same_len(src.len(), dst.len())?;
+        let [sx, sy] = src.slices();
+        let [dx, dy] = dst.into_slices();
+        par::map2(self.par_threshold, [sx, sy], [dx, dy], |s: [&[T]; 2], d: [&mut [T]; 2]| {
+            super::run(self.tier, OutOfPlace2 { map, src: s, dst: d })
+        })
+    }
+
+    /// [`Engine::affine2`] across the current rayon pool.
+    pub fn par_affine2<'a, 'b, T: SimdReal>(
+        &self,
+        a: &[T; 6],
+        src: impl Into<Soa2Ref<'a, T>>,
+        dst: impl Into<Soa2Mut<'b, T>>,
+    ) -> Result<()> {
+        self.par_map2(Affine2(*a), src, dst)
+    }
+
+    /// [`Engine::affine2_in_place`] across the current rayon pool.
+    pub fn par_affine2_in_place<'a, T: SimdReal>(
+        &self,
+        a: &[T; 6],
+        pts: impl Into<Soa2Mut<'a, T>>,
+    ) -> Result<()> {
+        self.par_map2_in_place(Affine2(*a), pts)
     }
 
     /// Planar `dst = A · [src; 1]` for the row-major 2×3 affine `a`.
@@ -467,5 +567,16 @@ impl Engine {
         dst: impl Into<SoaMut<'b, T>>,
     ) -> Result<()> {
         self.par_map(Identity, src, dst)
+    }
+
+    /// The in-place memory roof: reads and rewrites every coordinate unchanged (see
+    /// [`Touch`]), so in-place kernels can be quoted as a fraction of it.
+    pub fn touch_in_place<'a, T: SimdReal>(&self, pts: impl Into<SoaMut<'a, T>>) -> Result<()> {
+        self.map_in_place(Touch, pts)
+    }
+
+    /// [`Engine::touch_in_place`] across the current rayon pool.
+    pub fn par_touch_in_place<'a, T: SimdReal>(&self, pts: impl Into<SoaMut<'a, T>>) -> Result<()> {
+        self.par_map_in_place(Touch, pts)
     }
 }

@@ -3,8 +3,10 @@
 //! because the token it runs under proves the features it uses are present.
 
 use crate::Real;
+use crate::kernel::simd::{load_aos3_elementwise, store_aos3_elementwise};
 use crate::kernel::{Kernel, Simd};
 use core::arch::x86_64::*;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Proof that this CPU has AVX2 and FMA. Obtain with [`Avx2::try_new`].
 #[derive(Debug, Clone, Copy)]
@@ -18,22 +20,43 @@ pub struct Avx512 {
     _private: (),
 }
 
+/// A detection result cached in one byte: 0 = not yet known, 1 = absent, 2 = present.
+/// One relaxed load per call instead of three calls into std's detection (this sits on the
+/// path of every kernel call; ~6 ns of a 16-point call).
+#[inline(always)]
+fn cached(cell: &AtomicU8, detect: fn() -> bool) -> bool {
+    match cell.load(Ordering::Relaxed) {
+        2 => true,
+        1 => false,
+        _ => {
+            let yes = detect();
+            cell.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
+            yes
+        }
+    }
+}
+
+static HAS_AVX2: AtomicU8 = AtomicU8::new(0);
+static HAS_AVX512: AtomicU8 = AtomicU8::new(0);
+
 impl Avx2 {
-    /// The token, if the CPU has AVX2 and FMA (std caches the detection).
+    /// The token, if the CPU has AVX2 and FMA (detected once, cached).
     #[inline]
     pub fn try_new() -> Option<Self> {
-        (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+        cached(&HAS_AVX2, || is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
             .then_some(Avx2 { _private: () })
     }
 }
 
 impl Avx512 {
-    /// The token, if the CPU has AVX-512F, AVX2 and FMA (std caches the detection).
+    /// The token, if the CPU has AVX-512F, AVX2 and FMA (detected once, cached).
     #[inline]
     pub fn try_new() -> Option<Self> {
-        (is_x86_feature_detected!("avx512f")
-            && is_x86_feature_detected!("avx2")
-            && is_x86_feature_detected!("fma"))
+        cached(&HAS_AVX512, || {
+            is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("fma")
+        })
         .then_some(Avx512 { _private: () })
     }
 }
@@ -42,13 +65,16 @@ macro_rules! impl_x86 {
     (
         $tok:ty, $feat:literal, $t:ty, $v:ty, $n:literal, $align:literal,
         $set1:ident, $loadu:ident, $storeu:ident, $stream:ident,
-        $add:ident, $sub:ident, $mul:ident, $fmadd:ident, $fnmadd:ident
+        $mask:ident, $maskload:ident, $maskstore:ident,
+        { $($extra:tt)* },
+        $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident, $fmadd:ident, $fnmadd:ident
     ) => {
         impl Simd<$t> for $tok {
             type V = $v;
             const LANES: usize = $n;
             const FMA: bool = true;
             const STREAM_ALIGN: usize = $align;
+            $($extra)*
 
             #[inline(always)]
             fn splat(self, v: $t) -> $v {
@@ -73,18 +99,41 @@ macro_rules! impl_x86 {
                 }
             }
             #[inline(always)]
+            fn load_partial(self, s: &[$t]) -> $v {
+                let r = s.len().min($n);
+                let m = $mask(self, r);
+                // SAFETY: only the first `r` lanes are enabled by the mask and they lie
+                // within `s`; masked-off lanes are neither read nor able to fault. The token
+                // proves the CPU has $feat.
+                unsafe { $maskload(s.as_ptr(), m) }
+            }
+            #[inline(always)]
+            fn store_partial(self, d: &mut [$t], v: $v) {
+                let r = d.len().min($n);
+                let m = $mask(self, r);
+                // SAFETY: only the first `r` lanes are enabled and they lie within the
+                // exclusively borrowed `d`; masked-off lanes are not written. The token
+                // proves $feat.
+                unsafe { $maskstore(d.as_mut_ptr(), m, v) }
+            }
+            #[inline(always)]
             fn store_stream(self, d: &mut [$t], v: $v) {
                 if let Some(a) = d.first_chunk_mut::<$n>() {
                     if (a.as_ptr() as usize) % $align == 0 {
+                        // The caller fences (`stream_fence`) before the data is relied on.
                         // SAFETY: `a` is $n writable elements exclusively borrowed and
-                        // $align-byte aligned (checked just above), as the non-temporal
-                        // store requires; the token proves $feat. The caller fences
-                        // (`stream_fence`) before the data is relied on.
+                        // $align-byte aligned (checked above); the token proves $feat.
                         unsafe { $stream(a.as_mut_ptr(), v) }
                     } else {
                         <Self as Simd<$t>>::store(self, a, v)
                     }
                 }
+            }
+            #[inline(always)]
+            fn prefetch(self, p: *const $t) {
+                // SAFETY: a prefetch is a hint: it never faults and has no effect on the
+                // abstract machine, whatever the address; SSE is implied by x86-64.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.cast::<i8>()) }
             }
             #[inline(always)]
             fn stream_fence(self) {
@@ -105,6 +154,16 @@ macro_rules! impl_x86 {
             fn mul(self, a: $v, b: $v) -> $v {
                 // SAFETY: the token proves the CPU has $feat.
                 unsafe { $mul(a, b) }
+            }
+            #[inline(always)]
+            fn div(self, a: $v, b: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $div(a, b) }
+            }
+            #[inline(always)]
+            fn sqrt(self, a: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $sqrt(a) }
             }
             #[inline(always)]
             fn mul_add(self, a: $v, b: $v, c: $v) -> $v {
@@ -131,9 +190,25 @@ impl_x86!(
     _mm256_loadu_ps,
     _mm256_storeu_ps,
     _mm256_stream_ps,
+    mask_avx2_ps,
+    _mm256_maskload_ps_,
+    _mm256_maskstore_ps_,
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f32]) -> (__m256, __m256, __m256) {
+            aos_load_256_ps(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f32], x: __m256, y: __m256, z: __m256) {
+            aos_store_256_ps(self, d, x, y, z)
+        }
+    },
     _mm256_add_ps,
     _mm256_sub_ps,
     _mm256_mul_ps,
+    _mm256_div_ps,
+    _mm256_sqrt_ps,
     _mm256_fmadd_ps,
     _mm256_fnmadd_ps
 );
@@ -148,9 +223,25 @@ impl_x86!(
     _mm256_loadu_pd,
     _mm256_storeu_pd,
     _mm256_stream_pd,
+    mask_avx2_pd,
+    _mm256_maskload_pd_,
+    _mm256_maskstore_pd_,
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f64]) -> (__m256d, __m256d, __m256d) {
+            aos_load_256_pd(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f64], x: __m256d, y: __m256d, z: __m256d) {
+            aos_store_256_pd(self, d, x, y, z)
+        }
+    },
     _mm256_add_pd,
     _mm256_sub_pd,
     _mm256_mul_pd,
+    _mm256_div_pd,
+    _mm256_sqrt_pd,
     _mm256_fmadd_pd,
     _mm256_fnmadd_pd
 );
@@ -165,9 +256,25 @@ impl_x86!(
     _mm512_loadu_ps,
     _mm512_storeu_ps,
     _mm512_stream_ps,
+    mask16,
+    _mm512_maskz_loadu_ps_,
+    _mm512_mask_storeu_ps_,
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f32]) -> (__m512, __m512, __m512) {
+            aos_load_512_ps(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f32], x: __m512, y: __m512, z: __m512) {
+            aos_store_512_ps(self, d, x, y, z)
+        }
+    },
     _mm512_add_ps,
     _mm512_sub_ps,
     _mm512_mul_ps,
+    _mm512_div_ps,
+    _mm512_sqrt_ps,
     _mm512_fmadd_ps,
     _mm512_fnmadd_ps
 );
@@ -182,12 +289,308 @@ impl_x86!(
     _mm512_loadu_pd,
     _mm512_storeu_pd,
     _mm512_stream_pd,
+    mask8,
+    _mm512_maskz_loadu_pd_,
+    _mm512_mask_storeu_pd_,
+    {
+        const NATIVE_AOS3: bool = true;
+        #[inline(always)]
+        fn load_aos3(self, s: &[f64]) -> (__m512d, __m512d, __m512d) {
+            aos_load_512_pd(self, s)
+        }
+        #[inline(always)]
+        fn store_aos3(self, d: &mut [f64], x: __m512d, y: __m512d, z: __m512d) {
+            aos_store_512_pd(self, d, x, y, z)
+        }
+    },
     _mm512_add_pd,
     _mm512_sub_pd,
     _mm512_mul_pd,
+    _mm512_div_pd,
+    _mm512_sqrt_pd,
     _mm512_fmadd_pd,
     _mm512_fnmadd_pd
 );
+
+// Lane masks for the partial (tail) loads and stores, and argument-order shims so the
+// macro can call every masked intrinsic as `f(ptr, mask[, v])`.
+
+#[inline(always)]
+fn mask16(_: Avx512, r: usize) -> __mmask16 {
+    if r >= 16 { !0 } else { (1u16 << r) - 1 }
+}
+#[inline(always)]
+fn mask8(_: Avx512, r: usize) -> __mmask8 {
+    if r >= 8 { !0 } else { (1u8 << r) - 1 }
+}
+#[inline(always)]
+fn mask_avx2_ps(_: Avx2, r: usize) -> __m256i {
+    // SAFETY: AVX2 intrinsics under an `Avx2` token (detected at run time).
+    unsafe {
+        _mm256_cmpgt_epi32(_mm256_set1_epi32(r as i32), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7))
+    }
+}
+#[inline(always)]
+fn mask_avx2_pd(_: Avx2, r: usize) -> __m256i {
+    // SAFETY: AVX2 intrinsics under an `Avx2` token (detected at run time).
+    unsafe { _mm256_cmpgt_epi64(_mm256_set1_epi64x(r as i64), _mm256_setr_epi64x(0, 1, 2, 3)) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskload_ps_(p: *const f32, m: __m256i) -> __m256 {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskload_ps(p, m) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskstore_ps_(p: *mut f32, m: __m256i, v: __m256) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskstore_ps(p, m, v) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskload_pd_(p: *const f64, m: __m256i) -> __m256d {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskload_pd(p, m) }
+}
+#[inline(always)]
+unsafe fn _mm256_maskstore_pd_(p: *mut f64, m: __m256i, v: __m256d) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm256_maskstore_pd(p, m, v) }
+}
+#[inline(always)]
+unsafe fn _mm512_maskz_loadu_ps_(p: *const f32, m: __mmask16) -> __m512 {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_maskz_loadu_ps(m, p) }
+}
+#[inline(always)]
+unsafe fn _mm512_mask_storeu_ps_(p: *mut f32, m: __mmask16, v: __m512) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_mask_storeu_ps(p, m, v) }
+}
+#[inline(always)]
+unsafe fn _mm512_maskz_loadu_pd_(p: *const f64, m: __mmask8) -> __m512d {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_maskz_loadu_pd(m, p) }
+}
+#[inline(always)]
+unsafe fn _mm512_mask_storeu_pd_(p: *mut f64, m: __mmask8, v: __m512d) {
+    // SAFETY: forwarded; the caller upholds the intrinsic's contract.
+    unsafe { _mm512_mask_storeu_pd(p, m, v) }
+}
+
+// AoS ↔ SoA for 3D points, LANES points (3 registers) at a time.
+//
+// AVX-512 has two-source lane permutes (vpermt2ps/pd): each coordinate vector is gathered
+// from the three input registers with two permutes (the first covers elements < 2·LANES,
+// the second takes the rest from the third register), and each output register is built
+// from x, y, z the same way. (The blend scheme below was tried for AVX-512 too: 512-bit
+// blends share ports 0 and 5 with the permutes and FMAs, 27 uops there per 16 points
+// against 21, and it measured slower, both with `static` tables.) The index tables are
+// `const`, not `static`: the instantiating crate then sees their values and keeps them in
+// registers (2.2 → 3.6 Gpoints/s at N = 1k).
+//
+// AVX2 has no two-source permute over 8 lanes, but each lane position p of the three input
+// registers holds every coordinate exactly once (8k + p for k = 0, 1, 2 are distinct mod 3;
+// likewise 4k + p for f64). So two blends gather coordinate c into one register, in lane
+// order p = (3i + c) mod LANES, and one cross-lane permute puts point i in lane i; storing
+// runs the inverse permute, then the blends. 256-bit blends also run on port 1, so this is
+// cheap: 1.2 → 2.4 Gpoints/s at N = 1k against the stack-block path.
+
+#[inline(always)]
+fn aos_load_256_ps(s: Avx2, src: &[f32]) -> (__m256, __m256, __m256) {
+    let Some(a) = src.first_chunk::<24>() else {
+        return load_aos3_elementwise::<f32, _>(s, src);
+    };
+    let p = a.as_ptr();
+    // SAFETY: `a` holds 24 readable f32, read as three unaligned vectors; the token proves
+    // AVX2 (blend, permutevar8x32).
+    unsafe {
+        let (r0, r1, r2) =
+            (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)), _mm256_loadu_ps(p.add(16)));
+        let x = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(r0, r1), r2);
+        let y = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(r0, r1), r2);
+        let z = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(r0, r1), r2);
+        (
+            _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5)),
+            _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6)),
+            _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7)),
+        )
+    }
+}
+
+#[inline(always)]
+fn aos_store_256_ps(s: Avx2, dst: &mut [f32], x: __m256, y: __m256, z: __m256) {
+    let Some(a) = dst.first_chunk_mut::<24>() else {
+        return store_aos3_elementwise::<f32, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    // SAFETY: `a` holds 24 writable f32 exclusively borrowed, written as three unaligned
+    // vectors; the token proves AVX2.
+    unsafe {
+        let u0 = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
+        let u1 = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
+        let u2 = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
+        _mm256_storeu_ps(p, _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(u0, u1), u2));
+        _mm256_storeu_ps(p.add(8), _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(u0, u1), u2));
+        _mm256_storeu_ps(p.add(16), _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(u0, u1), u2));
+    }
+}
+
+#[inline(always)]
+fn aos_load_256_pd(s: Avx2, src: &[f64]) -> (__m256d, __m256d, __m256d) {
+    let Some(a) = src.first_chunk::<12>() else {
+        return load_aos3_elementwise::<f64, _>(s, src);
+    };
+    let p = a.as_ptr();
+    // SAFETY: `a` holds 12 readable f64, read as three unaligned vectors; the token proves
+    // AVX2 (blend, permute4x64).
+    unsafe {
+        let (r0, r1, r2) =
+            (_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4)), _mm256_loadu_pd(p.add(8)));
+        let x = _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b0100>(r0, r1), r2);
+        let y = _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b1001>(r0, r1), r2);
+        let z = _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0010>(r0, r1), r2);
+        (
+            _mm256_permute4x64_pd::<108>(x),
+            _mm256_permute4x64_pd::<177>(y),
+            _mm256_permute4x64_pd::<198>(z),
+        )
+    }
+}
+
+#[inline(always)]
+fn aos_store_256_pd(s: Avx2, dst: &mut [f64], x: __m256d, y: __m256d, z: __m256d) {
+    let Some(a) = dst.first_chunk_mut::<12>() else {
+        return store_aos3_elementwise::<f64, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    // SAFETY: `a` holds 12 writable f64 exclusively borrowed, written as three unaligned
+    // vectors; the token proves AVX2.
+    unsafe {
+        let u0 = _mm256_permute4x64_pd::<108>(x);
+        let u1 = _mm256_permute4x64_pd::<177>(y);
+        let u2 = _mm256_permute4x64_pd::<198>(z);
+        _mm256_storeu_pd(p, _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b0010>(u0, u1), u2));
+        _mm256_storeu_pd(
+            p.add(4),
+            _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b1001>(u0, u1), u2),
+        );
+        _mm256_storeu_pd(
+            p.add(8),
+            _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0100>(u0, u1), u2),
+        );
+    }
+}
+
+macro_rules! aos_index_tables {
+    ($name:ident, $int:ty, $l:literal) => {
+        /// Permute indices for LANES = $l: [load1 x,y,z; load2 x,y,z; store1 0..3; store2 0..3].
+        const fn $name() -> [[$int; $l]; 12] {
+            let l = $l;
+            let mut t = [[0 as $int; $l]; 12];
+            let mut c = 0;
+            while c < 3 {
+                let mut i = 0;
+                while i < l {
+                    let g = 3 * i + c;
+                    t[c][i] = if g < 2 * l { g as $int } else { 0 };
+                    t[3 + c][i] = if g < 2 * l { i as $int } else { (l + g - 2 * l) as $int };
+                    let g = l * c + i;
+                    let (p, k) = (g / 3, g % 3);
+                    t[6 + c][i] = match k {
+                        0 => p as $int,
+                        1 => (l + p) as $int,
+                        _ => 0,
+                    };
+                    t[9 + c][i] = if k == 2 { (l + p) as $int } else { i as $int };
+                    i += 1;
+                }
+                c += 1;
+            }
+            t
+        }
+    };
+}
+aos_index_tables!(aos_idx_ps, i32, 16);
+aos_index_tables!(aos_idx_pd, i64, 8);
+const AOS_IDX_PS: [[i32; 16]; 12] = aos_idx_ps();
+const AOS_IDX_PD: [[i64; 8]; 12] = aos_idx_pd();
+
+#[inline(always)]
+fn aos_load_512_ps(s: Avx512, src: &[f32]) -> (__m512, __m512, __m512) {
+    let Some(a) = src.first_chunk::<48>() else {
+        return load_aos3_elementwise::<f32, _>(s, src);
+    };
+    let p = a.as_ptr();
+    let t = &AOS_IDX_PS;
+    // SAFETY: `a` holds 48 readable f32, read as three unaligned vectors; each index table
+    // row has 16 i32; the token proves AVX-512F.
+    unsafe {
+        let r = [_mm512_loadu_ps(p), _mm512_loadu_ps(p.add(16)), _mm512_loadu_ps(p.add(32))];
+        let ix = |k: usize| _mm512_loadu_epi32(t[k].as_ptr());
+        let c = |k: usize| {
+            _mm512_permutex2var_ps(_mm512_permutex2var_ps(r[0], ix(k), r[1]), ix(3 + k), r[2])
+        };
+        (c(0), c(1), c(2))
+    }
+}
+
+#[inline(always)]
+fn aos_store_512_ps(s: Avx512, dst: &mut [f32], x: __m512, y: __m512, z: __m512) {
+    let Some(a) = dst.first_chunk_mut::<48>() else {
+        return store_aos3_elementwise::<f32, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    let t = &AOS_IDX_PS;
+    // SAFETY: `a` holds 48 writable f32 exclusively borrowed, written as three unaligned
+    // vectors; each index table row has 16 i32; the token proves AVX-512F.
+    unsafe {
+        let ix = |k: usize| _mm512_loadu_epi32(t[k].as_ptr());
+        let o = |k: usize| {
+            _mm512_permutex2var_ps(_mm512_permutex2var_ps(x, ix(6 + k), y), ix(9 + k), z)
+        };
+        _mm512_storeu_ps(p, o(0));
+        _mm512_storeu_ps(p.add(16), o(1));
+        _mm512_storeu_ps(p.add(32), o(2));
+    }
+}
+
+#[inline(always)]
+fn aos_load_512_pd(s: Avx512, src: &[f64]) -> (__m512d, __m512d, __m512d) {
+    let Some(a) = src.first_chunk::<24>() else {
+        return load_aos3_elementwise::<f64, _>(s, src);
+    };
+    let p = a.as_ptr();
+    let t = &AOS_IDX_PD;
+    // SAFETY: `a` holds 24 readable f64, read as three unaligned vectors; each index table
+    // row has 8 i64; the token proves AVX-512F.
+    unsafe {
+        let r = [_mm512_loadu_pd(p), _mm512_loadu_pd(p.add(8)), _mm512_loadu_pd(p.add(16))];
+        let ix = |k: usize| _mm512_loadu_epi64(t[k].as_ptr());
+        let c = |k: usize| {
+            _mm512_permutex2var_pd(_mm512_permutex2var_pd(r[0], ix(k), r[1]), ix(3 + k), r[2])
+        };
+        (c(0), c(1), c(2))
+    }
+}
+
+#[inline(always)]
+fn aos_store_512_pd(s: Avx512, dst: &mut [f64], x: __m512d, y: __m512d, z: __m512d) {
+    let Some(a) = dst.first_chunk_mut::<24>() else {
+        return store_aos3_elementwise::<f64, _>(s, dst, x, y, z);
+    };
+    let p = a.as_mut_ptr();
+    let t = &AOS_IDX_PD;
+    // SAFETY: `a` holds 24 writable f64 exclusively borrowed, written as three unaligned
+    // vectors; each index table row has 8 i64; the token proves AVX-512F.
+    unsafe {
+        let ix = |k: usize| _mm512_loadu_epi64(t[k].as_ptr());
+        let o = |k: usize| {
+            _mm512_permutex2var_pd(_mm512_permutex2var_pd(x, ix(6 + k), y), ix(9 + k), z)
+        };
+        _mm512_storeu_pd(p, o(0));
+        _mm512_storeu_pd(p.add(8), o(1));
+        _mm512_storeu_pd(p.add(16), o(2));
+    }
+}
 
 // The entry points: the generic kernel, all `#[inline(always)]`, collapses into these
 // functions and is compiled with the tier's features.

@@ -22,7 +22,8 @@ pub const MAX_LANES: usize = 16;
 pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     /// The vector type.
     type V: Copy;
-    /// Elements per vector.
+    /// Elements per vector: between 1 and [`MAX_LANES`] (the drivers' stack buffers are
+    /// that long).
     const LANES: usize;
     /// Whether [`Simd::mul_add`] is a fused multiply-add (one rounding) on this tier.
     const FMA: bool;
@@ -33,27 +34,107 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn load(self, s: &[T]) -> Self::V;
     /// Stores into the first `LANES` elements of `d` (no alignment needed).
     fn store(self, d: &mut [T], v: Self::V);
+    /// Loads the first `min(s.len(), LANES)` elements of `s`; the other lanes are zero.
+    /// The tail path: must give the lanes exactly what [`Simd::load`] would.
+    #[inline(always)]
+    fn load_partial(self, s: &[T]) -> Self::V {
+        let mut b = [T::ZERO; MAX_LANES];
+        for (d, v) in b.iter_mut().zip(s.iter().take(Self::LANES)) {
+            *d = *v;
+        }
+        self.load(&b)
+    }
+    /// Stores the first `min(d.len(), LANES)` lanes of `v` into `d`.
+    #[inline(always)]
+    fn store_partial(self, d: &mut [T], v: Self::V) {
+        let mut b = [T::ZERO; MAX_LANES];
+        self.store(&mut b, v);
+        for (d, v) in d.iter_mut().zip(b.iter().take(Self::LANES)) {
+            *d = *v;
+        }
+    }
     /// Stores bypassing the caches when `d` is aligned to [`Simd::STREAM_ALIGN`] bytes,
     /// an ordinary store otherwise. Call [`Simd::stream_fence`] after the last one.
     #[inline(always)]
     fn store_stream(self, d: &mut [T], v: Self::V) {
         self.store(d, v);
     }
+    /// Hints the CPU to fetch the cache line at `p` into the caches; never faults, never
+    /// dereferences in the Rust sense (any address is fine). No-op by default.
+    #[inline(always)]
+    fn prefetch(self, p: *const T) {
+        let _ = p;
+    }
     /// Orders the preceding streaming stores before any later store (an `sfence` on x86).
     #[inline(always)]
     fn stream_fence(self) {}
     /// Alignment in bytes [`Simd::store_stream`] needs to bypass the caches.
     const STREAM_ALIGN: usize = 1;
+    /// Whether [`Simd::load_aos3`] / [`Simd::store_aos3`] are register shuffles; if not,
+    /// AoS kernels go through stack SoA blocks instead, which is faster than the default
+    /// element-by-element methods.
+    const NATIVE_AOS3: bool = false;
+    /// Splits the first `3·LANES` elements `x0 y0 z0 x1 y1 z1 …` of `s` into (x, y, z);
+    /// missing elements read as zero.
+    #[inline(always)]
+    fn load_aos3(self, s: &[T]) -> (Self::V, Self::V, Self::V) {
+        load_aos3_elementwise(self, s)
+    }
+    /// Interleaves (x, y, z) into the first `3·LANES` elements of `d` (fewer if `d` is
+    /// shorter).
+    #[inline(always)]
+    fn store_aos3(self, d: &mut [T], x: Self::V, y: Self::V, z: Self::V) {
+        store_aos3_elementwise(self, d, x, y, z)
+    }
     /// `a + b`.
     fn add(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a - b`.
     fn sub(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a * b`.
     fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+    /// `a / b` (correctly rounded on every tier).
+    fn div(self, a: Self::V, b: Self::V) -> Self::V;
+    /// Square root (correctly rounded on every tier).
+    fn sqrt(self, a: Self::V) -> Self::V;
+    /// `-a` (exact: multiplies by −1).
+    #[inline(always)]
+    fn neg(self, a: Self::V) -> Self::V {
+        self.mul(self.splat(-T::ONE), a)
+    }
     /// `a * b + c`: fused (one rounding) when [`Simd::FMA`], else a multiply then an add.
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
     /// `c - a * b`: fused when [`Simd::FMA`], else a multiply then a subtract.
     fn neg_mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+}
+
+/// [`Simd::load_aos3`] element by element through a stack buffer (any tier).
+#[inline(always)]
+pub(crate) fn load_aos3_elementwise<T: Real, S: Simd<T>>(s: S, src: &[T]) -> (S::V, S::V, S::V) {
+    let mut b = [[T::ZERO; MAX_LANES]; 3];
+    for (i, p) in src.chunks_exact(3).take(S::LANES).enumerate() {
+        b[0][i] = p[0];
+        b[1][i] = p[1];
+        b[2][i] = p[2];
+    }
+    (s.load(&b[0]), s.load(&b[1]), s.load(&b[2]))
+}
+
+/// [`Simd::store_aos3`] element by element through a stack buffer (any tier).
+#[inline(always)]
+pub(crate) fn store_aos3_elementwise<T: Real, S: Simd<T>>(
+    s: S,
+    dst: &mut [T],
+    x: S::V,
+    y: S::V,
+    z: S::V,
+) {
+    let mut b = [[T::ZERO; MAX_LANES]; 3];
+    s.store(&mut b[0], x);
+    s.store(&mut b[1], y);
+    s.store(&mut b[2], z);
+    for (i, p) in dst.chunks_exact_mut(3).take(S::LANES).enumerate() {
+        p.copy_from_slice(&[b[0][i], b[1][i], b[2][i]]);
+    }
 }
 
 /// A kernel runnable on any tier: the unit [`crate::dispatch::run`] instantiates inside
@@ -102,6 +183,14 @@ impl<T: Real> Simd<T> for Scalar {
     #[inline(always)]
     fn mul(self, a: T, b: T) -> T {
         a * b
+    }
+    #[inline(always)]
+    fn div(self, a: T, b: T) -> T {
+        a / b
+    }
+    #[inline(always)]
+    fn sqrt(self, a: T) -> T {
+        a.sqrt()
     }
     #[inline(always)]
     fn mul_add(self, a: T, b: T, c: T) -> T {
@@ -156,6 +245,14 @@ macro_rules! impl_wide {
             #[inline(always)]
             fn mul(self, a: $v, b: $v) -> $v {
                 a * b
+            }
+            #[inline(always)]
+            fn div(self, a: $v, b: $v) -> $v {
+                a / b
+            }
+            #[inline(always)]
+            fn sqrt(self, a: $v) -> $v {
+                a.sqrt()
             }
             #[inline(always)]
             fn mul_add(self, a: $v, b: $v, c: $v) -> $v {
