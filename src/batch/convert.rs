@@ -3,12 +3,12 @@
 
 use super::EulerSeq;
 use super::algebra::same_len;
-use crate::points::aligned::AlignedBuf;
 use super::kernels::{self as k, EulerPlan};
 use super::store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
 use super::vector::{EulerOp, EulerToQuat, sin_cos, trig_limit};
 use crate::dispatch::{self, Engine, SimdReal};
 use crate::kernel::Scalar;
+use crate::points::aligned::AlignedBuf;
 use crate::{Error, ErrorKind, Real, Result};
 
 /// The unit of Euler angles going in or out.
