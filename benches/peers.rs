@@ -8,6 +8,10 @@
 //! Group `roof`: a copy of the same x, y, z arrays (out of place: `copy_from_slice`, and the
 //! engine's own copy with the store policy of its kernels, `copy_engine`) and a
 //! read-modify-write of them (in place), on one and two threads: what the memory system allows.
+//! Group `f64`: the same comparison in f64 (rotbatch's matrix, quaternion and affine kernels
+//! on one and two threads, the plain loops, glam's `DMat3`/`DQuat`, nalgebra), with the f64
+//! copy roof in the same group; ultraviolet is left out (its f64 types need a feature this
+//! crate does not enable).
 
 mod common;
 
@@ -309,9 +313,195 @@ fn bench_peers(c: &mut Criterion) {
     g.finish();
 }
 
+/// Three f64 coordinate arrays: the benchmark points widened (exactly) to f64.
+struct Soa64 {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Soa64 {
+    fn points(n: usize) -> Self {
+        let s = Soa::points(n);
+        let wide = |v: &[f32]| v.iter().map(|&c| f64::from(c)).collect();
+        Self { x: wide(&s.x), y: wide(&s.y), z: wide(&s.z) }
+    }
+
+    fn zeros(n: usize) -> Self {
+        Self { x: vec![0.0; n], y: vec![0.0; n], z: vec![0.0; n] }
+    }
+
+    fn get(&self, i: usize) -> [f64; 3] {
+        [self.x[i], self.y[i], self.z[i]]
+    }
+}
+
+/// `out(i)` must be the f64 benchmark rotation of point `i` to within f64 rounding.
+fn check64(name: &str, input: &Soa64, out: impl Fn(usize) -> [f64; 3]) {
+    let m = common::matrix_f64();
+    let step = (input.x.len() / 97).max(1);
+    for i in (0..input.x.len()).step_by(step) {
+        let p = input.get(i);
+        let want = [0, 3, 6].map(|r| m[r] * p[0] + m[r + 1] * p[1] + m[r + 2] * p[2]);
+        let got = out(i);
+        let err = (0..3).map(|k| (got[k] - want[k]).abs()).fold(0.0, f64::max);
+        assert!(err < 1e-9, "{name}: point {i} is {got:?}, expected {want:?}");
+    }
+}
+
+fn scalar_matrix64(m: &[f64; 9], src: &Soa64, dst: &mut Soa64) {
+    let out = dst.x.iter_mut().zip(dst.y.iter_mut()).zip(dst.z.iter_mut());
+    let inp = src.x.iter().zip(&src.y).zip(&src.z);
+    for (((ox, oy), oz), ((&x, &y), &z)) in out.zip(inp) {
+        *ox = m[0] * x + m[1] * y + m[2] * z;
+        *oy = m[3] * x + m[4] * y + m[5] * z;
+        *oz = m[6] * x + m[7] * y + m[8] * z;
+    }
+}
+
+fn scalar_quat64(q: &[f64; 4], src: &Soa64, dst: &mut Soa64) {
+    let [w, qx, qy, qz] = *q;
+    let out = dst.x.iter_mut().zip(dst.y.iter_mut()).zip(dst.z.iter_mut());
+    let inp = src.x.iter().zip(&src.y).zip(&src.z);
+    for (((ox, oy), oz), ((&x, &y), &z)) in out.zip(inp) {
+        let tx = 2.0 * (qy * z - qz * y);
+        let ty = 2.0 * (qz * x - qx * z);
+        let tz = 2.0 * (qx * y - qy * x);
+        *ox = x + w * tx + (qy * tz - qz * ty);
+        *oy = y + w * ty + (qz * tx - qx * tz);
+        *oz = z + w * tz + (qx * ty - qy * tx);
+    }
+}
+
+/// The benchmark rotation as a 3×4 affine with a translation (the fused kernel's full work).
+fn affine64() -> [f64; 12] {
+    let m = common::matrix_f64();
+    [m[0], m[1], m[2], 1.5, m[3], m[4], m[5], -2.5, m[6], m[7], m[8], 0.75]
+}
+
+/// The same comparison in f64 on the widest tier (or the one `ROTBATCH_TIER` names):
+/// rotbatch's matrix, quaternion and affine kernels on one and two threads, the plain loops,
+/// glam's `DMat3`/`DQuat` and nalgebra in f64, between two copies of the same f64 arrays
+/// (the f64 roof: twice the bytes per point of the f32 one).
+fn bench_f64(c: &mut Criterion) {
+    let mut g = c.benchmark_group("f64");
+    let two = pool(2);
+    let e = rotbatch::Engine::new().expect("ROTBATCH_TIER names a tier this CPU runs");
+    let (m, q, a) = (common::matrix_f64(), common::quat_f64(), affine64());
+    for &n in common::sizes_f64() {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let soa = Soa64::points(n);
+        let src = rotbatch::PointCloud::try_from_slices(&soa.x, &soa.y, &soa.z).unwrap();
+        let mut dst = rotbatch::PointCloud::<f64>::zeros(n);
+        let roof = |g: &mut BenchmarkGroup<'_, WallTime>,
+                    dst: &mut rotbatch::PointCloud<f64>,
+                    name: &str| {
+            g.bench_function(BenchmarkId::new(format!("{name}/1t"), n), |b| {
+                b.iter(|| e.copy(black_box(&src), &mut *dst).unwrap())
+            });
+            g.bench_function(BenchmarkId::new(format!("{name}/2t"), n), |b| {
+                two.install(|| b.iter(|| e.par_copy(black_box(&src), &mut *dst).unwrap()))
+            });
+        };
+        roof(&mut g, &mut dst, "roof_copy");
+        e.matrix(&m, &src, &mut dst).unwrap();
+        check64("rotbatch_matrix", &soa, |i| [dst.x()[i], dst.y()[i], dst.z()[i]]);
+        e.quat(&q, &src, &mut dst).unwrap();
+        check64("rotbatch_quat", &soa, |i| [dst.x()[i], dst.y()[i], dst.z()[i]]);
+        e.affine(&a, &src, &mut dst).unwrap();
+        check64("rotbatch_affine", &soa, |i| {
+            [dst.x()[i] - a[3], dst.y()[i] - a[7], dst.z()[i] - a[11]]
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_matrix", n), |b| {
+            b.iter(|| e.matrix(black_box(&m), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_quat", n), |b| {
+            b.iter(|| e.quat(black_box(&q), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_affine", n), |b| {
+            b.iter(|| e.affine(black_box(&a), &src, &mut dst).unwrap())
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_matrix/2t", n), |b| {
+            two.install(|| b.iter(|| e.par_matrix(black_box(&m), &src, &mut dst).unwrap()))
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_quat/2t", n), |b| {
+            two.install(|| b.iter(|| e.par_quat(black_box(&q), &src, &mut dst).unwrap()))
+        });
+        g.bench_function(BenchmarkId::new("rotbatch_affine/2t", n), |b| {
+            two.install(|| b.iter(|| e.par_affine(black_box(&a), &src, &mut dst).unwrap()))
+        });
+
+        let mut out = Soa64::zeros(n);
+        scalar_matrix64(&m, &soa, &mut out);
+        check64("scalar_soa_matrix", &soa, |i| out.get(i));
+        scalar_quat64(&q, &soa, &mut out);
+        check64("scalar_soa_quat", &soa, |i| out.get(i));
+        g.bench_function(BenchmarkId::new("scalar_soa_matrix", n), |b| {
+            b.iter(|| scalar_matrix64(black_box(&m), black_box(&soa), &mut out))
+        });
+        g.bench_function(BenchmarkId::new("scalar_soa_quat", n), |b| {
+            b.iter(|| scalar_quat64(black_box(&q), black_box(&soa), &mut out))
+        });
+
+        let gm = glam::DMat3::from_cols_array(&m).transpose();
+        let gq = glam::DQuat::from_xyzw(q[1], q[2], q[3], q[0]);
+        let gsrc: Vec<glam::DVec3> = (0..n).map(|i| glam::DVec3::from(soa.get(i))).collect();
+        let mut gdst = vec![glam::DVec3::ZERO; n];
+        let run_m = |m: glam::DMat3, src: &[glam::DVec3], dst: &mut [glam::DVec3]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = m * *p;
+            }
+        };
+        let run_q = |q: glam::DQuat, src: &[glam::DVec3], dst: &mut [glam::DVec3]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = q * *p;
+            }
+        };
+        run_m(gm, &gsrc, &mut gdst);
+        check64("glam_dmat3", &soa, |i| gdst[i].to_array());
+        run_q(gq, &gsrc, &mut gdst);
+        check64("glam_dquat", &soa, |i| gdst[i].to_array());
+        g.bench_function(BenchmarkId::new("glam_dmat3", n), |b| {
+            b.iter(|| run_m(black_box(gm), black_box(&gsrc), &mut gdst))
+        });
+        g.bench_function(BenchmarkId::new("glam_dquat", n), |b| {
+            b.iter(|| run_q(black_box(gq), black_box(&gsrc), &mut gdst))
+        });
+
+        use nalgebra::{Matrix3, Point3, Quaternion, Rotation3, UnitQuaternion};
+        let nr = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(&m));
+        let nq = UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3]));
+        let nsrc: Vec<Point3<f64>> = (0..n).map(|i| Point3::from(soa.get(i))).collect();
+        let mut ndst = vec![Point3::origin(); n];
+        let run_r = |r: &Rotation3<f64>, src: &[Point3<f64>], dst: &mut [Point3<f64>]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = r * p;
+            }
+        };
+        let run_nq = |q: &UnitQuaternion<f64>, src: &[Point3<f64>], dst: &mut [Point3<f64>]| {
+            for (o, p) in dst.iter_mut().zip(src) {
+                *o = q * p;
+            }
+        };
+        run_r(&nr, &nsrc, &mut ndst);
+        check64("nalgebra_rotation3", &soa, |i| ndst[i].coords.into());
+        run_nq(&nq, &nsrc, &mut ndst);
+        check64("nalgebra_unit_quaternion", &soa, |i| ndst[i].coords.into());
+        g.bench_function(BenchmarkId::new("nalgebra_rotation3", n), |b| {
+            b.iter(|| run_r(black_box(&nr), black_box(&nsrc), &mut ndst))
+        });
+        g.bench_function(BenchmarkId::new("nalgebra_unit_quaternion", n), |b| {
+            b.iter(|| run_nq(black_box(&nq), black_box(&nsrc), &mut ndst))
+        });
+        roof(&mut g, &mut dst, "roof_copy_after");
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = peers;
     config = config();
-    targets = bench_roof, bench_peers
+    targets = bench_roof, bench_peers, bench_f64
 }
 criterion_main!(peers);

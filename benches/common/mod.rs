@@ -23,6 +23,11 @@ pub(crate) fn sizes() -> &'static [usize] {
     if quick() { &QUICK_SIZES } else { &FULL_SIZES }
 }
 
+/// The point counts of the f64 groups: in L1, and out of cache at 1M and 10M.
+pub(crate) fn sizes_f64() -> &'static [usize] {
+    if quick() { &QUICK_SIZES } else { &[1_000, 1_000_000, 10_000_000] }
+}
+
 /// Short measurements: the full suite has to fit in about ten minutes on two shared cores.
 /// Ratios within one run are what the report quotes, so long runs would buy little.
 pub(crate) fn config() -> Criterion {
@@ -38,6 +43,31 @@ pub(crate) fn config() -> Criterion {
         .warm_up_time(warm)
         .measurement_time(measure)
         .sample_size(20)
+}
+
+/// Whether `tier` runs at size `n`. The widest tier runs at every size; the narrower tiers
+/// only at the smallest size (in L1) and at 1M (out of cache): that is where tiers differ,
+/// and running them at every size would break the suite's ten-minute budget.
+pub(crate) fn tier_runs_at(tier: rotbatch::Tier, n: usize) -> bool {
+    tier == rotbatch::Tier::best() || n == sizes()[0] || n == 1_000_000
+}
+
+/// Whether a two-thread run of `tier` is timed at size `n`: always on the widest tier, and at
+/// 1M and above on the narrower ones (below ~100k two threads cost more than they give, see
+/// DESIGN.md, so the narrower tiers would only repeat that).
+pub(crate) fn two_threads_at(tier: rotbatch::Tier, n: usize) -> bool {
+    tier == rotbatch::Tier::best() || (n >= 1_000_000 && tier_runs_at(tier, n))
+}
+
+/// Measurement time for the methods of `tier`: the narrower tiers get half the widest's
+/// (their relative spread is smaller, being slower, and they are the bulk of the ids).
+pub(crate) fn timing_for(group: &mut BenchmarkGroup<'_, WallTime>, tier: rotbatch::Tier) {
+    let (warm, measure) = match (quick(), tier == rotbatch::Tier::best()) {
+        (true, _) => (Duration::from_millis(50), Duration::from_millis(100)),
+        (false, true) => (Duration::from_millis(200), Duration::from_millis(800)),
+        (false, false) => (Duration::from_millis(100), Duration::from_millis(400)),
+    };
+    group.warm_up_time(warm).measurement_time(measure);
 }
 
 /// Large inputs take tens of milliseconds per iteration: flat sampling keeps criterion from
