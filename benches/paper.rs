@@ -108,7 +108,8 @@ fn bench_axis(c: &mut Criterion) {
                     g.bench_function(BenchmarkId::new(&id, n), |b| {
                         b.iter(|| axis_method(&e, method, axis, false, &src, &mut dst))
                     });
-                    if two_threads_at(tier, n) {
+                    // Two threads about x and y on the narrower tiers would repeat the z figures.
+                    if two_threads_at(tier, n) && (axis == 'z' || tier == Tier::best()) {
                         // The timing loop runs inside the pool, as in a rayon program.
                         g.bench_function(BenchmarkId::new(format!("{id}/2t"), n), |b| {
                             two.install(|| {
@@ -423,21 +424,15 @@ fn bench_affine(c: &mut Criterion) {
             timing_for(&mut g, tier);
             let e = engine(tier);
             let t = tier.name();
-            for (method, par) in [("matrix", false), ("quaternion", false), ("affine", false)]
-                .into_iter()
-                .chain(
-                    two_threads_at(tier, n)
-                        .then_some([("matrix", true), ("quaternion", true), ("affine", true)])
-                        .into_iter()
-                        .flatten(),
-                )
-            {
+            let methods = ["rotbatch_matrix", "rotbatch_quat", "rotbatch_affine"];
+            let threads: &[bool] = if two_threads_at(tier, n) { &[false, true] } else { &[false] };
+            for (&par, method) in threads.iter().flat_map(|p| methods.map(|m| (p, m))) {
                 let id = if par { format!("{method}/{t}/2t") } else { format!("{method}/{t}") };
                 let run = |dst: &mut PointCloud<f32>| match (method, par) {
-                    ("matrix", false) => e.matrix(black_box(&m), &src, dst),
-                    ("matrix", true) => e.par_matrix(black_box(&m), &src, dst),
-                    ("quaternion", false) => e.quat(black_box(&q), &src, dst),
-                    ("quaternion", true) => e.par_quat(black_box(&q), &src, dst),
+                    ("rotbatch_matrix", false) => e.matrix(black_box(&m), &src, dst),
+                    ("rotbatch_matrix", true) => e.par_matrix(black_box(&m), &src, dst),
+                    ("rotbatch_quat", false) => e.quat(black_box(&q), &src, dst),
+                    ("rotbatch_quat", true) => e.par_quat(black_box(&q), &src, dst),
                     (_, false) => e.affine(black_box(&a), &src, dst),
                     (_, true) => e.par_affine(black_box(&a), &src, dst),
                 };

@@ -34,7 +34,7 @@ pub(crate) fn config() -> Criterion {
     let (warm, measure) = if quick() {
         (Duration::from_millis(50), Duration::from_millis(100))
     } else {
-        (Duration::from_millis(200), Duration::from_millis(800))
+        (Duration::from_millis(150), Duration::from_millis(600))
     };
     // Twenty samples: the report quotes the fastest, and on a shared machine more samples
     // mean a better chance that one ran undisturbed.
@@ -64,8 +64,8 @@ pub(crate) fn two_threads_at(tier: rotbatch::Tier, n: usize) -> bool {
 pub(crate) fn timing_for(group: &mut BenchmarkGroup<'_, WallTime>, tier: rotbatch::Tier) {
     let (warm, measure) = match (quick(), tier == rotbatch::Tier::best()) {
         (true, _) => (Duration::from_millis(50), Duration::from_millis(100)),
-        (false, true) => (Duration::from_millis(200), Duration::from_millis(800)),
-        (false, false) => (Duration::from_millis(100), Duration::from_millis(400)),
+        (false, true) => (Duration::from_millis(150), Duration::from_millis(600)),
+        (false, false) => (Duration::from_millis(80), Duration::from_millis(300)),
     };
     group.warm_up_time(warm).measurement_time(measure);
 }

@@ -151,6 +151,7 @@ pub(crate) fn rotbatch_errors(points: usize) -> (Vec<ErrorStat>, Vec<String>) {
     let m = m64.as_mat3().transpose().to_cols_array();
     let q = q64.as_quat();
     let q = [q.w, q.x, q.y, q.z];
+    let affine = [m[0], m[1], m[2], 0.0, m[3], m[4], m[5], 0.0, m[6], m[7], m[8], 0.0];
     let [x, y, z] = test_points(points);
     let (mut stats, mut warnings) = (Vec::new(), Vec::new());
     let Ok(src) = PointCloud::try_from_slices(&x, &y, &z) else {
@@ -171,12 +172,17 @@ pub(crate) fn rotbatch_errors(points: usize) -> (Vec<ErrorStat>, Vec<String>) {
         for method in [
             "rotbatch_matrix",
             "rotbatch_quat",
+            "rotbatch_affine_t0",
             "per_point_sandwich",
             "per_point_matrix_in_register",
         ] {
             let run = match method {
                 "rotbatch_matrix" => e.matrix(&m, &src, &mut dst),
                 "rotbatch_quat" => e.quat(&q, &src, &mut dst),
+                // The affine kernel with the rotation and a zero translation: its arithmetic
+                // is measured against the same reference (a translation would put the error
+                // on a scale set by |t|, not |p|).
+                "rotbatch_affine_t0" => e.affine(&affine, &src, &mut dst),
                 "per_point_sandwich" => {
                     rotbatch::batch::sandwich_per_point(&e, per_point.as_ref(), &src, &mut dst)
                 }

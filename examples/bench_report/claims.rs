@@ -11,7 +11,7 @@ fn is_matrix(method: &str) -> Option<bool> {
     let m = method.to_ascii_lowercase();
     if m.contains("quat") || m.contains("rotor") || m.contains("sandwich") {
         Some(false)
-    } else if m.contains("mat") || m.contains("rotation3") {
+    } else if m.contains("mat") || m.contains("rotation3") || m.contains("affine") {
         Some(true)
     } else {
         None
@@ -63,7 +63,8 @@ fn one_rotation_ratios(
 ) -> Vec<(&'static str, &'static str, Option<String>, u64, f64)> {
     let mut out = Vec::new();
     for (group, mat, quat, scenario) in PAIRS {
-        if !POINT_GROUPS.contains(&group) || group == "per_point" {
+        // f64 is quoted on its own: this span is the f32 comparison.
+        if !POINT_GROUPS.contains(&group) || group == "per_point" || group == "f64" {
             continue;
         }
         for r in m.group(group).filter(|r| r.method == mat && r.threads == 1) {
@@ -188,7 +189,35 @@ fn speed(o: &mut String, inp: &Inputs<'_>) {
             best.mega_per_s().unwrap_or(0.0)
         );
     }
+    f64_roof(o, m);
     o.push_str("\n\n");
+}
+
+/// rotbatch's f64 kernels as a fraction of the f64 roof at the largest N (goal ≥ 0.9).
+fn f64_roof(o: &mut String, m: &Measurements) {
+    let Some(&large) = m.sizes("f64").last() else { return };
+    let fractions: Vec<(String, f64)> = m
+        .group("f64")
+        .filter(|r| r.n == large && r.method.starts_with("rotbatch_"))
+        .filter_map(|r| Some((super::markdown::row_label(r), r.mega_per_s()? / roof(m, r)?)))
+        .collect();
+    if fractions.is_empty() {
+        return;
+    }
+    let low: Vec<&(String, f64)> = fractions.iter().filter(|f| f.1 < 0.9).collect();
+    let v: Vec<f64> = fractions.iter().map(|f| f.1).collect();
+    let _ = write!(
+        o,
+        " In f64 at N = {}, rotbatch's kernels run at {} of the f64 roof",
+        size(large),
+        span(&v, 2).unwrap_or_default()
+    );
+    if low.is_empty() {
+        o.push_str(" (the goal is 0.9: met by all of them).");
+    } else {
+        let names: Vec<String> = low.iter().map(|f| format!("{} ({:.2})", f.0, f.1)).collect();
+        let _ = write!(o, " (the goal is 0.9; below it: {}).", names.join(", "));
+    }
 }
 
 fn best_in<'a>(it: impl Iterator<Item = &'a Record>) -> Option<&'a Record> {
@@ -331,6 +360,25 @@ fn composition(o: &mut String, inp: &Inputs<'_>) {
             let _ = write!(o, " (a composition step itself: {ms:.1} ns and {qs:.1} ns)");
         }
         o.push_str(". ");
+    }
+    // Issue 3: a chain of rotations and a translation costs one pass once composed.
+    let chain: Vec<String> = m
+        .group("affine")
+        .filter(|r| r.method == "chain_four_passes" && r.threads == 1)
+        .filter_map(|r| {
+            let f = m.find("affine", "chain_fused", r.tier.as_deref(), 1, r.n)?;
+            Some(format!("{:.2}× at N = {}", r.ns / f.ns, size(r.n)))
+        })
+        .collect();
+    if !chain.is_empty() {
+        any = true;
+        let _ = write!(
+            o,
+            "Applied to points, composition pays off in passes: three axis rotations and a \
+             translation applied one pass each take {} the time of composing them into one \
+             3×4 and applying that once. ",
+            chain.join(", ")
+        );
     }
     if !any {
         let _ = write!(o, "The composition benchmarks are {NOT_MEASURED}.");

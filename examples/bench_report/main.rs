@@ -156,11 +156,20 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
         ("axis", "Axis rotation: matrix (eq. 3) vs quaternion (eq. 20), every tier"),
         ("euler", "From Euler angles: four ways (f32)"),
         ("per_point", "A rotation per point (f32)"),
-        ("layout", "SoA vs AoS, in place (f32, 1 thread)"),
+        ("layout", "SoA vs AoS, in place (f32)"),
+        ("affine", "Fused affine 3×4 beside matrix and quaternion; the chain (f32)"),
+        ("f64", "One rotation, N points (f64)"),
     ] {
         if m.group(group).next().is_none() {
             continue;
         }
+        // Readable plots: two-thread lines on the widest tier only (the narrower tiers have a
+        // single two-thread point), and the axis plot about z only (the tables have x and y).
+        let widest = rotbatch::Tier::best().name();
+        let keep = |r: &data::Record| {
+            (r.threads == 1 || r.tier.as_deref().is_none_or(|t| t == widest))
+                && !(group == "axis" && r.method.contains("_about_"))
+        };
         figure(
             &format!("throughput_{group}.svg"),
             &format!("Throughput against N, group `{group}`"),
@@ -171,7 +180,7 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
                 log_y: true,
                 legend_left: false,
             },
-            throughput_series(&m, &[group], |_| true),
+            throughput_series(&m, &[group], keep),
         );
     }
     figure(

@@ -8,9 +8,10 @@ use super::data::{Measurements, Record};
 use super::system::SystemInfo;
 
 /// Every group the report expects, and what it needs to exist.
-pub(crate) const EXPECTED: [(&str, &str); 9] = [
+pub(crate) const EXPECTED: [(&str, &str); 11] = [
     ("peers", "benches/peers.rs"),
     ("roof", "benches/peers.rs"),
+    ("f64", "benches/peers.rs"),
     ("compose", "benches/compose.rs"),
     ("convert", "benches/compose.rs"),
     ("renormalize", "benches/compose.rs"),
@@ -18,10 +19,11 @@ pub(crate) const EXPECTED: [(&str, &str); 9] = [
     ("euler", "benches/paper.rs"),
     ("per_point", "benches/paper.rs"),
     ("layout", "benches/paper.rs"),
+    ("affine", "benches/paper.rs"),
 ];
 
 /// (group, matrix method, quaternion method, scenario) for the matrix ÷ quaternion table.
-pub(crate) const PAIRS: [(&str, &str, &str, &str); 18] = [
+pub(crate) const PAIRS: [(&str, &str, &str, &str); 23] = [
     ("axis", "matrix", "quaternion", "about z: eq. 3 vs eq. 20"),
     ("axis", "matrix_about_x", "quaternion_about_x", "about x: eq. 5 vs eq. 22"),
     ("axis", "matrix_about_y", "quaternion_about_y", "about y: eq. 4 vs eq. 21"),
@@ -35,6 +37,11 @@ pub(crate) const PAIRS: [(&str, &str, &str, &str); 18] = [
     ("peers", "glam_mat3", "glam_quat", "glam Mat3 vs Quat"),
     ("peers", "nalgebra_rotation3", "nalgebra_unit_quaternion", "nalgebra"),
     ("peers", "ultraviolet_mat3x8", "ultraviolet_rotor3x8", "ultraviolet x8"),
+    ("affine", "rotbatch_matrix", "rotbatch_quat", "general rotation T: matrix vs sandwich"),
+    ("f64", "rotbatch_matrix", "rotbatch_quat", "f64: rotbatch"),
+    ("f64", "scalar_soa_matrix", "scalar_soa_quat", "f64: plain SoA loop"),
+    ("f64", "glam_dmat3", "glam_dquat", "f64: glam DMat3 vs DQuat"),
+    ("f64", "nalgebra_rotation3", "nalgebra_unit_quaternion", "f64: nalgebra"),
     ("compose", "matrix_product", "quat_product", "fold k rotations: eq. 6 vs eq. 11"),
     ("compose", "glam_mat3", "glam_quat", "fold k rotations, glam"),
     ("convert", "euler_to_matrix", "euler_to_quat", "Euler → matrix vs → quaternion"),
@@ -99,6 +106,12 @@ pub(crate) fn label(method: &str) -> String {
         ("ultraviolet_rotor3x8", "ultraviolet Rotor3x8"),
         ("rotbatch_matrix", "rotbatch matrix"),
         ("rotbatch_quat", "rotbatch quaternion"),
+        ("rotbatch_affine", "rotbatch fused affine 3×4 (rotation, scale, translation)"),
+        ("rotbatch_affine_t0", "rotbatch fused affine 3×4 (rotation, t = 0)"),
+        ("glam_dmat3", "glam DMat3"),
+        ("glam_dquat", "glam DQuat"),
+        ("chain_fused", "chain Rx, Ry, Rz, translate: composed, one 3×4 pass"),
+        ("chain_four_passes", "chain Rx, Ry, Rz, translate: four passes"),
         ("per_point_sandwich", "rotbatch per-point sandwich"),
         ("per_point_matrix_in_register", "rotbatch per-point matrix in registers"),
         ("copy", "memory roof: copy"),
@@ -206,8 +219,8 @@ pub(crate) fn point_ratios(m: &Measurements) -> Vec<(String, u64, f64)> {
 }
 
 /// Groups whose throughput counts points (the others count rotations).
-pub(crate) const POINT_GROUPS: [&str; 6] =
-    ["peers", "roof", "axis", "euler", "per_point", "layout"];
+pub(crate) const POINT_GROUPS: [&str; 8] =
+    ["peers", "roof", "axis", "euler", "per_point", "layout", "affine", "f64"];
 
 fn ratios_where(m: &Measurements, keep: impl Fn(&str) -> bool) -> Vec<(String, u64, f64)> {
     let mut out = Vec::new();
@@ -319,7 +332,8 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
          fraction above 100% means the roof's own timing was disturbed: read it as \
          \"at the roof\".\n"
     );
-    for group in ["peers", "roof", "axis", "euler", "per_point", "layout"] {
+    tier_policy(&mut o, m);
+    for group in ["peers", "roof", "axis", "euler", "per_point", "layout", "affine"] {
         if m.group(group).next().is_some() {
             let _ = writeln!(o, "### `{group}`\n");
             let file = if group == "peers" {
@@ -344,8 +358,12 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
                     100.0 * coords as f64 / (coords + quat) as f64
                 );
             }
+            if group == "affine" {
+                chain_note(&mut o, m);
+            }
         }
     }
+    f64_section(&mut o, inp);
 
     let _ = writeln!(o, "## Matrix ÷ quaternion cost\n");
     let _ = writeln!(
@@ -586,4 +604,98 @@ fn memory_section(o: &mut String, inp: &Inputs<'_>) {
     let rows: Vec<Vec<String>> =
         inp.memory.iter().map(|(name, bytes)| vec![name.to_string(), bytes.to_string()]).collect();
     table(o, &["representation".into(), "bytes".into()], &rows);
+}
+
+/// Which sizes and thread counts each tier was timed at, read from the records: the
+/// narrower tiers run at fewer sizes to keep the suite inside its time budget.
+fn tier_policy(o: &mut String, m: &Measurements) {
+    let widest = super::data::TIERS
+        .iter()
+        .rev()
+        .find(|t| m.records.iter().any(|r| r.tier.as_deref() == Some(**t)));
+    let Some(widest) = widest else { return };
+    let mut narrower: Vec<String> = Vec::new();
+    for t in super::data::TIERS.iter().filter(|t| *t != widest) {
+        let of = |threads: usize| {
+            let mut v: Vec<u64> = m
+                .records
+                .iter()
+                .filter(|r| r.tier.as_deref() == Some(*t) && r.threads == threads)
+                .map(|r| r.n)
+                .collect();
+            v.sort_unstable();
+            v.dedup();
+            v.iter().map(|&n| size(n)).collect::<Vec<_>>().join(", ")
+        };
+        let (one, two) = (of(1), of(2));
+        if one.is_empty() {
+            continue;
+        }
+        let two = if two.is_empty() { "none".to_string() } else { two };
+        narrower.push(format!("`{t}` at N = {one} (two threads: {two})"));
+    }
+    let _ = writeln!(
+        o,
+        "Tiers: the widest tier (`{widest}`) is timed at every size on one and two threads. \
+         To keep the suite inside its time budget the narrower tiers are timed at fewer sizes, \
+         with half the measurement time: {}. A dash in a table is a size that was not run.\n",
+        if narrower.is_empty() { "none in this run".to_string() } else { narrower.join("; ") }
+    );
+}
+
+/// The chain of issue 3: fused into one pass vs four passes, time ratio per N and threads.
+fn chain_note(o: &mut String, m: &Measurements) {
+    let mut parts = Vec::new();
+    for r in m.group("affine").filter(|r| r.method == "chain_four_passes") {
+        if let Some(f) = m.find("affine", "chain_fused", r.tier.as_deref(), r.threads, r.n) {
+            let threads = if r.threads == 1 { String::new() } else { format!(", {}t", r.threads) };
+            parts.push(format!("{:.2}× at {}{threads}", r.ns / f.ns, size(r.n)));
+        }
+    }
+    if parts.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "The chain (rotate about x, then y, then z, then translate): four passes take {} the \
+         time of the same chain composed into one 3×4 and applied in one pass (the composition \
+         itself is inside the fused timing).\n",
+        parts.join(", ")
+    );
+}
+
+/// The f64 group: its table, and how close each rotbatch kernel comes to the f64 roof at the
+/// largest N (the design asks ≥ 0.9).
+fn f64_section(o: &mut String, inp: &Inputs<'_>) {
+    let m = inp.m;
+    if m.group("f64").next().is_none() {
+        return;
+    }
+    let _ = writeln!(o, "## f64
+");
+    let _ = writeln!(
+        o,
+        "The same one-rotation workload in f64 (48 B of coordinates in and out per point, twice \
+         f32's), on the widest tier; the roof is rotbatch's copy of the same f64 arrays, timed \
+         in this group before and after the methods.\n"
+    );
+    for (f, caption) in inp.figures.iter().filter(|f| f.0 == "throughput_f64.svg") {
+        let _ = writeln!(o, "![{caption}]({f})\n");
+    }
+    group_table(o, m, "f64", true);
+    let Some(&large) = m.sizes("f64").last() else { return };
+    let mut parts = Vec::new();
+    for r in m.group("f64").filter(|r| r.method.starts_with("rotbatch_") && r.n == large) {
+        if let (Some(v), Some(roof)) = (r.mega_per_s(), roof(m, r)) {
+            parts.push(format!("{} {:.2}", row_label(r), v / roof));
+        }
+    }
+    if !parts.is_empty() {
+        let _ = writeln!(
+            o,
+            "At N = {}, fraction of the f64 roof (goal ≥ 0.9): {}.\n",
+            size(large),
+            parts.join("; ")
+        );
+    }
 }

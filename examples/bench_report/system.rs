@@ -18,7 +18,7 @@ pub(crate) struct SystemInfo {
     pub(crate) tier: String,
     /// `rustc --version`.
     pub(crate) rustc: String,
-    /// (crate, version) of the crates compared, from Cargo.lock.
+    /// (crate, version) of the crates compared, from rotbatch's edges in Cargo.lock.
     pub(crate) crates: Vec<(String, String)>,
     /// When the report was generated, UTC.
     pub(crate) generated: String,
@@ -55,10 +55,7 @@ pub(crate) fn gather(manifest_dir: &Path) -> SystemInfo {
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| "unknown".into());
     let lock = std::fs::read_to_string(manifest_dir.join("Cargo.lock")).unwrap_or_default();
-    let crates = ["rotbatch", "glam", "nalgebra", "ultraviolet", "wide", "rayon", "criterion"]
-        .iter()
-        .map(|&name| (name.to_owned(), lock_version(&lock, name)))
-        .collect();
+    let crates = crate_versions(&lock);
     SystemInfo { cpu, cores, features, tier, rustc, crates, generated: utc_now() }
 }
 
@@ -85,20 +82,69 @@ fn simd_features() -> Vec<&'static str> {
     v
 }
 
-/// Every version of `name` in a Cargo.lock, joined by " / " (a crate can be locked at
-/// several versions: ultraviolet brings its own `wide`).
-pub(crate) fn lock_version(lock: &str, name: &str) -> String {
-    let want = format!("name = \"{name}\"");
-    let mut found = Vec::new();
-    let mut lines = lock.lines();
-    while let Some(l) = lines.next() {
-        if l.trim() == want
-            && let Some(v) = lines.next().and_then(|v| v.trim().strip_prefix("version = "))
-        {
-            found.push(v.trim_matches('"').to_owned());
+/// The crates compared, at the versions the benchmarks link: rotbatch's own version and the
+/// versions its dependency edges in Cargo.lock name. Other versions in the lock file are not
+/// part of the figures (nalgebra locks four older glams for its optional conversions), with
+/// one exception that is: ultraviolet's x8 types are built on its own `wide`, so that edge is
+/// shown beside the crate.
+pub(crate) fn crate_versions(lock: &str) -> Vec<(String, String)> {
+    let packages = lock_packages(lock);
+    let own = packages.iter().find(|p| p.0 == "rotbatch");
+    let edge = |from: Option<&(String, String, Vec<String>)>, name: &str| -> Option<String> {
+        let from = from?;
+        from.2.iter().find_map(|d| {
+            let (n, v) = d.split_once(' ').unwrap_or((d.as_str(), ""));
+            if n != name {
+                return None;
+            }
+            if !v.is_empty() {
+                return Some(v.to_owned());
+            }
+            // An edge without a version: the lock holds exactly one package of that name.
+            packages.iter().find(|p| p.0 == name).map(|p| p.1.clone())
+        })
+    };
+    let mut out = vec![(
+        "rotbatch".to_owned(),
+        own.map_or_else(|| "unknown".to_owned(), |p| p.1.clone()),
+    )];
+    for name in ["glam", "nalgebra", "ultraviolet", "wide", "rayon", "criterion"] {
+        let mut v = edge(own, name).unwrap_or_else(|| "unknown".into());
+        if name == "ultraviolet" {
+            let uv = packages.iter().find(|p| p.0 == "ultraviolet" && p.1 == v);
+            if let Some(w) = edge(uv, "wide") {
+                v = format!("{v} (on wide {w})");
+            }
+        }
+        out.push((name.to_owned(), v));
+    }
+    out
+}
+
+/// (name, version, dependency edges) of every `[[package]]` in a Cargo.lock.
+fn lock_packages(lock: &str) -> Vec<(String, String, Vec<String>)> {
+    let mut out: Vec<(String, String, Vec<String>)> = Vec::new();
+    let mut in_deps = false;
+    for line in lock.lines().map(str::trim) {
+        let quoted = |l: &str| l.split('"').nth(1).map(str::to_owned);
+        if line == "[[package]]" {
+            out.push(Default::default());
+            in_deps = false;
+        } else if let Some(p) = out.last_mut() {
+            if let Some(v) = line.strip_prefix("name = ").and_then(quoted) {
+                p.0 = v;
+            } else if let Some(v) = line.strip_prefix("version = ").and_then(quoted) {
+                p.1 = v;
+            } else if line.starts_with("dependencies = [") {
+                in_deps = true;
+            } else if in_deps && line.starts_with(']') {
+                in_deps = false;
+            } else if in_deps && let Some(d) = quoted(line) {
+                p.2.push(d);
+            }
         }
     }
-    if found.is_empty() { "unknown".into() } else { found.join(" / ") }
+    out
 }
 
 /// `SystemTime` as `YYYY-MM-DD HH:MM UTC`.
