@@ -368,7 +368,8 @@ fn bench_layout(c: &mut Criterion) {
 /// Rotation (the benchmark T), scale 1.25 and translation (1.5, −2.5, 0.75) as one 3×4.
 fn benchmark_affine() -> [f32; 12] {
     let (a, b, g) = (ALPHA as f32, BETA as f32, GAMMA as f32);
-    let r = Rotation::from_rotation_z(g) * Rotation::from_rotation_y(b) * Rotation::from_rotation_x(a);
+    let r =
+        Rotation::from_rotation_z(g) * Rotation::from_rotation_y(b) * Rotation::from_rotation_x(a);
     Transform::from_scale_rotation_translation(
         glam::Vec3::splat(1.25),
         r,

@@ -15,7 +15,7 @@ mod claims;
 pub(crate) mod data;
 mod markdown;
 mod plots;
-mod system;
+pub(crate) mod system;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -185,7 +185,7 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
     }
     figure(
         "ratio.svg",
-        "Matrix time ÷ quaternion time against N, every point scenario",
+        "Matrix time ÷ quaternion time against N, every point scenario (widest tier, one thread)",
         Chart {
             title: "Matrix ÷ quaternion time (below 1: matrix cheaper)",
             x_label: "N points",
@@ -364,7 +364,12 @@ fn throughput_series(
 
 fn ratio_series(m: &data::Measurements) -> Vec<Series> {
     let mut out: Vec<Series> = Vec::new();
-    for (name, n, r) in markdown::point_ratios(m) {
+    // One line per scenario: the widest tier (or no tier) on one thread; the tables have the
+    // other tiers and two threads.
+    let widest = format!("[{}]", rotbatch::Tier::best().name());
+    let plotted =
+        |name: &str| !name.contains("threads") && (!name.contains('[') || name.contains(&widest));
+    for (name, n, r) in markdown::point_ratios(m).into_iter().filter(|r| plotted(&r.0)) {
         match out.iter_mut().find(|s| s.name == name) {
             Some(s) => s.points.push((n as f64, r)),
             None => out.push(Series { name, points: vec![(n as f64, r)], dashed: false }),

@@ -648,8 +648,9 @@ fn chain_note(o: &mut String, m: &Measurements) {
     let mut parts = Vec::new();
     for r in m.group("affine").filter(|r| r.method == "chain_four_passes") {
         if let Some(f) = m.find("affine", "chain_fused", r.tier.as_deref(), r.threads, r.n) {
-            let threads = if r.threads == 1 { String::new() } else { format!(", {}t", r.threads) };
-            parts.push(format!("{:.2}× at {}{threads}", r.ns / f.ns, size(r.n)));
+            let threads =
+                if r.threads == 1 { String::new() } else { format!(" on {} threads", r.threads) };
+            parts.push(format!("{:.2}× at N = {}{threads}", r.ns / f.ns, size(r.n)));
         }
     }
     if parts.is_empty() {
@@ -671,8 +672,11 @@ fn f64_section(o: &mut String, inp: &Inputs<'_>) {
     if m.group("f64").next().is_none() {
         return;
     }
-    let _ = writeln!(o, "## f64
-");
+    let _ = writeln!(
+        o,
+        "## f64
+"
+    );
     let _ = writeln!(
         o,
         "The same one-rotation workload in f64 (48 B of coordinates in and out per point, twice \

@@ -104,10 +104,8 @@ pub(crate) fn crate_versions(lock: &str) -> Vec<(String, String)> {
             packages.iter().find(|p| p.0 == name).map(|p| p.1.clone())
         })
     };
-    let mut out = vec![(
-        "rotbatch".to_owned(),
-        own.map_or_else(|| "unknown".to_owned(), |p| p.1.clone()),
-    )];
+    let mut out =
+        vec![("rotbatch".to_owned(), own.map_or_else(|| "unknown".to_owned(), |p| p.1.clone()))];
     for name in ["glam", "nalgebra", "ultraviolet", "wide", "rayon", "criterion"] {
         let mut v = edge(own, name).unwrap_or_else(|| "unknown".into());
         if name == "ultraviolet" {

@@ -160,3 +160,56 @@ fn tiers_and_threads_keep_their_own_rows_and_ratios() {
     assert!(s < a);
     assert!(out.join("throughput_axis.svg").is_file());
 }
+
+#[test]
+fn crate_versions_are_the_ones_rotbatch_links_not_every_locked_one() {
+    let lock = r#"
+[[package]]
+name = "glam"
+version = "0.30.10"
+
+[[package]]
+name = "glam"
+version = "0.34.3"
+
+[[package]]
+name = "nalgebra"
+version = "0.35.0"
+dependencies = [
+ "glam 0.30.10",
+]
+
+[[package]]
+name = "rotbatch"
+version = "0.1.0"
+dependencies = [
+ "glam 0.34.3",
+ "nalgebra",
+ "ultraviolet",
+ "wide 1.7.1",
+]
+
+[[package]]
+name = "ultraviolet"
+version = "0.10.0"
+dependencies = [
+ "wide 0.7.33",
+]
+
+[[package]]
+name = "wide"
+version = "0.7.33"
+
+[[package]]
+name = "wide"
+version = "1.7.1"
+"#;
+    let v = generator::system::crate_versions(lock);
+    let get = |name: &str| v.iter().find(|c| c.0 == name).map(|c| c.1.as_str());
+    assert_eq!(get("rotbatch"), Some("0.1.0"));
+    assert_eq!(get("glam"), Some("0.34.3"));
+    assert_eq!(get("nalgebra"), Some("0.35.0"));
+    assert_eq!(get("wide"), Some("1.7.1"));
+    assert_eq!(get("ultraviolet"), Some("0.10.0 (on wide 0.7.33)"));
+    assert_eq!(get("rayon"), Some("unknown"));
+}
