@@ -410,7 +410,11 @@ macro_rules! euler_angles_type {
             /// # Errors
             /// [`ErrorKind::NonFinite`] when an angle is NaN or infinite.
             pub fn from_euler(seq: EulerSeq, angles: [$T; 3]) -> Result<Self> {
-                check_finite(&format!("Euler angles ({seq})"), &angles)?;
+                // The message is built only on failure: this runs once per rotation in bulk
+                // conversions, where an allocation per call tripled the cost.
+                if !angles.iter().all(|a| a.is_finite()) {
+                    check_finite(&format!("Euler angles ({seq})"), &angles)?;
+                }
                 Ok(Self::from_unit_array(euler_to_quat(seq, angles)))
             }
 
@@ -419,7 +423,9 @@ macro_rules! euler_angles_type {
             /// # Errors
             /// [`ErrorKind::NonFinite`] when an angle is NaN or infinite.
             pub fn from_euler_degrees(seq: EulerSeq, degrees: [$T; 3]) -> Result<Self> {
-                check_finite(&format!("Euler angles in degrees ({seq})"), &degrees)?;
+                if !degrees.iter().all(|a| a.is_finite()) {
+                    check_finite(&format!("Euler angles in degrees ({seq})"), &degrees)?;
+                }
                 Self::from_euler(seq, degrees.map(|d| d.to_radians()))
             }
 
