@@ -358,8 +358,11 @@ macro_rules! rotation_type {
             type Output = Self;
             #[inline]
             fn mul(self, rhs: Self) -> Self {
-                // Renormalize so that long chains of products stay unit.
-                Self((self.0 * rhs.0).normalize())
+                // Keep long chains unit. Both factors are unit, so |q|² = 1 + δ with δ a few
+                // ulp, and one Newton step for 1/|q|, (3 − |q|²)/2, leaves an error of order
+                // δ²: as good as a division by the square root, at a third of the cost.
+                let q = self.0 * rhs.0;
+                Self(q * ((3.0 - q.length_squared()) * 0.5))
             }
         }
 
