@@ -70,7 +70,7 @@ impl AffineTransform {
             );
         }
         let a = [m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]];
-        let c = cofactors(&a);
+        let c = crate::rotation::matrix::cofactors(&a);
         let det = a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
         // Relative to Hadamard's bound |det| ≤ ‖r₁‖‖r₂‖‖r₃‖, so the test ignores overall scale.
         let bound: f64 = (0..3)
@@ -98,21 +98,6 @@ impl AffineTransform {
     pub fn to_affine_coeffs(&self) -> [f64; 12] {
         self.m
     }
-}
-
-/// Cofactor matrix of a row-major 3×3.
-fn cofactors(a: &[f64; 9]) -> [f64; 9] {
-    [
-        a[4] * a[8] - a[5] * a[7],
-        a[5] * a[6] - a[3] * a[8],
-        a[3] * a[7] - a[4] * a[6],
-        a[2] * a[7] - a[1] * a[8],
-        a[0] * a[8] - a[2] * a[6],
-        a[1] * a[6] - a[0] * a[7],
-        a[1] * a[5] - a[2] * a[4],
-        a[2] * a[3] - a[0] * a[5],
-        a[0] * a[4] - a[1] * a[3],
-    ]
 }
 
 /// True when `a·aᵀ` is the identity within `tol` (entry-wise).

@@ -76,6 +76,21 @@ pub(crate) fn matrix_to_quat<T: Real>(m: [T; 9]) -> [T; 4] {
     [q[0] * k, q[1] * k, q[2] * k, q[3] * k]
 }
 
+/// The cofactor matrix of a row-major 3×3 (row-major too): cof(M) = det(M)·M⁻ᵀ.
+pub(crate) fn cofactors<T: Real>(a: &[T; 9]) -> [T; 9] {
+    [
+        a[4] * a[8] - a[5] * a[7],
+        a[5] * a[6] - a[3] * a[8],
+        a[3] * a[7] - a[4] * a[6],
+        a[2] * a[7] - a[1] * a[8],
+        a[0] * a[8] - a[2] * a[6],
+        a[1] * a[6] - a[0] * a[7],
+        a[1] * a[5] - a[2] * a[4],
+        a[2] * a[3] - a[0] * a[5],
+        a[0] * a[4] - a[1] * a[3],
+    ]
+}
+
 /// Determinant of a row-major 3×3.
 #[inline]
 pub(crate) fn det3<T: Real>(m: &[T; 9]) -> T {
@@ -128,17 +143,7 @@ pub(crate) fn nearest_rotation<T: Real>(m: [T; 9]) -> Result<[T; 9]> {
     for _ in 0..100 {
         let d = det3(&x);
         // X⁻ᵀ = cof(X) / det(X).
-        let cof = [
-            x[4] * x[8] - x[5] * x[7],
-            x[5] * x[6] - x[3] * x[8],
-            x[3] * x[7] - x[4] * x[6],
-            x[2] * x[7] - x[1] * x[8],
-            x[0] * x[8] - x[2] * x[6],
-            x[1] * x[6] - x[0] * x[7],
-            x[1] * x[5] - x[2] * x[4],
-            x[2] * x[3] - x[0] * x[5],
-            x[0] * x[4] - x[1] * x[3],
-        ];
+        let cof = cofactors(&x);
         let mut change = T::ZERO;
         for (xi, ci) in x.iter_mut().zip(cof) {
             let next = half * (*xi + ci / d);
