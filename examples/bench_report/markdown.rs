@@ -61,6 +61,9 @@ const PEERS: [&str; 8] = [
     "ultraviolet_rotor3x8",
 ];
 
+/// The f64 peers besides those of [`PEERS`] (which f64 shares where the names agree).
+const PEERS_F64: [&str; 2] = ["glam_dmat3", "glam_dquat"];
+
 /// The gimbal-lock figures.
 pub(crate) struct Gimbal {
     /// (pitch in degrees, Euler smallest singular value, quaternion smallest singular value).
@@ -379,7 +382,10 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
     let _ = writeln!(o, "### Composing, converting, re-normalizing (k rotations)\n");
     let rotation_ratios = ratios_where(m, |g| !POINT_GROUPS.contains(&g));
     ratio_table(&mut o, &rotation_ratios, "scenario \\ k or count");
-    peer_ratio_table(&mut o, m);
+    peer_ratio_table(&mut o, m, "peers");
+    if m.group("f64").next().is_some() {
+        peer_ratio_table(&mut o, m, "f64");
+    }
 
     let _ = writeln!(o, "## Composition, conversion and re-normalization\n");
     let _ = writeln!(o, "Time per rotation (per composed rotation, per converted triple).\n");
@@ -465,29 +471,30 @@ fn ratio_table(o: &mut String, all: &[(String, u64, f64)], corner: &str) {
     table(o, &head, &rows);
 }
 
-fn peer_ratio_table(o: &mut String, m: &Measurements) {
-    let _ = writeln!(o, "### rotbatch ÷ each peer\n");
+fn peer_ratio_table(o: &mut String, m: &Measurements, group: &str) {
+    let title = if group == "peers" { String::new() } else { format!(", `{group}`") };
+    let _ = writeln!(o, "### rotbatch ÷ each peer{title}\n");
     let ours: Vec<&Record> =
-        m.group("peers").filter(|r| r.method.starts_with("rotbatch_") && r.threads == 1).collect();
+        m.group(group).filter(|r| r.method.starts_with("rotbatch_") && r.threads == 1).collect();
     if ours.is_empty() {
         let _ = writeln!(
             o,
-            "Not measured in this run: the rotbatch entries of the `peers` group need the \
+            "Not measured in this run: the rotbatch entries of the `{group}` group need the \
              engine (`PointCloud`, the dispatched kernels).\n"
         );
         return;
     }
-    let sizes = m.sizes("peers");
+    let sizes = m.sizes(group);
     let mut head = vec!["rotbatch speed-up over".to_string()];
     head.extend(sizes.iter().map(|&n| size(n)));
     let mut rows = Vec::new();
     for mine in ["rotbatch_matrix", "rotbatch_quat"] {
-        for peer in PEERS {
+        for peer in PEERS.iter().chain(&PEERS_F64) {
             let mut row = vec![format!("{} ÷ {}", label(mine), label(peer))];
             let mut any = false;
             for &n in &sizes {
-                let a = m.find("peers", mine, None, 1, n);
-                let b = m.find("peers", peer, None, 1, n);
+                let a = m.find(group, mine, None, 1, n);
+                let b = m.find(group, peer, None, 1, n);
                 row.push(match (a, b) {
                     (Some(a), Some(b)) => {
                         any = true;
