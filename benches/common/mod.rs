@@ -43,6 +43,9 @@ pub(crate) fn config() -> Criterion {
         .warm_up_time(warm)
         .measurement_time(measure)
         .sample_size(20)
+        // The report reads the fastest sample and the median: a smaller bootstrap saves a
+        // few seconds per hundred benchmarks and changes neither.
+        .nresamples(20_000)
 }
 
 /// Whether `tier` runs at size `n`. The widest tier runs at every size; the narrower tiers

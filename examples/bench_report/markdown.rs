@@ -684,11 +684,12 @@ fn f64_section(o: &mut String, inp: &Inputs<'_>) {
         "## f64
 "
     );
+    let (b64, b32) = (2 * 3 * size_of::<f64>(), 2 * 3 * size_of::<f32>());
     let _ = writeln!(
         o,
-        "The same one-rotation workload in f64 (48 B of coordinates in and out per point, twice \
-         f32's), on the widest tier; the roof is rotbatch's copy of the same f64 arrays, timed \
-         in this group before and after the methods.\n"
+        "The same one-rotation workload in f64 ({b64} B of coordinates in and out per point, \
+         {b32} B in f32), on the widest tier; the roof is rotbatch's copy of the same f64 \
+         arrays, timed in this group before and after the methods.\n"
     );
     for (f, caption) in inp.figures.iter().filter(|f| f.0 == "throughput_f64.svg") {
         let _ = writeln!(o, "![{caption}]({f})\n");
