@@ -380,7 +380,8 @@ fn affine64() -> [f64; 12] {
 }
 
 /// The same comparison in f64 on the widest tier (or the one `ROTBATCH_TIER` names):
-/// rotbatch's matrix, quaternion and affine kernels on one and two threads, the plain loops,
+/// rotbatch's matrix, quaternion and affine kernels on one and two threads (matrix and
+/// quaternion also on the narrower tiers, one thread, at 1k and 1M), the plain loops,
 /// glam's `DMat3`/`DQuat` and nalgebra in f64, between two copies of the same f64 arrays
 /// (the f64 roof: twice the bytes per point of the f32 one).
 fn bench_f64(c: &mut Criterion) {
@@ -422,6 +423,20 @@ fn bench_f64(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("rotbatch_affine", n), |b| {
             b.iter(|| e.affine(black_box(&a), &src, &mut dst).unwrap())
         });
+        // The narrower tiers, one thread, at the sizes they run at elsewhere (half the time).
+        let narrower = rotbatch::Tier::available().into_iter().filter(|&t| t != e.tier());
+        for tier in narrower.filter(|&t| common::tier_runs_at(t, n)) {
+            common::timing_for(&mut g, tier);
+            let et = rotbatch::Engine::with_tier(tier).expect("an available tier");
+            let t = tier.name();
+            g.bench_function(BenchmarkId::new(format!("rotbatch_matrix/{t}"), n), |b| {
+                b.iter(|| et.matrix(black_box(&m), &src, &mut dst).unwrap())
+            });
+            g.bench_function(BenchmarkId::new(format!("rotbatch_quat/{t}"), n), |b| {
+                b.iter(|| et.quat(black_box(&q), &src, &mut dst).unwrap())
+            });
+        }
+        common::timing_for(&mut g, rotbatch::Tier::best());
         g.bench_function(BenchmarkId::new("rotbatch_matrix/2t", n), |b| {
             two.install(|| b.iter(|| e.par_matrix(black_box(&m), &src, &mut dst).unwrap()))
         });

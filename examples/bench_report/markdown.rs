@@ -688,7 +688,8 @@ fn f64_section(o: &mut String, inp: &Inputs<'_>) {
     let _ = writeln!(
         o,
         "The same one-rotation workload in f64 ({b64} B of coordinates in and out per point, \
-         {b32} B in f32), on the widest tier; the roof is rotbatch's copy of the same f64 \
+         {b32} B in f32), on the widest tier (rows with a tier in brackets: rotbatch on a \
+         narrower one); the roof is rotbatch's copy of the same f64 \
          arrays, timed in this group before and after the methods.\n"
     );
     for (f, caption) in inp.figures.iter().filter(|f| f.0 == "throughput_f64.svg") {
