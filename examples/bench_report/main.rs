@@ -257,10 +257,33 @@ fn refresh_readme(readme: &Path, m: &data::Measurements) -> Result<(), String> {
     Ok(())
 }
 
-/// The headline table: Mpoints/s of the `peers` group, one thread, by N, and the roof.
+/// The headline tables: Mpoints/s of the `peers` group, one thread, by N, and the roof; and,
+/// when the run has it, the same for rotbatch in f64 beside the f64 roof.
 pub(crate) fn headline(m: &data::Measurements) -> String {
-    let sizes = m.sizes("peers");
-    let mut s = String::from("| Mpoints/s, f32, 1 thread |");
+    let mut s = headline_table(m, "peers", "f32", None);
+    if m.group("f64").next().is_some() {
+        s.push_str("\nThe same in f64, beside the f64 memory roof:\n\n");
+        s.push_str(&headline_table(
+            m,
+            "f64",
+            "f64",
+            Some(&["rotbatch_matrix", "rotbatch_quat", "rotbatch_affine", "glam_dmat3"]),
+        ));
+    }
+    s.push_str("\nFull report: [docs/benchmarks.md](docs/benchmarks.md).\n");
+    s
+}
+
+/// One headline table: the one-thread, tier-less methods of `group` (or only those named in
+/// `only`), then the group's memory roof.
+fn headline_table(
+    m: &data::Measurements,
+    group: &str,
+    precision: &str,
+    only: Option<&[&str]>,
+) -> String {
+    let sizes = m.sizes(group);
+    let mut s = format!("| Mpoints/s, {precision}, 1 thread |");
     for &n in &sizes {
         s.push_str(&format!(" N = {} |", markdown::size(n)));
     }
@@ -268,7 +291,10 @@ pub(crate) fn headline(m: &data::Measurements) -> String {
     s.push_str(&"---:|".repeat(sizes.len()));
     s.push('\n');
     let mut methods: Vec<&str> = Vec::new();
-    for r in m.group("peers").filter(|r| r.threads == 1 && !r.method.starts_with("roof_")) {
+    let wanted = |method: &str| only.is_none_or(|o| o.contains(&method));
+    for r in m.group(group).filter(|r| {
+        r.threads == 1 && r.tier.is_none() && !r.method.starts_with("roof_") && wanted(&r.method)
+    }) {
         if !methods.contains(&r.method.as_str()) {
             methods.push(&r.method);
         }
@@ -277,7 +303,7 @@ pub(crate) fn headline(m: &data::Measurements) -> String {
     for method in methods {
         s.push_str(&format!("| {} |", markdown::label(method)));
         for &n in &sizes {
-            let v = m.find("peers", method, None, 1, n).and_then(data::Record::mega_per_s);
+            let v = m.find(group, method, None, 1, n).and_then(data::Record::mega_per_s);
             s.push_str(&format!(" {} |", v.map_or_else(|| "–".into(), markdown::rate)));
         }
         s.push('\n');
@@ -285,7 +311,7 @@ pub(crate) fn headline(m: &data::Measurements) -> String {
     s.push_str("| memory roof (best copy of the same arrays) |");
     for &n in &sizes {
         let probe = data::Record {
-            group: "peers".into(),
+            group: group.into(),
             method: "probe".into(),
             tier: None,
             threads: 1,
@@ -298,7 +324,7 @@ pub(crate) fn headline(m: &data::Measurements) -> String {
         let v = markdown::roof(m, &probe);
         s.push_str(&format!(" {} |", v.map_or_else(|| "–".into(), markdown::rate)));
     }
-    s.push_str("\n\nFull report: [docs/benchmarks.md](docs/benchmarks.md).\n");
+    s.push('\n');
     s
 }
 
