@@ -190,7 +190,8 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             title: "Matrix ÷ quaternion time (below 1: matrix cheaper)",
             x_label: "N points",
             y_label: "time ratio",
-            log_y: false,
+            // Ratios from ~0.4 to ~20: a log axis keeps the ones near 1 readable.
+            log_y: true,
             legend_left: false,
         },
         ratio_series(&m),
