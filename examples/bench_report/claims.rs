@@ -375,8 +375,8 @@ fn composition(o: &mut String, inp: &Inputs<'_>) {
         let _ = write!(
             o,
             "Applied to points, composition pays off in passes: three axis rotations and a \
-             translation applied one pass each take {} the time of composing them into one \
-             3×4 and applying that once. ",
+             translation applied one pass each take this multiple of the time of composing \
+             them into one 3×4 and applying that once: {}. ",
             chain.join(", ")
         );
     }

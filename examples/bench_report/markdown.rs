@@ -665,9 +665,9 @@ fn chain_note(o: &mut String, m: &Measurements) {
     }
     let _ = writeln!(
         o,
-        "The chain (rotate about x, then y, then z, then translate): four passes take {} the \
-         time of the same chain composed into one 3×4 and applied in one pass (the composition \
-         itself is inside the fused timing).\n",
+        "The chain (rotate about x, then y, then z, then translate): four passes take this \
+         multiple of the time of the same chain composed into one 3×4 and applied in one pass \
+         (the composition itself is inside the fused timing): {}.\n",
         parts.join(", ")
     );
 }
