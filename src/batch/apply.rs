@@ -264,13 +264,15 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
     dst: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let (src, dst) = (src.slices(), dst.into_slices());
-    let par = par_chunk(engine, src[0].len()).is_some();
-    let whole = policy == Validation::Strict && strict_check(s, engine.tier(), par, src)?;
+    let task = par_chunk(engine, src[0].len());
+    if policy == Validation::Strict {
+        strict_check(s, engine.tier(), task, src)?;
+    }
     let plan = Plan { tier: engine.tier(), stream: engine.streams::<T>(src[0].len()), policy };
-    match par_chunk(engine, src[0].len()) {
-        None => run_span(s, plan, 0, whole, src, dst),
+    match task {
+        None => run_span(s, plan, 0, src, dst),
         Some(c) => {
-            merge(par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, whole, src, dst)))
+            merge(par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, src, dst)))
         }
     }
 }
@@ -282,15 +284,14 @@ fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     pts: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let pts = pts.into_slices();
-    let par = par_chunk(engine, pts[0].len()).is_some();
-    let whole = policy == Validation::Strict
-        && strict_check(s, engine.tier(), par, [&*pts[0], &*pts[1], &*pts[2]])?;
+    let task = par_chunk(engine, pts[0].len());
+    if policy == Validation::Strict {
+        strict_check(s, engine.tier(), task, [&*pts[0], &*pts[1], &*pts[2]])?;
+    }
     let plan = Plan { tier: engine.tier(), stream: false, policy };
-    match par_chunk(engine, pts[0].len()) {
-        None => run_span_in_place(s, plan, 0, whole, pts),
-        Some(c) => {
-            merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, whole, p)))
-        }
+    match task {
+        None => run_span_in_place(s, plan, 0, pts),
+        Some(c) => merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, p))),
     }
 }
 

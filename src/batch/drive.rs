@@ -9,8 +9,8 @@ use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::QuatBatchRef;
 use super::validate::{BatchReport, Class, Validation, strict_error, unit_tolerance};
 use super::vector::{
-    AnyTier, Apply, ApplyInPlace, Check, ChunkCheck, EulerOp, QuatOp, RangeCheck, TimeOp,
-    UnitCheck, trig_limit,
+    AnyTier, Apply, Check, CheckedApply, CheckedApplyInPlace, ChunkCheck, EulerOp, QuatOp,
+    RangeCheck, SpanCheck, TimeOp, UnitCheck, trig_limit,
 };
 use crate::dispatch::{self, SimdReal, Tier};
 use crate::kernel::Scalar;
@@ -273,7 +273,6 @@ fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
     let Plan { tier, stream, policy } = plan;
     let n = dst[0].len();
     let ins: [&[T]; K] = s.inputs().map(|a| &a[base..base + n]);
-    rep.len += n;
     if is_clean(s, tier, &ins, &src)? {
         return dispatch::run(tier, Apply { op: s.op(), ins, src, dst, stream });
     }
@@ -303,104 +302,127 @@ fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
     Ok(())
 }
 
-/// Elements `base..base + dst.len()`, out of place (`src` and `dst` already cut to them).
-/// With `whole` (the batch is known clean) the whole span takes the tier op at once.
+/// Elements `base..base + dst.len()`, out of place (`src` and `dst` already cut to them;
+/// `base` a multiple of [`CHUNK`]).
+///
+/// One fused pass tests and rotates every chunk (inputs read once); the chunks that fail
+/// the test — rare: a bad element, or a valid one outside the tier op's range — are then
+/// redone element by element, in ascending order, so `skipped` stays sorted. Which chunks
+/// those are depends only on their contents, never on the thread split.
 pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     plan: Plan,
     base: usize,
-    whole: bool,
     src: Src<'_, T>,
     dst: Dst<'_, T>,
 ) -> Result<BatchReport> {
     let n = dst[0].len();
-    if whole {
-        let ins = s.inputs().map(|a| &a[base..base + n]);
-        let (tier, stream) = (plan.tier, plan.stream);
-        dispatch::run(tier, Apply { op: s.op(), ins, src, dst, stream })?;
-        return Ok(BatchReport { len: n, ..BatchReport::default() });
-    }
-    let mut rep = BatchReport::default();
+    let mut rep = BatchReport { len: n, ..BatchReport::default() };
+    let ins = s.inputs().map(|a| &a[base..base + n]);
     let [dx, dy, dz] = dst;
-    for (c, ((x, y), z)) in
-        dx.chunks_mut(CHUNK).zip(dy.chunks_mut(CHUNK)).zip(dz.chunks_mut(CHUNK)).enumerate()
-    {
-        let (a, b) = (c * CHUNK, c * CHUNK + x.len());
+    let redo = dispatch::run(
+        plan.tier,
+        CheckedApply {
+            op: s.op(),
+            check: s.check(),
+            ins,
+            src,
+            dst: [&mut *dx, &mut *dy, &mut *dz],
+            stream: plan.stream,
+            chunk: CHUNK,
+        },
+    )?;
+    for c in redo {
+        let (a, b) = (c * CHUNK, (c * CHUNK + CHUNK).min(n));
         let src = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
-        run_chunk(s, plan, base + a, src, [x, y, z], &mut rep)?;
+        let dst = [&mut dx[a..b], &mut dy[a..b], &mut dz[a..b]];
+        run_chunk(s, Plan { stream: false, ..plan }, base + a, src, dst, &mut rep)?;
     }
     Ok(rep)
 }
 
-/// Elements `base..base + pts.len()`, in place.
+/// Elements `base..base + pts.len()`, in place: as [`run_span`], the clean chunks rotated
+/// in the fused pass (tested, then rotated from L1), the others redone element by element.
 pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     plan: Plan,
     base: usize,
-    whole: bool,
     pts: Dst<'_, T>,
 ) -> Result<BatchReport> {
     let n = pts[0].len();
-    if whole {
-        let ins = s.inputs().map(|a| &a[base..base + n]);
-        dispatch::run(plan.tier, ApplyInPlace { op: s.op(), ins, pts })?;
-        return Ok(BatchReport { len: n, ..BatchReport::default() });
-    }
-    let mut rep = BatchReport::default();
-    // Each chunk is copied to the stack (in L1) and rotated back into place, so the in-place
-    // path shares the out-of-place code and skipped points come back unchanged.
-    let mut buf = [[T::ZERO; CHUNK]; 3];
+    let mut rep = BatchReport { len: n, ..BatchReport::default() };
+    let ins = s.inputs().map(|a| &a[base..base + n]);
     let [px, py, pz] = pts;
-    for (c, ((x, y), z)) in
-        px.chunks_mut(CHUNK).zip(py.chunks_mut(CHUNK)).zip(pz.chunks_mut(CHUNK)).enumerate()
-    {
-        let m = x.len();
+    let redo = dispatch::run(
+        plan.tier,
+        CheckedApplyInPlace {
+            op: s.op(),
+            check: s.check(),
+            ins,
+            pts: [&mut *px, &mut *py, &mut *pz],
+            chunk: CHUNK,
+        },
+    )?;
+    // Each redone chunk is copied to the stack (in L1) and rotated back into place, so the
+    // in-place path shares the out-of-place code and skipped points come back unchanged.
+    let mut buf = [[T::ZERO; CHUNK]; 3];
+    for c in redo {
+        let (a, b) = (c * CHUNK, (c * CHUNK + CHUNK).min(n));
+        let m = b - a;
+        let (x, y, z) = (&mut px[a..b], &mut py[a..b], &mut pz[a..b]);
         buf[0][..m].copy_from_slice(x);
         buf[1][..m].copy_from_slice(y);
         buf[2][..m].copy_from_slice(z);
         let [b0, b1, b2] = &buf;
         let src = [&b0[..m], &b1[..m], &b2[..m]];
         let plan = Plan { stream: false, ..plan };
-        run_chunk(s, plan, base + c * CHUNK, src, [x, y, z], &mut rep)?;
+        run_chunk(s, plan, base + a, src, [x, y, z], &mut rep)?;
     }
     Ok(rep)
 }
 
 /// The [`Validation::Strict`] pre-pass: the error naming the first bad element with the
-/// batch's counts, or whether every element can take the tier op (valid elements outside
-/// its range, such as huge angles, go through the per-element path).
+/// batch's counts, or `Ok` when there is none (valid elements outside the tier op's range,
+/// such as huge angles, are fine: the apply pass takes them element by element).
+///
+/// `Strict` must write nothing when any element is bad, so every input is read once here
+/// before the first store, and again by the apply pass: at 10M points that second read
+/// comes from memory (the inputs are far larger than the caches). This pass is
+/// read-only and compute-light (the chunk test's sums, one dispatch per task, `task`
+/// points per rayon task) so it runs at read bandwidth.
 pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     tier: Tier,
-    par: bool,
+    task: Option<usize>,
     src: Src<'_, T>,
-) -> Result<bool> {
+) -> Result<()> {
     let n = src[0].len();
     let ins = s.inputs().map(|a| &a[..n]);
-    // Chunk by chunk, so the sum test's budget is shared by few elements; split across the
-    // pool for large batches (rayon sizes the tasks), since this pass reads it all.
-    let chunk_clean = |a: usize| -> Result<bool> {
-        let b = (a + CHUNK).min(n);
+    // Chunks that fail the branch-free test in `a..b` (a multiple of CHUNK), as global
+    // chunk indices.
+    let suspects = |a: usize, b: usize| -> Result<Vec<usize>> {
         let ci: [&[T]; K] = std::array::from_fn(|j| &ins[j][a..b]);
-        is_clean(s, tier, &ci, &[&src[0][a..b], &src[1][a..b], &src[2][a..b]])
+        let cs = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
+        let v =
+            dispatch::run(tier, SpanCheck { check: s.check(), ins: ci, src: cs, chunk: CHUNK })?;
+        Ok(v.into_iter().map(|c| a / CHUNK + c).collect())
     };
-    let clean = if par {
-        (0..n.div_ceil(CHUNK))
+    let suspects: Vec<usize> = match task {
+        None => suspects(0, n)?,
+        Some(c) => (0..n.div_ceil(c))
             .into_par_iter()
-            .map(|c| chunk_clean(c * CHUNK))
-            .try_reduce(|| true, |a, b| Ok(a & b))?
-    } else {
-        let mut all = true;
-        for a in (0..n).step_by(CHUNK) {
-            if !chunk_clean(a)? {
-                all = false;
-                break;
-            }
-        }
-        all
+            .map(|t| suspects(t * c, ((t + 1) * c).min(n)))
+            .collect::<Result<Vec<_>>>()?
+            .concat(),
     };
-    if clean {
-        return Ok(true);
+    // The exact test, on the suspects only.
+    let bad_at = |i: usize| {
+        s.classify(std::array::from_fn(|j| ins[j][i])) != Class::Ok
+            || !src.iter().all(|c| c[i].is_finite())
+    };
+    let any_bad = suspects.iter().any(|&c| (c * CHUNK..(c * CHUNK + CHUNK).min(n)).any(&bad_at));
+    if !any_bad {
+        return Ok(());
     }
     let mut rep = BatchReport { len: n, ..BatchReport::default() };
     let mut first = None;
@@ -413,7 +435,7 @@ pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
         }
     }
     match first {
-        None => Ok(false),
+        None => Ok(()),
         Some((i, is_point, class)) => Err(strict_error(S::WHAT, i, is_point, class, &rep)),
     }
 }

@@ -453,6 +453,25 @@ pub(crate) trait AnyTier<T: Real, const K: usize>: Sized {
         stream: bool,
     );
     fn drive_in<S: Simd<T>>(self, s: S, ins: [&[T]; K], pts: [&mut [T]; 3]);
+    #[allow(clippy::too_many_arguments)]
+    fn checked_out<S: Simd<T>, C: Check<T, K>>(
+        self,
+        s: S,
+        check: C,
+        ins: [&[T]; K],
+        src: [&[T]; 3],
+        dst: [&mut [T]; 3],
+        stream: bool,
+        chunk: usize,
+    ) -> Vec<usize>;
+    fn checked_in<S: Simd<T>, C: Check<T, K>>(
+        self,
+        s: S,
+        check: C,
+        ins: [&[T]; K],
+        pts: [&mut [T]; 3],
+        chunk: usize,
+    ) -> Vec<usize>;
 }
 
 macro_rules! any_tier {
@@ -472,6 +491,30 @@ macro_rules! any_tier {
             #[inline(always)]
             fn drive_in<S: Simd<T>>(self, s: S, ins: [&[T]; $k], pts: [&mut [T]; 3]) {
                 drive_in_place(s, self, ins, pts)
+            }
+            #[inline(always)]
+            fn checked_out<S: Simd<T>, C: Check<T, $k>>(
+                self,
+                s: S,
+                check: C,
+                ins: [&[T]; $k],
+                src: [&[T]; 3],
+                dst: [&mut [T]; 3],
+                stream: bool,
+                chunk: usize,
+            ) -> Vec<usize> {
+                checked_drive(s, self, check, ins, src, dst, stream, chunk)
+            }
+            #[inline(always)]
+            fn checked_in<S: Simd<T>, C: Check<T, $k>>(
+                self,
+                s: S,
+                check: C,
+                ins: [&[T]; $k],
+                pts: [&mut [T]; 3],
+                chunk: usize,
+            ) -> Vec<usize> {
+                checked_drive_in_place(s, self, check, ins, pts, chunk)
             }
         }
     };
@@ -565,6 +608,242 @@ impl<T: Real, const K: usize> Check<T, K> for RangeCheck<T> {
     }
 }
 
+/// The running per-chunk sums of [`ChunkCheck`]: the check's badness and `x − x` over the
+/// coordinates (exactly 0 while every point is finite, NaN otherwise).
+#[inline(always)]
+fn accumulate<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    acc: (S::V, S::V),
+    v: [S::V; K],
+    p: [S::V; 3],
+) -> (S::V, S::V) {
+    let [x, y, z] = p;
+    (
+        s.add(acc.0, check.badness(s, v)),
+        s.add(acc.1, s.add(s.add(s.sub(x, x), s.sub(y, y)), s.sub(z, z))),
+    )
+}
+
+/// The verdict on a chunk's sums, lanes added in order (the same on every path, so a chunk
+/// is judged alike wherever it is checked).
+#[inline(always)]
+fn verdict<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    acc: (S::V, S::V),
+) -> bool {
+    let mut b = [[T::ZERO; MAX_LANES]; 2];
+    s.store(&mut b[0], acc.0);
+    s.store(&mut b[1], acc.1);
+    let sum = |a: &[T]| a[..S::LANES].iter().fold(T::ZERO, |acc, &v| acc + v);
+    sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
+}
+
+/// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
+/// count): each vector is tested and rotated in the same pass over the inputs, so they are
+/// read once from memory. A chunk that fails the test, or ends in a partial vector, is
+/// still written (with whatever the tier op gives) and its index returned: the caller must
+/// redo it element by element. Streaming stores are fenced once, at the end.
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn checked_drive<T: Real, S: Simd<T>, const K: usize, O, C>(
+    s: S,
+    op: O,
+    check: C,
+    ins: [&[T]; K],
+    src: [&[T]; 3],
+    dst: [&mut [T]; 3],
+    stream: bool,
+    chunk: usize,
+) -> Vec<usize>
+where
+    O: RotOp<T, S, K>,
+    C: Check<T, K>,
+{
+    let n = dst[0].len();
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let src: [&[T]; 3] = std::array::from_fn(|k| &src[k][..n]);
+    let [dx, dy, dz] = dst;
+    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
+    let mut redo = Vec::new();
+    let mut a = 0;
+    let mut c = 0;
+    while a < n {
+        let b = (a + chunk).min(n);
+        let zero = s.splat(T::ZERO);
+        let mut acc = (zero, zero);
+        let mut i = a;
+        while i + S::LANES <= b {
+            let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
+            acc = accumulate(s, &check, acc, v, p);
+            let r = op.apply(s, v, p);
+            if stream {
+                s.store_stream(&mut dx[i..], r[0]);
+                s.store_stream(&mut dy[i..], r[1]);
+                s.store_stream(&mut dz[i..], r[2]);
+            } else {
+                s.store(&mut dx[i..], r[0]);
+                s.store(&mut dy[i..], r[1]);
+                s.store(&mut dz[i..], r[2]);
+            }
+            i += S::LANES;
+        }
+        if i < b || !verdict(s, &check, acc) {
+            redo.push(c);
+        }
+        a = b;
+        c += 1;
+    }
+    if stream {
+        s.stream_fence();
+    }
+    redo
+}
+
+/// [`checked_drive`] in place: each chunk is tested first and rotated only if clean (its
+/// second read hits L1); the indices of the other chunks, left untouched, are returned.
+#[inline(always)]
+pub(crate) fn checked_drive_in_place<T: Real, S: Simd<T>, const K: usize, O, C>(
+    s: S,
+    op: O,
+    check: C,
+    ins: [&[T]; K],
+    pts: [&mut [T]; 3],
+    chunk: usize,
+) -> Vec<usize>
+where
+    O: RotOp<T, S, K>,
+    C: Check<T, K>,
+{
+    let n = pts[0].len();
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let [px, py, pz] = pts;
+    let (px, py, pz) = (&mut px[..n], &mut py[..n], &mut pz[..n]);
+    let mut redo = Vec::new();
+    let mut a = 0;
+    let mut c = 0;
+    while a < n {
+        let b = (a + chunk).min(n);
+        let zero = s.splat(T::ZERO);
+        let mut acc = (zero, zero);
+        let mut i = a;
+        while i + S::LANES <= b {
+            let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
+            acc = accumulate(s, &check, acc, load_k(s, &ins, i), p);
+            i += S::LANES;
+        }
+        if i < b || !verdict(s, &check, acc) {
+            redo.push(c);
+        } else {
+            let mut i = a;
+            while i + S::LANES <= b {
+                let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
+                let r = op.apply(s, load_k(s, &ins, i), p);
+                s.store(&mut px[i..], r[0]);
+                s.store(&mut py[i..], r[1]);
+                s.store(&mut pz[i..], r[2]);
+                i += S::LANES;
+            }
+        }
+        a = b;
+        c += 1;
+    }
+    redo
+}
+
+/// [`checked_drive`] / [`checked_drive_in_place`] as a [`Kernel`]: `dst` of `None` means
+/// in place on `pts`.
+pub(crate) struct CheckedApply<'a, T, O, C, const K: usize> {
+    pub(crate) op: O,
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+    pub(crate) dst: [&'a mut [T]; 3],
+    pub(crate) stream: bool,
+    pub(crate) chunk: usize,
+}
+
+impl<T: Real, O, C, const K: usize> Kernel<T> for CheckedApply<'_, T, O, C, K>
+where
+    O: Copy + AnyTier<T, K>,
+    C: Check<T, K>,
+{
+    type Output = Vec<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Vec<usize> {
+        O::checked_out(
+            self.op,
+            s,
+            self.check,
+            self.ins,
+            self.src,
+            self.dst,
+            self.stream,
+            self.chunk,
+        )
+    }
+}
+
+/// In-place [`CheckedApply`].
+pub(crate) struct CheckedApplyInPlace<'a, T, O, C, const K: usize> {
+    pub(crate) op: O,
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) pts: [&'a mut [T]; 3],
+    pub(crate) chunk: usize,
+}
+
+impl<T: Real, O, C, const K: usize> Kernel<T> for CheckedApplyInPlace<'_, T, O, C, K>
+where
+    O: Copy + AnyTier<T, K>,
+    C: Check<T, K>,
+{
+    type Output = Vec<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Vec<usize> {
+        O::checked_in(self.op, s, self.check, self.ins, self.pts, self.chunk)
+    }
+}
+
+/// The chunk test alone over a span, `chunk` elements at a time: the indices of the chunks
+/// that fail it or end in a partial vector (a read-only pass at memory speed).
+pub(crate) struct SpanCheck<'a, T, C, const K: usize> {
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+    pub(crate) chunk: usize,
+}
+
+impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for SpanCheck<'_, T, C, K> {
+    type Output = Vec<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Vec<usize> {
+        let n = self.src[0].len();
+        let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
+        let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
+        let mut suspects = Vec::new();
+        let (mut a, mut c) = (0, 0);
+        while a < n {
+            let b = (a + self.chunk).min(n);
+            let zero = s.splat(T::ZERO);
+            let mut acc = (zero, zero);
+            let mut i = a;
+            while i + S::LANES <= b {
+                acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));
+                i += S::LANES;
+            }
+            if i < b || !verdict(s, &self.check, acc) {
+                suspects.push(c);
+            }
+            a = b;
+            c += 1;
+        }
+        suspects
+    }
+}
+
 /// Whether the whole-vector part of a chunk (all but the last `n % LANES` elements) is
 /// clean: inputs within the check's budget and every point finite. `Some(body length)`
 /// when clean, `None` when the exact per-element check must decide.
@@ -581,20 +860,14 @@ impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for ChunkCheck<'_, T, C,
         let n = self.src[0].len();
         let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
         let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
-        let (mut bad, mut fin) = (s.splat(T::ZERO), s.splat(T::ZERO));
+        let zero = s.splat(T::ZERO);
+        let mut acc = (zero, zero);
         let mut i = 0;
         while i + S::LANES <= n {
-            bad = s.add(bad, self.check.badness(s, load_k(s, &ins, i)));
-            // x − x is 0 for finite x and NaN otherwise: the sum stays exactly 0 or turns NaN.
-            let [x, y, z] = load_k(s, &src, i);
-            fin = s.add(fin, s.add(s.add(s.sub(x, x), s.sub(y, y)), s.sub(z, z)));
+            acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));
             i += S::LANES;
         }
-        let mut b = [[T::ZERO; MAX_LANES]; 2];
-        s.store(&mut b[0], bad);
-        s.store(&mut b[1], fin);
-        let sum = |a: &[T]| a[..S::LANES].iter().fold(T::ZERO, |acc, &v| acc + v);
-        (sum(&b[0]) <= self.check.budget() && sum(&b[1]) == T::ZERO).then_some(i)
+        verdict(s, &self.check, acc).then_some(i)
     }
 }
 
