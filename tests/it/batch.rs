@@ -9,6 +9,7 @@
 mod algebra;
 mod apply;
 mod euler;
+mod fused;
 mod haar;
 mod scalar_layer;
 mod validation;
