@@ -645,7 +645,6 @@ fn verdict<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
 /// read once from memory. A chunk that fails the test, or ends in a partial vector, is
 /// still written (with whatever the tier op gives) and its index returned: the caller must
 /// redo it element by element. Streaming stores are fenced once, at the end.
-
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn checked_drive<T: Real, S: Simd<T>, const K: usize, O, C>(
