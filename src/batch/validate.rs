@@ -10,7 +10,8 @@ use crate::{Error, ErrorKind, Real};
 pub enum Validation {
     /// Refuse the whole batch: the error names the first bad index and why, with the counts
     /// of every kind of bad element. All input is checked before anything is written (one
-    /// extra read of the input).
+    /// extra read of the input: for batches larger than the caches, about twice the time
+    /// of the other modes).
     #[default]
     Strict,
     /// Rescale non-unit quaternions (rotate by `q/|q|`, counted as non-unit); elements that

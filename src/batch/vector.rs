@@ -645,6 +645,12 @@ fn verdict<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
 /// read once from memory. A chunk that fails the test, or ends in a partial vector, is
 /// still written (with whatever the tier op gives) and its index returned: the caller must
 /// redo it element by element. Streaming stores are fenced once, at the end.
+///
+/// Measured (AVX-512, f32, 10M points, 2 threads, back-to-back runs on the shared
+/// machine): `Validation::Normalize` 22.0 → 17.7 ms and `SkipAndFlag` 22.4 → 17.9 ms, the
+/// raw sandwich taking 15.5–17.9 ms; fused Euler 25.3 → 17.8 ms, deskew 15.4 → 12.8 ms.
+/// Before, each 512-point chunk was checked, then rotated from L1: two dispatches and a
+/// store fence per chunk.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn checked_drive<T: Real, S: Simd<T>, const K: usize, O, C>(
