@@ -393,8 +393,8 @@ pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
 ///
 /// Measured (AVX-512, f32, 10M points, 2 threads, one run): `Strict` 32.6 ms against
 /// 17.7 ms for `Normalize` — this pass costs about as much as the apply pass. Reads alone
-/// reach ~10 GB/s per core here (one thread: the pass alone takes 27 ms for 280 MB) against
-/// ~17 GB/s for a streaming-store copy, so `Strict` stays near 0.4 of the 40-byte traffic
+/// reach ~11 GB/s on one core here (25–27 ms for the 280 MB) against ~19 GB/s for the
+/// one-thread streaming-store copy, so `Strict` stays near 0.4 of the 40-byte traffic
 /// roof. A software prefetch 2 KiB ahead of every stream measured no gain (35–37 ms both
 /// ways); the former pass, one dispatch per 512-point chunk, took 35.5 ms in all.
 pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
