@@ -14,13 +14,24 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use glam::DVec3;
-use rotbatch::batch::{AngleUnit, QuatBatch, Validation, rotate_points, rotate_points_euler};
+use rotbatch::batch::{
+    AngleUnit, QuatBatch, Validation, par_euler_roof, par_quat_roof, par_sandwich_per_point,
+    rotate_points, rotate_points_euler,
+};
 use rotbatch::dispatch::{Engine, SimdReal, Tier};
 use rotbatch::points::PointCloud;
 use rotbatch::{DRotation, DTransform, EulerSeq};
 
-const METHODS: [&str; 7] =
-    ["matrix", "matrix-inplace", "quat", "affine", "aos", "per-point", "euler-per-point"];
+const METHODS: [&str; 8] = [
+    "matrix",
+    "matrix-inplace",
+    "quat",
+    "affine",
+    "aos",
+    "per-point",
+    "per-point-raw",
+    "euler-per-point",
+];
 
 struct Options {
     points: usize,
@@ -29,12 +40,14 @@ struct Options {
     precision: String,
     tier: Option<Tier>,
     methods: Vec<String>,
+    validation: Validation,
     json: bool,
 }
 
 fn usage() -> &'static str {
     "usage: rotate_million [--points N] [--threads T] [--repeat R] [--precision f32|f64] \
-     [--tier scalar|wide|avx2|avx512] [--method M[,M...]] [--json]"
+     [--tier scalar|wide|avx2|avx512] [--method M[,M...]] \
+     [--validation strict|normalize|skip] [--json]"
 }
 
 fn parse_args() -> Result<Options, String> {
@@ -45,6 +58,7 @@ fn parse_args() -> Result<Options, String> {
         precision: "f32".into(),
         tier: None,
         methods: METHODS.iter().map(|s| s.to_string()).collect(),
+        validation: Validation::Strict,
         json: false,
     };
     let mut args = std::env::args().skip(1);
@@ -80,6 +94,18 @@ fn parse_args() -> Result<Options, String> {
                 "f32" | "f64" => o.precision = value,
                 _ => return Err(format!("--precision: expected f32 or f64, got {value:?}")),
             },
+            "--validation" => {
+                o.validation = match value.as_str() {
+                    "strict" => Validation::Strict,
+                    "normalize" => Validation::Normalize,
+                    "skip" => Validation::SkipAndFlag,
+                    _ => {
+                        return Err(format!(
+                            "--validation: expected strict, normalize or skip, got {value:?}"
+                        ));
+                    }
+                }
+            }
             "--tier" => {
                 let t: Tier = value.parse().map_err(|e| format!("--tier: {e}"))?;
                 o.tier = Some(t.check().map_err(|e| format!("--tier: {e}"))?);
@@ -209,6 +235,12 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
     let mut scratch = src.clone();
     let mut copy = || engine.par_copy(&src, &mut roof_dst).expect("copy roof");
     let mut touch = || engine.par_touch_in_place(&mut scratch).expect("in-place roof");
+    // Per-point roofs move the same data as the per-point methods: the rotations (four
+    // quaternion or three angle arrays) and the points in, the points out.
+    let (mut roof_q, mut roof_e) = (PointCloud::<T>::zeros(n), PointCloud::<T>::zeros(n));
+    let mut quat_roof =
+        || par_quat_roof(&engine, quats.as_ref(), &src, &mut roof_q).expect("per-point roof");
+    let mut euler_roof = || par_euler_roof(&engine, angles, &src, &mut roof_e).expect("Euler roof");
 
     let mut rows = Vec::new();
     for method in &o.methods {
@@ -253,29 +285,36 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
                 (err, t, r)
             }
             "per-point" => {
-                let strict = Validation::Strict;
-                rotate_points(&engine, quats.as_ref(), &src, &mut dst, strict)?;
+                let policy = o.validation;
+                rotate_points(&engine, quats.as_ref(), &src, &mut dst, policy)?;
                 let err = max_err(&dst, &per_point_ref);
                 let mut f = || {
-                    rotate_points(&engine, quats.as_ref(), &src, &mut dst, strict)
+                    rotate_points(&engine, quats.as_ref(), &src, &mut dst, policy)
                         .expect("per-point");
                 };
-                let (t, r) = time_beside(o, &mut f, &mut copy);
-                // Own traffic: quaternion (4 values) and point in, point out, against the
-                // copy's 3 in and 3 out.
-                (err, t, r * 10.0 / 6.0)
+                let (t, r) = time_beside(o, &mut f, &mut quat_roof);
+                (err, t, r)
             }
-            "euler-per-point" => {
-                let (unit, strict) = (AngleUnit::Radians, Validation::Strict);
-                rotate_points_euler(&engine, seq, unit, angles, &src, &mut dst, strict)?;
+            "per-point-raw" => {
+                par_sandwich_per_point(&engine, quats.as_ref(), &src, &mut dst)?;
                 let err = max_err(&dst, &per_point_ref);
                 let mut f = || {
-                    rotate_points_euler(&engine, seq, unit, angles, &src, &mut dst, strict)
+                    par_sandwich_per_point(&engine, quats.as_ref(), &src, &mut dst)
+                        .expect("per-point-raw");
+                };
+                let (t, r) = time_beside(o, &mut f, &mut quat_roof);
+                (err, t, r)
+            }
+            "euler-per-point" => {
+                let (unit, policy) = (AngleUnit::Radians, o.validation);
+                rotate_points_euler(&engine, seq, unit, angles, &src, &mut dst, policy)?;
+                let err = max_err(&dst, &per_point_ref);
+                let mut f = || {
+                    rotate_points_euler(&engine, seq, unit, angles, &src, &mut dst, policy)
                         .expect("euler-per-point");
                 };
-                let (t, r) = time_beside(o, &mut f, &mut copy);
-                // Own traffic: three angles and the point in, the point out.
-                (err, t, r * 9.0 / 6.0)
+                let (t, r) = time_beside(o, &mut f, &mut euler_roof);
+                (err, t, r)
             }
             other => unreachable!("method {other} was validated"),
         };
@@ -369,8 +408,8 @@ fn report(o: &Options, rows: &[Row]) {
         return;
     }
     println!(
-        "rotate_million: {} points, {}, {} thread(s), median of {} runs",
-        o.points, o.precision, o.threads, o.repeat
+        "rotate_million: {} points, {}, {} thread(s), median of {} runs, per-point validation {:?}",
+        o.points, o.precision, o.threads, o.repeat, o.validation
     );
     println!(
         "{:<16} {:<7} {:>7} {:>11} {:>10} {:>6} {:>11}",
@@ -389,8 +428,9 @@ fn report(o: &Options, rows: &[Row]) {
         );
     }
     println!(
-        "roof = time of a copy of the same arrays (out of place; for per-point methods scaled to \
-         their own traffic) or of an in-place pass over them, divided by the method's time\n\
+        "roof = time of a pass that moves the same data (a copy of the same arrays out of place, \
+         an in-place pass in place, rotations and points in for per-point methods) divided \
+         by the method's time\n\
          max err = largest |coordinate − f64 reference|, the reference rotating the same stored inputs"
     );
 }

@@ -17,7 +17,7 @@ use super::drive::{
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::{MatBatch, QuatBatchRef};
 use super::validate::{BatchReport, Class, Validation, unit_tolerance};
-use super::vector::{AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp};
+use super::vector::{AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp, TrafficRoof};
 use crate::dispatch::{self, Engine, SimdReal};
 use crate::points::{SoaMut, SoaRef};
 use crate::{Error, ErrorKind, Real, Result};
@@ -155,6 +155,41 @@ pub fn sandwich_per_point_in_place<'a, T: SimdReal>(
     let pts = pts.into();
     check_len("rotating points", q.len(), pts.len())?;
     raw_in_place(engine, QuatOp { renorm: false }, q.components(), pts, false)
+}
+
+/// The memory roof of per-point quaternion work, for "fraction of roof" figures: reads the
+/// quaternions and the points (28 bytes a point in f32), writes the points unchanged (12),
+/// with the same loop, thread split and store policy as [`par_sandwich_per_point`].
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_quat_roof<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    q: QuatBatchRef<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    check_points(q.len(), &src, &dst)?;
+    raw(engine, TrafficRoof, q.components(), src, dst, true)
+}
+
+/// [`par_quat_roof`] for per-point Euler angles: reads three angle arrays and the points,
+/// writes the points unchanged, as [`rotate_points_euler`] moves its data.
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless every angle array has the length of the points.
+pub fn par_euler_roof<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    angles: [&[T]; 3],
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    for a in angles {
+        check_points(a.len(), &src, &dst)?;
+    }
+    raw(engine, TrafficRoof, angles, src, dst, true)
 }
 
 /// [`sandwich_per_point`] split across the current rayon pool from

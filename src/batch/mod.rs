@@ -69,8 +69,8 @@ pub use algebra::{
 };
 pub use apply::{
     apply_matrices, deskew_points, deskew_points_in_place, matrix_in_register_per_point,
-    par_apply_matrices, par_matrix_in_register_per_point, par_sandwich_per_point,
-    par_sandwich_per_point_in_place, rotate_points, rotate_points_euler,
+    par_apply_matrices, par_euler_roof, par_matrix_in_register_per_point, par_quat_roof,
+    par_sandwich_per_point, par_sandwich_per_point_in_place, rotate_points, rotate_points_euler,
     rotate_points_euler_in_place, rotate_points_in_place, sandwich_per_point,
     sandwich_per_point_in_place,
 };

@@ -144,6 +144,21 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 4> for QuatOp {
     }
 }
 
+/// The memory roof of per-point work: reads the `K` per-point values and the point, and
+/// writes `p + 0·Σ values`, the point itself (−0 becomes +0). `0·v` cannot be folded away
+/// (it is NaN for an infinite `v`), so every input is really loaded.
+#[derive(Clone, Copy)]
+pub(crate) struct TrafficRoof;
+
+impl<T: Real, S: Simd<T>, const K: usize> RotOp<T, S, K> for TrafficRoof {
+    #[inline(always)]
+    fn apply(&self, s: S, ins: [S::V; K], p: [S::V; 3]) -> [S::V; 3] {
+        let sum = ins.into_iter().fold(s.splat(T::ZERO), |a, v| s.add(a, v));
+        let zero = s.mul(sum, s.splat(T::ZERO));
+        [s.add(p[0], zero), s.add(p[1], zero), s.add(p[2], zero)]
+    }
+}
+
 /// Per-point quaternions turned into their matrices inside the loop, then applied.
 #[derive(Clone, Copy)]
 pub(crate) struct InRegisterOp;
@@ -524,6 +539,8 @@ any_tier!(InRegisterOp, 4);
 any_tier!(MatOp, 9);
 any_tier!(EulerOp<T>, 3);
 any_tier!(TimeOp<T>, 1);
+any_tier!(TrafficRoof, 4);
+any_tier!(TrafficRoof, 3);
 
 /// Per-element Euler angles to quaternions on one tier: three angle streams in
 /// (composition order), four component streams out.

@@ -308,3 +308,28 @@ fn store_orders_views_and_alignment() {
     m.set(1, [1.0, 2.0, 3.0, 4.0]);
     assert_eq!(m.as_ref().get(1), Some([1.0, 2.0, 3.0, 4.0]));
 }
+
+#[test]
+fn per_point_roofs_copy_the_points_on_every_tier_and_check_lengths() {
+    use rotbatch::PointCloud;
+    use rotbatch::batch::{par_euler_roof, par_quat_roof};
+    for n in [0usize, 1, 17, 1023, 300_000] {
+        let q = QuatBatch::<f32>::random(n, 3);
+        let src = PointCloud::<f32>::from_fn(n, |i| [i as f32, -(i as f32), 0.5]);
+        let angles = vec![0.25_f32; n];
+        for e in engines() {
+            let mut dst = PointCloud::<f32>::zeros(n);
+            par_quat_roof(&e, q.as_ref(), &src, &mut dst).unwrap();
+            assert_eq!(dst.to_aos(), src.to_aos(), "{:?} n={n}", e.tier());
+            let mut dst = PointCloud::<f32>::zeros(n);
+            par_euler_roof(&e, [&angles, &angles, &angles], &src, &mut dst).unwrap();
+            assert_eq!(dst.to_aos(), src.to_aos(), "{:?} n={n}", e.tier());
+        }
+    }
+    let e = Engine::best();
+    let q = QuatBatch::<f32>::random(4, 3);
+    let (src, mut dst) = (PointCloud::<f32>::zeros(5), PointCloud::<f32>::zeros(5));
+    assert!(par_quat_roof(&e, q.as_ref(), &src, &mut dst).is_err());
+    let short = [0.0_f32; 4];
+    assert!(par_euler_roof(&e, [&short, &short, &short], &src, &mut dst).is_err());
+}
