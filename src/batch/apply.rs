@@ -17,7 +17,7 @@ use super::drive::{
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::{MatBatch, QuatBatchRef};
 use super::validate::{BatchReport, Class, Validation, unit_tolerance};
-use super::vector::{AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp};
+use super::vector::{AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp, TrafficRoof};
 use crate::dispatch::{self, Engine, SimdReal};
 use crate::points::{SoaMut, SoaRef};
 use crate::{Error, ErrorKind, Real, Result};
@@ -157,6 +157,41 @@ pub fn sandwich_per_point_in_place<'a, T: SimdReal>(
     raw_in_place(engine, QuatOp { renorm: false }, q.components(), pts, false)
 }
 
+/// The memory roof of per-point quaternion work, for "fraction of roof" figures: reads the
+/// quaternions and the points (28 bytes a point in f32), writes the points unchanged (12),
+/// with the same loop, thread split and store policy as [`par_sandwich_per_point`].
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_quat_roof<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    q: QuatBatchRef<'_, T>,
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    check_points(q.len(), &src, &dst)?;
+    raw(engine, TrafficRoof, q.components(), src, dst, true)
+}
+
+/// [`par_quat_roof`] for per-point Euler angles: reads three angle arrays and the points,
+/// writes the points unchanged, as [`rotate_points_euler`] moves its data.
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless every angle array has the length of the points.
+pub fn par_euler_roof<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    angles: [&[T]; 3],
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    for a in angles {
+        check_points(a.len(), &src, &dst)?;
+    }
+    raw(engine, TrafficRoof, angles, src, dst, true)
+}
+
 /// [`sandwich_per_point`] split across the current rayon pool from
 /// [`Engine::par_threshold`] points on; bit-identical to the one-thread result.
 ///
@@ -264,13 +299,15 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
     dst: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let (src, dst) = (src.slices(), dst.into_slices());
-    let par = par_chunk(engine, src[0].len()).is_some();
-    let whole = policy == Validation::Strict && strict_check(s, engine.tier(), par, src)?;
+    let task = par_chunk(engine, src[0].len());
+    if policy == Validation::Strict {
+        strict_check(s, engine.tier(), task, src)?;
+    }
     let plan = Plan { tier: engine.tier(), stream: engine.streams::<T>(src[0].len()), policy };
-    match par_chunk(engine, src[0].len()) {
-        None => run_span(s, plan, 0, whole, src, dst),
+    match task {
+        None => run_span(s, plan, 0, src, dst),
         Some(c) => {
-            merge(par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, whole, src, dst)))
+            merge(par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, src, dst)))
         }
     }
 }
@@ -282,15 +319,14 @@ fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     pts: SoaMut<'_, T>,
 ) -> Result<BatchReport> {
     let pts = pts.into_slices();
-    let par = par_chunk(engine, pts[0].len()).is_some();
-    let whole = policy == Validation::Strict
-        && strict_check(s, engine.tier(), par, [&*pts[0], &*pts[1], &*pts[2]])?;
+    let task = par_chunk(engine, pts[0].len());
+    if policy == Validation::Strict {
+        strict_check(s, engine.tier(), task, [&*pts[0], &*pts[1], &*pts[2]])?;
+    }
     let plan = Plan { tier: engine.tier(), stream: false, policy };
-    match par_chunk(engine, pts[0].len()) {
-        None => run_span_in_place(s, plan, 0, whole, pts),
-        Some(c) => {
-            merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, whole, p)))
-        }
+    match task {
+        None => run_span_in_place(s, plan, 0, pts),
+        Some(c) => merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, p))),
     }
 }
 
