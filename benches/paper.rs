@@ -11,7 +11,8 @@
 //!   the angles is inside the timing: it is part of what each method costs per call.
 //! - `per_point`: N points, each with its own rotation (`rotbatch::batch`): the sandwich and
 //!   the matrix built in registers on every tier, nine materialized matrix arrays (built
-//!   inside the timing) on the widest.
+//!   inside the timing) on the widest; their own traffic roof (quaternion and point in, point
+//!   out) timed before and after them.
 //! - `layout`: SoA in place vs interleaved (AoS) in place (every tier, one and two threads)
 //!   vs AoS converted to SoA and back (widest tier).
 //! - `affine`: the fused 3×4 kernel (rotation + scale + translation in one pass) beside the
@@ -33,7 +34,7 @@ use common::{
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rotbatch::batch::{
     QuatBatch, apply_matrices, matrix_in_register_per_point, par_apply_matrices,
-    par_matrix_in_register_per_point, par_sandwich_per_point, sandwich_per_point,
+    par_matrix_in_register_per_point, par_quat_roof, par_sandwich_per_point, sandwich_per_point,
 };
 use rotbatch::kernel::{Kernel, Simd};
 use rotbatch::rotation::matrix::{rot_x, rot_y, rot_z};
@@ -226,7 +227,7 @@ fn random_quats(n: usize) -> QuatBatch<f32> {
 
 fn bench_per_point(c: &mut Criterion) {
     let mut g = c.benchmark_group("per_point");
-    let two = pool(2);
+    let (one, two) = (pool(1), pool(2));
     for &n in sizes() {
         g.throughput(Throughput::Elements(n as u64));
         sampling_for(&mut g, n);
@@ -234,6 +235,7 @@ fn bench_per_point(c: &mut Criterion) {
         let mut dst = PointCloud::zeros(n);
         let q = random_quats(n);
         roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy");
+        quat_traffic_roof(&mut g, n, &q, &src, &mut dst, [&one, &two], "roof_quat_traffic");
         for tier in Tier::available().into_iter().filter(|&t| tier_runs_at(t, n)) {
             timing_for(&mut g, tier);
             let e = engine(tier);
@@ -274,8 +276,30 @@ fn bench_per_point(c: &mut Criterion) {
             })
         });
         roof_copy(&mut g, n, &src, &mut dst, Some(&two), "roof_copy_after");
+        quat_traffic_roof(&mut g, n, &q, &src, &mut dst, [&one, &two], "roof_quat_traffic_after");
     }
     g.finish();
+}
+
+/// The per-point methods' own memory roof: each point's quaternion and coordinates read,
+/// the coordinates written back unchanged, with the loop, thread split and store policy of
+/// the per-point kernels (`rotbatch::batch::par_quat_roof`), inside a one- and a two-thread
+/// pool. Function ids `<name>/1t`, `<name>/2t`.
+fn quat_traffic_roof(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    n: usize,
+    q: &QuatBatch<f32>,
+    src: &PointCloud<f32>,
+    dst: &mut PointCloud<f32>,
+    pools: [&rayon::ThreadPool; 2],
+    name: &str,
+) {
+    let e = engine(Tier::best());
+    for (threads, pool) in [1, 2].into_iter().zip(pools) {
+        g.bench_function(BenchmarkId::new(format!("{name}/{threads}t"), n), |b| {
+            pool.install(|| b.iter(|| par_quat_roof(&e, q.as_ref(), src, &mut *dst).unwrap()))
+        });
+    }
 }
 
 /// The in-place memory roof on the engine's tier: every coordinate loaded, multiplied by a

@@ -375,7 +375,13 @@ fn throughput_series(
                 Some((n as f64, markdown::roof(m, &probe)?))
             })
             .collect();
-        let what = if in_place { "in place" } else { "best copy" };
+        let per_point = groups[0] == "per_point"
+            && m.group("per_point").any(|r| r.method.starts_with(markdown::PER_POINT_ROOF));
+        let what = match (in_place, per_point) {
+            (true, _) => "in place",
+            (false, true) => "per-point traffic",
+            (false, false) => "best copy",
+        };
         let name = if t == 1 {
             format!("memory roof ({what})")
         } else {

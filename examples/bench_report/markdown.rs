@@ -144,6 +144,11 @@ pub(crate) fn label(method: &str) -> String {
         ("roof_copy", "memory roof: rotbatch copy, this group"),
         ("roof_copy_after", "memory roof: rotbatch copy, this group, after the methods"),
         ("roof_in_place", "memory roof: in place, this group"),
+        (
+            "roof_quat_traffic",
+            "memory roof: per-point traffic (quaternion and point in, point out)",
+        ),
+        ("roof_quat_traffic_after", "memory roof: per-point traffic, after the methods"),
     ];
     known.iter().find(|k| k.0 == method).map_or_else(|| method.replace('_', " "), |k| k.1.into())
 }
@@ -207,9 +212,21 @@ pub(crate) fn roof(m: &Measurements, r: &Record) -> Option<f64> {
         it.filter_map(Record::mega_per_s)
             .fold(None, |a: Option<f64>, v| Some(a.map_or(v, |a| a.max(v))))
     };
-    best(&mut m.group(&r.group).filter(|x| x.method.starts_with("roof_")).filter(fits))
+    // Per-point methods also read a quaternion a point: their own traffic roof, when the run
+    // measured it, is the one they are a fraction of.
+    if r.group == "per_point" && !r.method.starts_with("roof_") {
+        let own = |x: &&Record| x.method.starts_with(PER_POINT_ROOF);
+        if let Some(v) = best(&mut m.group("per_point").filter(own).filter(fits)) {
+            return Some(v);
+        }
+    }
+    let copy = |x: &&Record| x.method.starts_with("roof_") && !x.method.starts_with(PER_POINT_ROOF);
+    best(&mut m.group(&r.group).filter(copy).filter(fits))
         .or_else(|| best(&mut m.group("roof").filter(fits)))
 }
+
+/// Function-id prefix of the per-point traffic roof in the `per_point` group.
+pub(crate) const PER_POINT_ROOF: &str = "roof_quat_traffic";
 
 /// Every matrix ÷ quaternion time ratio: (scenario label with tier and threads, n, ratio).
 pub(crate) fn ratios(m: &Measurements) -> Vec<(String, u64, f64)> {
@@ -349,17 +366,7 @@ pub(crate) fn render(inp: &Inputs<'_>) -> String {
             }
             group_table(&mut o, m, group, true);
             if group == "per_point" {
-                // Per-point methods read a quaternion per point besides the coordinates, so
-                // their own traffic roof is below the copy roof by this factor.
-                let coords = 2 * 3 * size_of::<f32>();
-                let quat = 4 * size_of::<f32>();
-                let _ = writeln!(
-                    o,
-                    "Each point here also reads its own quaternion ({quat} B besides {coords} B \
-                     of coordinates in and out), so these methods' own traffic roof is {:.0}% \
-                     of the copy roof they are divided by.\n",
-                    100.0 * coords as f64 / (coords + quat) as f64
-                );
+                per_point_note(&mut o, m);
             }
             if group == "affine" {
                 chain_note(&mut o, m);
@@ -711,4 +718,57 @@ fn f64_section(o: &mut String, inp: &Inputs<'_>) {
             parts.join("; ")
         );
     }
+}
+
+/// What the per-point fractions are of, and how close the sandwich comes to its own roof.
+fn per_point_note(o: &mut String, m: &Measurements) {
+    let coords = 2 * 3 * size_of::<f32>();
+    let quat = 4 * size_of::<f32>();
+    let measured = m.group("per_point").any(|r| r.method.starts_with(PER_POINT_ROOF));
+    if !measured {
+        let _ = writeln!(
+            o,
+            "Each point here also reads its own quaternion ({quat} B besides {coords} B of \
+             coordinates in and out), so these methods' own traffic roof is {:.0}% of the copy \
+             roof they are divided by.\n",
+            100.0 * coords as f64 / (coords + quat) as f64
+        );
+        return;
+    }
+    let _ = write!(
+        o,
+        "Each point here also reads its own quaternion ({quat} B besides {coords} B of \
+         coordinates in and out): the fractions are of the per-point traffic roof measured in \
+         this group (the quaternions and points read, the points written back unchanged, same \
+         loop and thread split), not of the copy roof."
+    );
+    let Some(&large) = m.sizes("per_point").last() else { return };
+    let parts: Vec<String> = m
+        .group("per_point")
+        .filter(|r| r.method == "sandwich" && r.n == large)
+        .filter(|r| {
+            r.tier.as_deref()
+                == super::data::TIERS.iter().rev().copied().find(|t| {
+                    m.group("per_point").any(|x| x.n == large && x.tier.as_deref() == Some(*t))
+                })
+        })
+        .filter_map(|r| {
+            Some(format!(
+                "{:.2} on {} {}",
+                r.mega_per_s()? / roof(m, r)?,
+                r.threads,
+                if r.threads == 1 { "thread" } else { "threads" }
+            ))
+        })
+        .collect();
+    if !parts.is_empty() {
+        let _ = write!(
+            o,
+            " At N = {}, the sandwich on the widest tier runs at this fraction of it: {} (the \
+             goal is 0.9 on two threads).",
+            size(large),
+            parts.join(" and ")
+        );
+    }
+    o.push_str("\n\n");
 }
