@@ -316,6 +316,22 @@ fn load_k<T: Real, S: Simd<T>, const K: usize>(s: S, a: &[&[T]; K], i: usize) ->
     std::array::from_fn(|k| s.load(&a[k][i..]))
 }
 
+/// Stores one block of rotated points at `i`: streaming stores (bypassing the caches where
+/// the address is aligned for them, else plain stores) or ordinary ones.
+#[inline(always)]
+fn store3<T: Real, S: Simd<T>>(s: S, d: [&mut [T]; 3], i: usize, r: [S::V; 3], stream: bool) {
+    let [dx, dy, dz] = d;
+    if stream {
+        s.store_stream(&mut dx[i..], r[0]);
+        s.store_stream(&mut dy[i..], r[1]);
+        s.store_stream(&mut dz[i..], r[2]);
+    } else {
+        s.store(&mut dx[i..], r[0]);
+        s.store(&mut dy[i..], r[1]);
+        s.store(&mut dz[i..], r[2]);
+    }
+}
+
 /// Runs `op` over `src` into `dst` (all arrays already of one length).
 #[inline(always)]
 pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
@@ -336,16 +352,7 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
     let mut i = 0;
     while i + S::LANES <= n {
         let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
-        if stream {
-            // Bypasses the caches where the address is aligned for it, else a plain store.
-            s.store_stream(&mut dx[i..], r[0]);
-            s.store_stream(&mut dy[i..], r[1]);
-            s.store_stream(&mut dz[i..], r[2]);
-        } else {
-            s.store(&mut dx[i..], r[0]);
-            s.store(&mut dy[i..], r[1]);
-            s.store(&mut dz[i..], r[2]);
-        }
+        store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
         i += S::LANES;
     }
     if stream {
@@ -701,15 +708,7 @@ where
             let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
             acc = accumulate(s, &check, acc, v, p);
             let r = op.apply(s, v, p);
-            if stream {
-                s.store_stream(&mut dx[i..], r[0]);
-                s.store_stream(&mut dy[i..], r[1]);
-                s.store_stream(&mut dz[i..], r[2]);
-            } else {
-                s.store(&mut dx[i..], r[0]);
-                s.store(&mut dy[i..], r[1]);
-                s.store(&mut dz[i..], r[2]);
-            }
+            store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
             i += S::LANES;
         }
         if i < b || !verdict(s, &check, acc) {
