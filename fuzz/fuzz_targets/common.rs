@@ -1,0 +1,61 @@
+//! What every file target shares: the bytes become a file with the format's extension
+//! (the io API takes paths), then `transform_file` rewrites it into the same format and,
+//! chosen by the first byte, into another one, so the readers, the writers and the
+//! conversion path all see the input.
+
+#![allow(dead_code)]
+
+use rotbatch::io::{AffineTransform, TransformOptions, read_info, transform_file};
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+/// A private directory per fuzzing process (tmpfs when /dev/shm exists).
+fn dir() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let base = if std::path::Path::new("/dev/shm").is_dir() {
+            PathBuf::from("/dev/shm")
+        } else {
+            std::env::temp_dir()
+        };
+        let d = base.join(format!("rotbatch-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    })
+}
+
+const TARGETS: [&str; 5] = ["ply", "xyz", "csv", "las", "laz"];
+
+/// Writes `data` as `in.EXT`, then transforms it to the same format and to one other
+/// (picked by the last byte), with a small chunk so that chunk edges are crossed.
+pub fn transform(ext: &str, data: &[u8]) {
+    let d = dir();
+    let input = d.join(format!("in.{ext}"));
+    std::fs::write(&input, data).unwrap();
+    // A rotation with translation: every coordinate changes, none overflows at 1e300.
+    let t = AffineTransform::try_from_affine([
+        0.0, -1.0, 0.0, 10.0, //
+        1.0, 0.0, 0.0, -5.0, //
+        0.0, 0.0, 1.0, 0.5,
+    ])
+    .unwrap();
+    let pick = data.last().copied().unwrap_or(0) as usize;
+    let opts = TransformOptions { force: true, chunk_points: 1 + pick % 7, progress: None };
+    for out_ext in [ext, TARGETS[pick % TARGETS.len()]] {
+        let output = d.join(format!("out.{out_ext}"));
+        // Errors are fine (that is what bad input must give); panics and aborts are not.
+        let r = transform_file(&input, &output, &t, &opts);
+        if std::env::var_os("ROTBATCH_FUZZ_DEBUG").is_some() {
+            eprintln!("{ext} -> {out_ext}: {r:?}");
+        }
+        let _ = std::fs::remove_file(&output);
+    }
+    let _ = read_info(&input);
+}
+
+/// Writes `data` as `in.EXT` and reads its summary.
+pub fn info(ext: &str, data: &[u8]) {
+    let input = dir().join(format!("info.{ext}"));
+    std::fs::write(&input, data).unwrap();
+    let _ = read_info(&input);
+}
