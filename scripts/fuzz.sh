@@ -66,7 +66,7 @@ for t in "${targets[@]}"; do
     echo "$(date -u +%FT%TZ) $t $(($(date +%s) - start))" >>.cache/fuzz/totals
     grep -E 'stat::number_of_executed_units|^(==[0-9]+==ERROR|SUMMARY)|panicked at' "$log" || true
     if [[ $status -ne 0 ]]; then
-        tail -40 "$log"
+        grep -E -A12 "^==[0-9]+==ERROR|panicked at|Failing input" "$log" | grep -v "^\s*\[" | head -40
         echo "fuzz: $t failed (exit $status); the input is in fuzz/artifacts/$t/, the log in $log"
         exit 1
     fi
