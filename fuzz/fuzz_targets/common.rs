@@ -27,7 +27,7 @@ fn dir() -> &'static PathBuf {
 const TARGETS: [&str; 5] = ["ply", "xyz", "csv", "las", "laz"];
 
 /// Writes `data` as `in.EXT`, then transforms it to the same format and to one other
-/// (picked by the last byte), with a small chunk so that chunk edges are crossed.
+/// (picked by the last byte), in small chunks so that chunk edges are crossed.
 pub fn transform(ext: &str, data: &[u8]) {
     let d = dir();
     let input = d.join(format!("in.{ext}"));
@@ -40,7 +40,10 @@ pub fn transform(ext: &str, data: &[u8]) {
     ])
     .unwrap();
     let pick = data.last().copied().unwrap_or(0) as usize;
-    let opts = TransformOptions { force: true, chunk_points: 1 + pick % 7, progress: None };
+    // Small chunks cross chunk edges on tiny inputs; one-point chunks are left out because a
+    // COPC reader pays a seek per call, which under AddressSanitizer passes the timeout.
+    let chunk_points = [2, 3, 7, 61, 1000][pick % 5];
+    let opts = TransformOptions { force: true, chunk_points, progress: None };
     for out_ext in [ext, TARGETS[pick % TARGETS.len()]] {
         let output = d.join(format!("out.{out_ext}"));
         // Errors are fine (that is what bad input must give); panics and aborts are not.
