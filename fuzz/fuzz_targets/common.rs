@@ -42,7 +42,7 @@ pub fn transform(ext: &str, data: &[u8]) {
     let pick = data.last().copied().unwrap_or(0) as usize;
     // Small chunks cross chunk edges on tiny inputs; one-point chunks are left out because a
     // COPC reader pays a seek per call, which under AddressSanitizer passes the timeout.
-    let chunk_points = [2, 3, 7, 61, 1000][pick % 5];
+    let chunk_points = [2, 3, 7, 61, 1000][(pick / 5) % 5];
     let opts = TransformOptions { force: true, chunk_points, progress: None };
     for out_ext in [ext, TARGETS[pick % TARGETS.len()]] {
         let output = d.join(format!("out.{out_ext}"));
