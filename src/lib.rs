@@ -95,6 +95,7 @@ pub mod points;
 
 pub mod batch;
 pub mod io;
+pub mod trajectory;
 
 pub use apply::{ToAffine3, ToMatrix3};
 pub use error::{Error, ErrorKind, Result};
