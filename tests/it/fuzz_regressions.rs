@@ -9,8 +9,7 @@ use std::path::PathBuf;
 
 fn regressions() -> Vec<PathBuf> {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions");
-    let mut v: Vec<PathBuf> =
-        std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()).collect();
     v.sort();
     v
 }
@@ -29,7 +28,10 @@ fn every_fuzz_finding_is_an_error_or_a_result_and_leaves_nothing_behind() {
                 Ok(report) => assert!(output.exists(), "{name} → {ext}: {report:?} but no file"),
                 Err(e) => {
                     let msg = e.to_string();
-                    assert!(msg.contains(&name), "{name} → {ext}: the error does not name the file: {msg}");
+                    assert!(
+                        msg.contains(&name),
+                        "{name} → {ext}: the error does not name the file: {msg}"
+                    );
                     assert!(
                         leftovers(d.path(), &[]).is_empty(),
                         "{name} → {ext}: failed ({msg}) but left {:?}",
