@@ -42,6 +42,7 @@
 //! # }
 //! ```
 
+mod cloud;
 mod convert;
 mod info;
 #[cfg(feature = "las")]
@@ -51,6 +52,7 @@ mod ply;
 mod text;
 mod transform;
 
+pub use cloud::{Cloud, CloudColumn, ColumnValues, ValueType, read_cloud, write_cloud};
 pub use info::{CloudInfo, PropertyInfo, read_info};
 pub use transform::{AffineTransform, ChunkTransform, ORTHONORMAL_TOLERANCE};
 

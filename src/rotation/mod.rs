@@ -72,13 +72,16 @@
 
 mod affine;
 mod axis_angle;
+mod estimate;
 mod euler;
 pub mod matrix;
+mod mrp;
 mod plane;
 mod quat;
 mod unit;
 
 pub use affine::{DTransform, Transform};
+pub use estimate::Alignment;
 pub use euler::{Axis, DEulerAngles, EulerAngles, EulerSeq};
 pub use plane::{DRotation2, DTransform2, Rotation2, Transform2};
 pub use quat::{DQuaternion, Quaternion};

@@ -1,0 +1,604 @@
+//! The compiled half of the `rotbatch` Python package.
+//!
+//! Rotations cross the boundary as flat float64 arrays of quaternions in SoA order
+//! (all x, then all y, z, w), the layout `rotbatch.Rotation` keeps, so a stack of N maps to
+//! the library's `QuatBatchRef` without a copy. Points cross as contiguous float32 or
+//! float64 buffers, interleaved (AoS, an (N, 3) C array) or as three blocks (SoA, an (N, 3)
+//! Fortran or (3, N) C array); the Python side chooses and states the layout. Every
+//! function here calls the public API of the `rotbatch` crate; nothing re-implements its
+//! math.
+
+use std::sync::OnceLock;
+
+use numpy::{
+    PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArrayDyn,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use rayon::prelude::*;
+use rotbatch::batch::{self, QuatBatchRef};
+use rotbatch::{DRotation, Engine, ErrorKind, EulerSeq, SimdReal, SoaMut, SoaRef};
+
+mod extra;
+mod files;
+
+/// The library's error as the Python exception its kind calls for, with its message.
+pub(crate) fn py_err(e: rotbatch::Error) -> PyErr {
+    match e.kind() {
+        ErrorKind::Io => PyOSError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// The engine every call uses: detected (or taken from `ROTBATCH_TIER`) once, since the
+/// environment lookup and CPU detection would otherwise cost more than a small apply.
+pub(crate) fn engine() -> PyResult<&'static Engine> {
+    static ENGINE: OnceLock<Result<Engine, String>> = OnceLock::new();
+    ENGINE
+        .get_or_init(|| Engine::new().map_err(|e| e.to_string()))
+        .as_ref()
+        .map_err(|m| PyValueError::new_err(m.clone()))
+}
+
+/// A view of N quaternions stored x-block, y-block, z-block, w-block.
+#[derive(Clone, Copy)]
+pub(crate) struct Quats<'a> {
+    pub(crate) c: [&'a [f64]; 4],
+}
+
+impl<'a> Quats<'a> {
+    pub(crate) fn new(flat: &'a [f64]) -> PyResult<Self> {
+        if !flat.len().is_multiple_of(4) {
+            return Err(PyValueError::new_err(format!(
+                "quaternion buffer of length {} is not 4·N",
+                flat.len()
+            )));
+        }
+        let n = flat.len() / 4;
+        let (x, r) = flat.split_at(n);
+        let (y, r) = r.split_at(n);
+        let (z, w) = r.split_at(n);
+        Ok(Self { c: [x, y, z, w] })
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.c[0].len()
+    }
+
+    /// The i-th rotation. The stored quaternions are unit (every constructor normalizes), so
+    /// the library's renormalization only removes rounding.
+    pub(crate) fn get(&self, i: usize) -> PyResult<DRotation> {
+        let [x, y, z, w] = self.c;
+        DRotation::try_from_xyzw(x[i], y[i], z[i], w[i]).map_err(|e| py_err(e.at_index(i)))
+    }
+
+    pub(crate) fn all(&self) -> PyResult<Vec<DRotation>> {
+        (0..self.len()).map(|i| self.get(i)).collect()
+    }
+}
+
+/// Rotations back to the SoA xyzw layout, as a flat array the Python side reshapes.
+pub(crate) fn quats_out<'py>(py: Python<'py>, rs: &[DRotation]) -> Bound<'py, PyArray1<f64>> {
+    let n = rs.len();
+    let mut v = vec![0.0; 4 * n];
+    for (i, r) in rs.iter().enumerate() {
+        let q = r.to_quat();
+        v[i] = q.x;
+        v[n + i] = q.y;
+        v[2 * n + i] = q.z;
+        v[3 * n + i] = q.w;
+    }
+    PyArray1::from_vec(py, v)
+}
+
+fn slice<'a>(a: &'a PyReadonlyArrayDyn<'_, f64>, what: &str) -> PyResult<&'a [f64]> {
+    a.as_slice().map_err(|_| {
+        PyValueError::new_err(format!("{what}: expected a C-contiguous float64 array"))
+    })
+}
+
+/// Quaternions given as flat SoA xyzw (any norm) → unit quaternions, same layout.
+#[pyfunction]
+fn from_quat<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = Quats::new(slice(&q, "quat")?)?;
+    Ok(quats_out(py, &q.all()?))
+}
+
+/// Canonical sign (w ≥ 0, then the first non-zero of x, y, z positive).
+#[pyfunction]
+fn canonical<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = Quats::new(slice(&q, "quat")?)?;
+    let rs: Vec<DRotation> = q.all()?.into_iter().map(DRotation::canonical).collect();
+    Ok(quats_out(py, &rs))
+}
+
+/// N row-major 3×3 matrices (flat) → quaternions. Matrices that drifted from orthonormal are
+/// replaced by their nearest rotation (as scipy accepts them); reflections are refused.
+#[pyfunction]
+#[pyo3(signature = (m, assume_valid))]
+fn from_matrix<'py>(
+    py: Python<'py>,
+    m: PyReadonlyArrayDyn<'py, f64>,
+    assume_valid: bool,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let m = slice(&m, "matrix")?;
+    let rs = m
+        .chunks_exact(9)
+        .enumerate()
+        .map(|(i, c)| {
+            let rows: [f64; 9] = c.try_into().expect("chunks of 9");
+            let r = if assume_valid {
+                DRotation::try_from_matrix_coeffs(rows)
+            } else {
+                DRotation::try_from_matrix_coeffs(rows).or_else(|_| {
+                    DRotation::from_matrix_orthonormalized(
+                        glam::DMat3::from_cols_array(&rows).transpose(),
+                    )
+                })
+            };
+            r.map_err(|e| py_err(e.at_index(i)))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    Ok(quats_out(py, &rs))
+}
+
+/// Quaternions → N row-major 3×3 matrices, flat.
+#[pyfunction]
+fn as_matrix<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = Quats::new(slice(&q, "quat")?)?;
+    let mut v = Vec::with_capacity(9 * q.len());
+    for i in 0..q.len() {
+        v.extend_from_slice(&q.get(i)?.to_matrix_coeffs());
+    }
+    Ok(PyArray1::from_vec(py, v))
+}
+
+/// Rotation vectors (flat N×3, radians) → quaternions.
+#[pyfunction]
+fn from_rotvec<'py>(
+    py: Python<'py>,
+    v: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let v = slice(&v, "rotvec")?;
+    let rs = v
+        .chunks_exact(3)
+        .enumerate()
+        .map(|(i, c)| {
+            DRotation::try_from_rotation_vector(glam::DVec3::new(c[0], c[1], c[2]))
+                .map_err(|e| py_err(e.at_index(i)))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    Ok(quats_out(py, &rs))
+}
+
+/// Quaternions → rotation vectors (flat N×3, radians, angle in [0, π]).
+#[pyfunction]
+fn as_rotvec<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = Quats::new(slice(&q, "quat")?)?;
+    let mut v = Vec::with_capacity(3 * q.len());
+    for i in 0..q.len() {
+        v.extend_from_slice(&q.get(i)?.to_rotation_vector().to_array());
+    }
+    Ok(PyArray1::from_vec(py, v))
+}
+
+/// Rotation angles in [0, π].
+#[pyfunction]
+fn magnitude<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = Quats::new(slice(&q, "quat")?)?;
+    let v = q.all()?.into_iter().map(DRotation::angle).collect::<Vec<_>>();
+    Ok(PyArray1::from_vec(py, v))
+}
+
+fn parse_seq(seq: &str) -> PyResult<EulerSeq> {
+    seq.parse::<EulerSeq>().map_err(py_err)
+}
+
+/// Euler angles (flat N×3, radians) in a three-axis sequence → quaternions.
+#[pyfunction]
+fn from_euler<'py>(
+    py: Python<'py>,
+    seq: &str,
+    angles: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let seq = parse_seq(seq)?;
+    let a = slice(&angles, "angles")?;
+    let rs = a
+        .chunks_exact(3)
+        .enumerate()
+        .map(|(i, c)| {
+            DRotation::from_euler(seq, [c[0], c[1], c[2]]).map_err(|e| py_err(e.at_index(i)))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    Ok(quats_out(py, &rs))
+}
+
+/// Quaternions → Euler angles (flat N×3, radians) in `seq`, and whether any was at a
+/// gimbal lock (the third angle then set to 0, as scipy does).
+#[pyfunction]
+fn as_euler<'py>(
+    py: Python<'py>,
+    seq: &str,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+    let seq = parse_seq(seq)?;
+    let q = Quats::new(slice(&q, "quat")?)?;
+    let mut v = Vec::with_capacity(3 * q.len());
+    let mut locked = false;
+    for i in 0..q.len() {
+        let e = q.get(i)?.to_euler(seq);
+        locked |= e.gimbal_lock;
+        v.extend_from_slice(&e.angles);
+    }
+    Ok((PyArray1::from_vec(py, v), locked))
+}
+
+/// Compositions `a[i] * b[i]` (`b` applied first); a stack of one broadcasts.
+#[pyfunction]
+fn mul<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArrayDyn<'py, f64>,
+    b: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let a = Quats::new(slice(&a, "a")?)?;
+    let b = Quats::new(slice(&b, "b")?)?;
+    let n = match (a.len(), b.len()) {
+        (x, y) if x == y => x,
+        (1, y) => y,
+        (x, 1) => x,
+        (x, y) => {
+            return Err(PyValueError::new_err(format!(
+                "Expected equal number of rotations in both or a single rotation in either \
+                 object, got {x} rotations in first and {y} rotations in second object."
+            )));
+        }
+    };
+    let pick = |q: &Quats<'_>, i: usize| q.get(if q.len() == 1 { 0 } else { i });
+    let rs = (0..n).map(|i| Ok(pick(&a, i)? * pick(&b, i)?)).collect::<PyResult<Vec<_>>>()?;
+    Ok(quats_out(py, &rs))
+}
+
+/// Inverses.
+#[pyfunction]
+fn inv<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = Quats::new(slice(&q, "quat")?)?;
+    let rs: Vec<DRotation> = q.all()?.into_iter().map(DRotation::inverse).collect();
+    Ok(quats_out(py, &rs))
+}
+
+/// Angles between `a[i]` and `b[i]` (a stack of one broadcasts), radians.
+#[pyfunction]
+fn angle_between<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArrayDyn<'py, f64>,
+    b: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let a = Quats::new(slice(&a, "a")?)?;
+    let b = Quats::new(slice(&b, "b")?)?;
+    let n = a.len().max(b.len());
+    let pick = |q: &Quats<'_>, i: usize| q.get(if q.len() == 1 { 0 } else { i });
+    let v =
+        (0..n).map(|i| Ok(pick(&a, i)?.angle_to(pick(&b, i)?))).collect::<PyResult<Vec<_>>>()?;
+    Ok(PyArray1::from_vec(py, v))
+}
+
+// ---------------------------------------------------------------------------------------
+// apply
+
+/// Points per task when a call is split across threads: a multiple of every lane width,
+/// small enough that a chunk's source and destination stay in L2 between the copy (or
+/// deinterleave) and the kernel.
+const CHUNK: usize = 8192;
+
+/// Which rotation each point gets.
+enum Rot<'a> {
+    /// One rotation for every point: the library's matrix kernel.
+    One([f64; 9]),
+    /// One rotation per point: the library's per-point sandwich kernel.
+    Each(Quats<'a>, bool),
+}
+
+/// Unit quaternions `[w, x, y, z]` blocks in precision `T`, conjugated for the inverse.
+fn quat_blocks<T: SimdReal>(q: Quats<'_>, inverse: bool) -> [Vec<T>; 4] {
+    let s = if inverse { -1.0 } else { 1.0 };
+    let [x, y, z, w] = q.c;
+    let conv = |v: &[f64], s: f64| v.par_iter().map(|&a| T::from_f64(a * s)).collect::<Vec<T>>();
+    [conv(w, 1.0), conv(x, s), conv(y, s), conv(z, s)]
+}
+
+fn split3<T>(v: &[T]) -> [&[T]; 3] {
+    let n = v.len() / 3;
+    let (x, r) = v.split_at(n);
+    let (y, z) = r.split_at(n);
+    [x, y, z]
+}
+
+fn split3_mut<T>(v: &mut [T]) -> [&mut [T]; 3] {
+    let n = v.len() / 3;
+    let (x, r) = v.split_at_mut(n);
+    let (y, z) = r.split_at_mut(n);
+    [x, y, z]
+}
+
+/// Rotates `dst` (in place when `src` is `None`, else `dst = R·src`). `aos` says the
+/// buffers interleave x, y, z; otherwise they hold an x, a y and a z block.
+fn rotate_buffers<T: SimdReal>(
+    e: &Engine,
+    rot: &Rot<'_>,
+    src: Option<&[T]>,
+    dst: &mut [T],
+    aos: bool,
+) -> rotbatch::Result<()> {
+    match rot {
+        Rot::One(m64) => {
+            let m: [T; 9] = m64.map(T::from_f64);
+            if !aos {
+                let [dx, dy, dz] = split3_mut(dst);
+                let d = SoaMut::new(dx, dy, dz)?;
+                return match src {
+                    Some(s) => {
+                        let [sx, sy, sz] = split3(s);
+                        e.par_matrix(&m, SoaRef::new(sx, sy, sz)?, d)
+                    }
+                    None => e.par_matrix_in_place(&m, d),
+                };
+            }
+            let d3 = dst.as_chunks_mut::<3>().0;
+            let Some(s) = src else {
+                return e.par_aos_matrix_in_place(&m, d3);
+            };
+            let s3 = s.as_chunks::<3>().0;
+            // The library rotates interleaved points in place; copying chunk by chunk right
+            // before the kernel keeps it one pass over memory instead of a copy then a pass.
+            if d3.len() < e.par_threshold() {
+                d3.copy_from_slice(s3);
+                return e.aos_matrix_in_place(&m, d3);
+            }
+            d3.par_chunks_mut(CHUNK).zip(s3.par_chunks(CHUNK)).try_for_each(|(d, s)| {
+                d.copy_from_slice(s);
+                e.aos_matrix_in_place(&m, d)
+            })
+        }
+        Rot::Each(q, inverse) => {
+            let [w, x, y, z] = quat_blocks::<T>(*q, *inverse);
+            let qb = QuatBatchRef::new(&w, &x, &y, &z)?;
+            if !aos {
+                let [dx, dy, dz] = split3_mut(dst);
+                let d = SoaMut::new(dx, dy, dz)?;
+                return match src {
+                    Some(s) => {
+                        let [sx, sy, sz] = split3(s);
+                        batch::par_sandwich_per_point(e, qb, SoaRef::new(sx, sy, sz)?, d)
+                    }
+                    None => batch::par_sandwich_per_point_in_place(e, qb, d),
+                };
+            }
+            // Interleaved points: the per-point kernels take SoA, so each chunk is split
+            // into three small buffers (in cache), rotated and interleaved back.
+            let n = dst.len() / 3;
+            let work = |start: usize, d: &mut [T], s: &[T]| -> rotbatch::Result<()> {
+                let m = d.len() / 3;
+                let mut buf = vec![T::from_f64(0.0); 3 * m];
+                let [bx, by, bz] = split3_mut(&mut buf);
+                for (i, p) in s.chunks_exact(3).enumerate() {
+                    bx[i] = p[0];
+                    by[i] = p[1];
+                    bz[i] = p[2];
+                }
+                let qs = qb.slice(start, start + m);
+                batch::sandwich_per_point_in_place(e, qs, SoaMut::new(bx, by, bz)?)?;
+                for (i, p) in d.chunks_exact_mut(3).enumerate() {
+                    p[0] = bx[i];
+                    p[1] = by[i];
+                    p[2] = bz[i];
+                }
+                Ok(())
+            };
+            if n < e.par_threshold() {
+                let s: Vec<T> = src.map_or_else(|| dst.to_vec(), <[T]>::to_vec);
+                return work(0, dst, &s);
+            }
+            match src {
+                Some(s) => dst
+                    .par_chunks_mut(3 * CHUNK)
+                    .zip(s.par_chunks(3 * CHUNK))
+                    .enumerate()
+                    .try_for_each(|(k, (d, s))| work(k * CHUNK, d, s)),
+                None => dst.par_chunks_mut(3 * CHUNK).enumerate().try_for_each(|(k, d)| {
+                    let s = d.to_vec();
+                    work(k * CHUNK, d, &s)
+                }),
+            }
+        }
+    }
+}
+
+fn apply_typed<'py, T: SimdReal + numpy::Element>(
+    py: Python<'py>,
+    rot: &Rot<'_>,
+    src: Option<&Bound<'py, PyAny>>,
+    dst: &Bound<'py, PyAny>,
+    aos: bool,
+) -> PyResult<()> {
+    let e = engine()?;
+    let dst = dst.cast::<PyArrayDyn<T>>()?;
+    let mut dw = dst.try_readwrite().map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
+    let d =
+        dw.as_slice_mut().map_err(|_| PyValueError::new_err("out: expected a contiguous array"))?;
+    match src {
+        Some(s) => {
+            let s = s.cast::<PyArrayDyn<T>>()?;
+            let sr = s.try_readonly().map_err(|e| PyValueError::new_err(format!("points: {e}")))?;
+            let s = sr
+                .as_slice()
+                .map_err(|_| PyValueError::new_err("points: expected a contiguous array"))?;
+            if s.len() != d.len() {
+                return Err(PyValueError::new_err(format!(
+                    "out has {} values, the points {}",
+                    d.len(),
+                    s.len()
+                )));
+            }
+            py.detach(|| rotate_buffers(e, rot, Some(s), d, aos)).map_err(py_err)
+        }
+        None => py.detach(|| rotate_buffers(e, rot, None, d, aos)).map_err(py_err),
+    }
+}
+
+/// Rotates points: `dst = R·src`, or `dst` in place when `src` is None. Both arrays are
+/// contiguous, of one dtype (float32 or float64) and one layout (`aos`: interleaved x, y, z;
+/// else three blocks). `q` holds one rotation (applied to all) or one per point.
+#[pyfunction]
+#[pyo3(signature = (q, src, dst, aos, inverse))]
+fn apply<'py>(
+    py: Python<'py>,
+    q: PyReadonlyArray1<'py, f64>,
+    src: Option<Bound<'py, PyAny>>,
+    dst: Bound<'py, PyAny>,
+    aos: bool,
+    inverse: bool,
+) -> PyResult<()> {
+    let flat = q.as_slice().map_err(|_| PyValueError::new_err("quat: expected contiguous"))?;
+    let q = Quats::new(flat)?;
+    let rot = if q.len() == 1 {
+        let r = q.get(0)?;
+        Rot::One(if inverse { r.inverse() } else { r }.to_matrix_coeffs())
+    } else {
+        Rot::Each(q, inverse)
+    };
+    let arr = dst.cast::<numpy::PyUntypedArray>()?;
+    if !arr.len().is_multiple_of(3) {
+        return Err(PyValueError::new_err("points: expected 3 coordinates per point"));
+    }
+    if let Rot::Each(q, _) = &rot
+        && arr.len() / 3 != q.len()
+    {
+        return Err(PyValueError::new_err(format!(
+            "Expected equal numbers of rotations and vectors , or a single rotation, or a \
+             single vector, got {} rotations and {} vectors.",
+            q.len(),
+            arr.len() / 3
+        )));
+    }
+    if dst.cast::<PyArrayDyn<f32>>().is_ok() {
+        apply_typed::<f32>(py, &rot, src.as_ref(), &dst, aos)
+    } else if dst.cast::<PyArrayDyn<f64>>().is_ok() {
+        apply_typed::<f64>(py, &rot, src.as_ref(), &dst, aos)
+    } else {
+        Err(PyValueError::new_err("points: expected float32 or float64"))
+    }
+}
+
+/// The library's own time for one call, measured inside Rust on buffers it owns: the
+/// figure the Python call is compared with in `bench.py`. Returns seconds per call (best
+/// of `repeat`).
+#[pyfunction]
+#[pyo3(signature = (n, per_point, f32, aos, repeat))]
+fn rust_reference_seconds(
+    py: Python<'_>,
+    n: usize,
+    per_point: bool,
+    f32: bool,
+    aos: bool,
+    repeat: usize,
+) -> PyResult<f64> {
+    fn run<T: SimdReal>(
+        e: &Engine,
+        n: usize,
+        per_point: bool,
+        aos: bool,
+        repeat: usize,
+    ) -> rotbatch::Result<f64> {
+        let src: Vec<T> = (0..3 * n).map(|i| T::from_f64((i % 1000) as f64 * 0.001)).collect();
+        let mut dst = vec![T::from_f64(0.0); 3 * n];
+        let r = DRotation::from_euler("ZYX".parse()?, [0.3, -0.2, 1.1])?;
+        let quats: Vec<f64>;
+        let rot = if per_point {
+            let qs = batch::QuatBatch::<f64>::random(n, 7);
+            quats = [qs.x(), qs.y(), qs.z(), qs.w()].concat();
+            Rot::Each(
+                Quats {
+                    c: {
+                        let [x, y, z, w] = split3_4(&quats);
+                        [x, y, z, w]
+                    },
+                },
+                false,
+            )
+        } else {
+            Rot::One(r.to_matrix_coeffs())
+        };
+        let mut best = f64::INFINITY;
+        for _ in 0..repeat.max(1) {
+            let t = std::time::Instant::now();
+            rotate_buffers(e, &rot, Some(&src), &mut dst, aos)?;
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        Ok(best)
+    }
+    let e = engine()?;
+    py.detach(|| {
+        if f32 {
+            run::<f32>(e, n, per_point, aos, repeat)
+        } else {
+            run::<f64>(e, n, per_point, aos, repeat)
+        }
+    })
+    .map_err(py_err)
+}
+
+fn split3_4(v: &[f64]) -> [&[f64]; 4] {
+    let n = v.len() / 4;
+    let (x, r) = v.split_at(n);
+    let (y, r) = r.split_at(n);
+    let (z, w) = r.split_at(n);
+    [x, y, z, w]
+}
+
+/// The SIMD tier the engine runs and its parallel threshold, for diagnostics.
+#[pyfunction]
+fn engine_info() -> PyResult<(String, usize)> {
+    let e = engine()?;
+    Ok((e.tier().name().to_string(), e.par_threshold()))
+}
+
+#[pymodule]
+fn _rotbatch(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(from_quat, m)?)?;
+    m.add_function(wrap_pyfunction!(canonical, m)?)?;
+    m.add_function(wrap_pyfunction!(from_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(as_matrix, m)?)?;
+    m.add_function(wrap_pyfunction!(from_rotvec, m)?)?;
+    m.add_function(wrap_pyfunction!(as_rotvec, m)?)?;
+    m.add_function(wrap_pyfunction!(magnitude, m)?)?;
+    m.add_function(wrap_pyfunction!(from_euler, m)?)?;
+    m.add_function(wrap_pyfunction!(as_euler, m)?)?;
+    m.add_function(wrap_pyfunction!(mul, m)?)?;
+    m.add_function(wrap_pyfunction!(inv, m)?)?;
+    m.add_function(wrap_pyfunction!(angle_between, m)?)?;
+    m.add_function(wrap_pyfunction!(apply, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_reference_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(engine_info, m)?)?;
+    extra::register(m)?;
+    files::register(m)?;
+    Ok(())
+}
