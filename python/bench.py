@@ -90,13 +90,20 @@ def main():
         souts = np.empty_like(soa)
         row("rotbatch apply, float32, (3, N) SoA, out=", timed(lambda: r.apply(soa, out=souts), n, rep), n, t_scipy)
         inner, outer = reps_for(n, rep)
-        rust32 = min(rotbatch._rotbatch.rust_reference_seconds(n, False, True, True, outer * inner) for _ in range(1))
-        rust64 = rotbatch._rotbatch.rust_reference_seconds(n, False, False, True, outer * inner)
-        row("Rust library, same call, float32 (AoS into)", rust32, n)
-        row("Rust library, same call, float64 (AoS into)", rust64, n)
-        print(f"  ratios: rotbatch f64 / scipy {t_scipy / t64:.1f}x, f32 / scipy {t_scipy / t32:.1f}x, "
-              f"f64 / numpy {t_np / t64:.1f}x; Python / Rust: f32 out= {rust32 / t32o:.2f}, "
-              f"f32 {rust32 / t32:.2f}, f64 {rust64 / t64:.2f}")
+        ref = rotbatch._rotbatch.rust_reference_seconds
+        reps = outer * inner
+        rs_soa = row("Rust Engine::par_rotate_into, f32 SoA", ref(n, "soa_into", True, reps), n)
+        rs_aos = row("Rust Engine::par_rotate_aos, f32 in place", ref(n, "aos_in_place", True, reps), n)
+        rs_soa64 = row("Rust Engine::par_rotate_into, f64 SoA", ref(n, "soa_into", False, reps), n)
+        t_soa = timed(lambda: r.apply(soa, out=souts), n, rep)
+        t_inp = timed(lambda: r.apply(work, out=work), n, rep)
+        soa64 = np.ascontiguousarray(p64.T)
+        souts64 = np.empty_like(soa64)
+        t_soa64 = timed(lambda: r.apply(soa64, out=souts64), n, rep)
+        print(f"  ratios: rotbatch / scipy: f64 {t_scipy / t64:.1f}x, f32 {t_scipy / t32:.1f}x, "
+              f"f32 in place {t_scipy / t_inp:.1f}x; rotbatch f64 / numpy {t_np / t64:.1f}x")
+        print(f"  Python / Rust (same work, same run): f32 SoA out= {rs_soa / t_soa:.2f}, "
+              f"f32 (N, 3) in place {rs_aos / t_inp:.2f}, f64 SoA out= {rs_soa64 / t_soa64:.2f}")
         if n > 1_000_000:
             continue
         print(f"N = {n:,}: one rotation per point")
@@ -108,8 +115,14 @@ def main():
         tp64 = row("rotbatch apply, float64", timed(lambda: rs.apply(p64), n, rep), n, tp_s)
         tp32 = row("rotbatch apply, float32", timed(lambda: rs.apply(p32), n, rep), n, tp_s)
         soa64 = np.ascontiguousarray(p64.T)
-        row("rotbatch apply, float64, (3, N) SoA", timed(lambda: rs.apply(soa64), n, rep), n, tp_s)
-        print(f"  ratios: rotbatch f64 / scipy {tp_s / tp64:.1f}x, f32 / scipy {tp_s / tp32:.1f}x")
+        so64 = np.empty_like(soa64)
+        tps = row("rotbatch apply, float64, (3, N) SoA, out=", timed(lambda: rs.apply(soa64, out=so64), n, rep), n, tp_s)
+        soa32 = np.ascontiguousarray(p32.T)
+        row("rotbatch apply, float32, (3, N) SoA", timed(lambda: rs.apply(soa32), n, rep), n, tp_s)
+        rpp = row("Rust batch::par_sandwich_per_point, f64 SoA", ref(n, "per_point_soa", False, reps), n)
+        print(f"  Python / Rust per point, f64 SoA out=: {rpp / tps:.2f}")
+        print(f"  ratios: rotbatch / scipy: f64 {tp_s / tp64:.1f}x, f32 {tp_s / tp32:.1f}x, "
+              f"f64 SoA out= {tp_s / tps:.1f}x")
     print("\nN = 1: one rotation, one vector")
     v = np.array([1.0, 2.0, 3.0])
     t1s = row("scipy apply", timed(lambda: s.apply(v), 1, args.repeat), 1)

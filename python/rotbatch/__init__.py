@@ -404,7 +404,13 @@ class Rotation:
         else:
             v2 = np.ascontiguousarray(v2)
             aos = not soa
-        if out is None:
+        if out is v2:
+            # In place on the caller's array, which passed every check above.
+            if not f.writeable:
+                raise ValueError("out is read-only")
+            _rb.apply(self._q.reshape(-1), None, v2, aos, bool(inverse))
+            dst = v2
+        elif out is None:
             dst = np.empty_like(v2)
             _rb.apply(self._q.reshape(-1), v2, dst, aos, bool(inverse))
         else:

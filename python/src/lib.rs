@@ -8,6 +8,7 @@
 //! function here calls the public API of the `rotbatch` crate; nothing re-implements its
 //! math.
 
+use std::borrow::Cow;
 use std::sync::OnceLock;
 
 use numpy::{
@@ -317,12 +318,41 @@ enum Rot<'a> {
     Each(Quats<'a>, bool),
 }
 
-/// Unit quaternions `[w, x, y, z]` blocks in precision `T`, conjugated for the inverse.
-fn quat_blocks<T: SimdReal>(q: Quats<'_>, inverse: bool) -> [Vec<T>; 4] {
-    let s = if inverse { -1.0 } else { 1.0 };
-    let [x, y, z, w] = q.c;
-    let conv = |v: &[f64], s: f64| v.par_iter().map(|&a| T::from_f64(a * s)).collect::<Vec<T>>();
-    [conv(w, 1.0), conv(x, s), conv(y, s), conv(z, s)]
+/// The precisions points come in, and how each gets the `[w, x, y, z]` blocks of the
+/// per-point kernels from the stored float64 SoA quaternions.
+trait Prec: SimdReal + numpy::Element {
+    fn quat_blocks<'a>(q: Quats<'a>, inverse: bool, parallel: bool) -> [Cow<'a, [Self]>; 4];
+}
+
+/// `v` times `s`, converted to `T`; split across threads for large batches only, where
+/// the pool's start-up cost is repaid.
+fn convert<T: SimdReal>(v: &[f64], s: f64, parallel: bool) -> Vec<T> {
+    if parallel {
+        v.par_iter().map(|&a| T::from_f64(a * s)).collect()
+    } else {
+        v.iter().map(|&a| T::from_f64(a * s)).collect()
+    }
+}
+
+impl Prec for f64 {
+    fn quat_blocks<'a>(q: Quats<'a>, inverse: bool, parallel: bool) -> [Cow<'a, [f64]>; 4] {
+        let [x, y, z, w] = q.c;
+        if !inverse {
+            // The stored blocks are the kernel's input as they are: no copy.
+            return [Cow::Borrowed(w), Cow::Borrowed(x), Cow::Borrowed(y), Cow::Borrowed(z)];
+        }
+        let neg = |v: &[f64]| Cow::Owned(convert::<f64>(v, -1.0, parallel));
+        [Cow::Borrowed(w), neg(x), neg(y), neg(z)]
+    }
+}
+
+impl Prec for f32 {
+    fn quat_blocks<'a>(q: Quats<'a>, inverse: bool, parallel: bool) -> [Cow<'a, [f32]>; 4] {
+        let s = if inverse { -1.0 } else { 1.0 };
+        let [x, y, z, w] = q.c;
+        let c = |v: &[f64], s: f64| Cow::Owned(convert::<f32>(v, s, parallel));
+        [c(w, 1.0), c(x, s), c(y, s), c(z, s)]
+    }
 }
 
 fn split3<T>(v: &[T]) -> [&[T]; 3] {
@@ -341,7 +371,7 @@ fn split3_mut<T>(v: &mut [T]) -> [&mut [T]; 3] {
 
 /// Rotates `dst` (in place when `src` is `None`, else `dst = R·src`). `aos` says the
 /// buffers interleave x, y, z; otherwise they hold an x, a y and a z block.
-fn rotate_buffers<T: SimdReal>(
+fn rotate_buffers<T: Prec>(
     e: &Engine,
     rot: &Rot<'_>,
     src: Option<&[T]>,
@@ -379,7 +409,8 @@ fn rotate_buffers<T: SimdReal>(
             })
         }
         Rot::Each(q, inverse) => {
-            let [w, x, y, z] = quat_blocks::<T>(*q, *inverse);
+            let parallel = q.len() >= e.par_threshold();
+            let [w, x, y, z] = T::quat_blocks(*q, *inverse, parallel);
             let qb = QuatBatchRef::new(&w, &x, &y, &z)?;
             if !aos {
                 let [dx, dy, dz] = split3_mut(dst);
@@ -432,7 +463,7 @@ fn rotate_buffers<T: SimdReal>(
     }
 }
 
-fn apply_typed<'py, T: SimdReal + numpy::Element>(
+fn apply_typed<'py, T: Prec>(
     py: Python<'py>,
     rot: &Rot<'_>,
     src: Option<&Bound<'py, PyAny>>,
@@ -508,70 +539,59 @@ fn apply<'py>(
     }
 }
 
-/// The library's own time for one call, measured inside Rust on buffers it owns: the
-/// figure the Python call is compared with in `bench.py`. Returns seconds per call (best
-/// of `repeat`).
+/// The library's own time for the work one `apply` call does, measured inside Rust on
+/// buffers it owns, calling the library directly (no Python, no argument handling): the
+/// figure `bench.py` compares the Python call with. `op` is `soa_into` (one rotation,
+/// three blocks in, three out: `Engine::par_rotate_into`), `aos_in_place`
+/// (`Engine::par_rotate_aos`), `soa_in_place` (`Engine::par_rotate`) or `per_point_soa`
+/// (`batch::par_sandwich_per_point`). Returns seconds per call, best of `repeat`.
 #[pyfunction]
-#[pyo3(signature = (n, per_point, f32, aos, repeat))]
+#[pyo3(signature = (n, op, f32, repeat))]
 fn rust_reference_seconds(
     py: Python<'_>,
     n: usize,
-    per_point: bool,
+    op: &str,
     f32: bool,
-    aos: bool,
     repeat: usize,
 ) -> PyResult<f64> {
-    fn run<T: SimdReal>(
-        e: &Engine,
-        n: usize,
-        per_point: bool,
-        aos: bool,
-        repeat: usize,
-    ) -> rotbatch::Result<f64> {
-        let src: Vec<T> = (0..3 * n).map(|i| T::from_f64((i % 1000) as f64 * 0.001)).collect();
-        let mut dst = vec![T::from_f64(0.0); 3 * n];
-        let r = DRotation::from_euler("ZYX".parse()?, [0.3, -0.2, 1.1])?;
-        let quats: Vec<f64>;
-        let rot = if per_point {
-            let qs = batch::QuatBatch::<f64>::random(n, 7);
-            quats = [qs.x(), qs.y(), qs.z(), qs.w()].concat();
-            Rot::Each(
-                Quats {
-                    c: {
-                        let [x, y, z, w] = split3_4(&quats);
-                        [x, y, z, w]
-                    },
-                },
-                false,
-            )
-        } else {
-            Rot::One(r.to_matrix_coeffs())
+    fn run<T: Prec>(e: &Engine, n: usize, op: &str, repeat: usize) -> rotbatch::Result<f64> {
+        let fill = |k: usize| -> Vec<T> {
+            (0..n).map(|i| T::from_f64(((i * 7 + k) % 1000) as f64 * 0.001)).collect()
         };
+        let (sx, sy, sz) = (fill(0), fill(1), fill(2));
+        let (mut dx, mut dy, mut dz) = (fill(3), fill(4), fill(5));
+        let mut aos: Vec<[T; 3]> = (0..n).map(|i| [sx[i], sy[i], sz[i]]).collect();
+        let r = DRotation::from_euler("ZYX".parse()?, [0.3, -0.2, 1.1])?;
+        let m: [T; 9] = r.to_matrix_coeffs().map(T::from_f64);
+        let qs = batch::QuatBatch::<f64>::random(n, 7);
+        let qt: [Vec<T>; 4] = [qs.w(), qs.x(), qs.y(), qs.z()].map(|c| convert::<T>(c, 1.0, true));
         let mut best = f64::INFINITY;
         for _ in 0..repeat.max(1) {
             let t = std::time::Instant::now();
-            rotate_buffers(e, &rot, Some(&src), &mut dst, aos)?;
+            let src = SoaRef::new(&sx, &sy, &sz)?;
+            let dst = SoaMut::new(&mut dx, &mut dy, &mut dz)?;
+            match op {
+                "soa_into" => e.par_matrix(&m, src, dst)?,
+                "soa_in_place" => e.par_matrix_in_place(&m, dst)?,
+                "aos_in_place" => e.par_aos_matrix_in_place(&m, aos.as_mut_slice())?,
+                "per_point_soa" => {
+                    let q = QuatBatchRef::new(&qt[0], &qt[1], &qt[2], &qt[3])?;
+                    batch::par_sandwich_per_point(e, q, src, dst)?
+                }
+                _ => {
+                    return Err(rotbatch::Error::new(
+                        ErrorKind::InvalidArgument,
+                        format!("unknown reference operation {op:?}"),
+                    ));
+                }
+            }
             best = best.min(t.elapsed().as_secs_f64());
         }
         Ok(best)
     }
     let e = engine()?;
-    py.detach(|| {
-        if f32 {
-            run::<f32>(e, n, per_point, aos, repeat)
-        } else {
-            run::<f64>(e, n, per_point, aos, repeat)
-        }
-    })
-    .map_err(py_err)
-}
-
-fn split3_4(v: &[f64]) -> [&[f64]; 4] {
-    let n = v.len() / 4;
-    let (x, r) = v.split_at(n);
-    let (y, r) = r.split_at(n);
-    let (z, w) = r.split_at(n);
-    [x, y, z, w]
+    py.detach(|| if f32 { run::<f32>(e, n, op, repeat) } else { run::<f64>(e, n, op, repeat) })
+        .map_err(py_err)
 }
 
 /// The SIMD tier the engine runs and its parallel threshold, for diagnostics.
