@@ -74,6 +74,12 @@ impl<'a> Quats<'a> {
         DRotation::try_from_xyzw(x[i], y[i], z[i], w[i]).map_err(|e| py_err(e.at_index(i)))
     }
 
+    /// The first rotation (the one a single-rotation call applies).
+    pub(crate) fn get_one(&self) -> rotbatch::Result<DRotation> {
+        let [x, y, z, w] = self.c.map(|c| c.first().copied().unwrap_or(0.0));
+        DRotation::try_from_xyzw(x, y, z, w)
+    }
+
     pub(crate) fn all(&self) -> PyResult<Vec<DRotation>> {
         (0..self.len()).map(|i| self.get(i)).collect()
     }
@@ -539,59 +545,89 @@ fn apply<'py>(
     }
 }
 
-/// The library's own time for the work one `apply` call does, measured inside Rust on
-/// buffers it owns, calling the library directly (no Python, no argument handling): the
-/// figure `bench.py` compares the Python call with. `op` is `soa_into` (one rotation,
-/// three blocks in, three out: `Engine::par_rotate_into`), `aos_in_place`
-/// (`Engine::par_rotate_aos`), `soa_in_place` (`Engine::par_rotate`) or `per_point_soa`
-/// (`batch::par_sandwich_per_point`). Returns seconds per call, best of `repeat`.
+/// The library's own time for the work of one `apply` call, on the caller's arrays: only
+/// the library function is timed (no argument handling, no Python), so `bench.py` can set
+/// a Python call beside it in the same run, on the same memory. `op`: `soa_into` (one
+/// rotation, three blocks in and out: `Engine::par_matrix`, what `par_rotate_into` runs),
+/// `aos_in_place` (`Engine::par_aos_matrix_in_place`, what `par_rotate_aos` runs) or
+/// `per_point_soa` (`batch::par_sandwich_per_point`; quaternions prepared untimed).
+/// Returns seconds.
 #[pyfunction]
-#[pyo3(signature = (n, op, f32, repeat))]
-fn rust_reference_seconds(
-    py: Python<'_>,
-    n: usize,
+#[pyo3(signature = (op, q, src, dst))]
+fn library_seconds<'py>(
+    py: Python<'py>,
     op: &str,
-    f32: bool,
-    repeat: usize,
+    q: PyReadonlyArray1<'py, f64>,
+    src: Option<Bound<'py, PyAny>>,
+    dst: Bound<'py, PyAny>,
 ) -> PyResult<f64> {
-    fn run<T: Prec>(e: &Engine, n: usize, op: &str, repeat: usize) -> rotbatch::Result<f64> {
-        let fill = |k: usize| -> Vec<T> {
-            (0..n).map(|i| T::from_f64(((i * 7 + k) % 1000) as f64 * 0.001)).collect()
-        };
-        let (sx, sy, sz) = (fill(0), fill(1), fill(2));
-        let (mut dx, mut dy, mut dz) = (fill(3), fill(4), fill(5));
-        let mut aos: Vec<[T; 3]> = (0..n).map(|i| [sx[i], sy[i], sz[i]]).collect();
-        let r = DRotation::from_euler("ZYX".parse()?, [0.3, -0.2, 1.1])?;
-        let m: [T; 9] = r.to_matrix_coeffs().map(T::from_f64);
-        let qs = batch::QuatBatch::<f64>::random(n, 7);
-        let qt: [Vec<T>; 4] = [qs.w(), qs.x(), qs.y(), qs.z()].map(|c| convert::<T>(c, 1.0, true));
-        let mut best = f64::INFINITY;
-        for _ in 0..repeat.max(1) {
-            let t = std::time::Instant::now();
-            let src = SoaRef::new(&sx, &sy, &sz)?;
-            let dst = SoaMut::new(&mut dx, &mut dy, &mut dz)?;
-            match op {
-                "soa_into" => e.par_matrix(&m, src, dst)?,
-                "soa_in_place" => e.par_matrix_in_place(&m, dst)?,
-                "aos_in_place" => e.par_aos_matrix_in_place(&m, aos.as_mut_slice())?,
-                "per_point_soa" => {
-                    let q = QuatBatchRef::new(&qt[0], &qt[1], &qt[2], &qt[3])?;
-                    batch::par_sandwich_per_point(e, q, src, dst)?
-                }
-                _ => {
-                    return Err(rotbatch::Error::new(
-                        ErrorKind::InvalidArgument,
-                        format!("unknown reference operation {op:?}"),
-                    ));
-                }
+    fn run<T: Prec>(
+        e: &Engine,
+        op: &str,
+        q: Quats<'_>,
+        src: &[T],
+        dst: &mut [T],
+    ) -> rotbatch::Result<f64> {
+        let m: [T; 9] = q.get_one()?.to_matrix_coeffs().map(T::from_f64);
+        let [w, x, y, z] = T::quat_blocks(q, false, true);
+        let [sx, sy, sz] = split3(src);
+        let t;
+        match op {
+            "soa_into" => {
+                let (s, [dx, dy, dz]) = (SoaRef::new(sx, sy, sz)?, split3_mut(dst));
+                let d = SoaMut::new(dx, dy, dz)?;
+                t = std::time::Instant::now();
+                e.par_matrix(&m, s, d)?;
             }
-            best = best.min(t.elapsed().as_secs_f64());
+            "aos_in_place" => {
+                let d = dst.as_chunks_mut::<3>().0;
+                t = std::time::Instant::now();
+                e.par_aos_matrix_in_place(&m, d)?;
+            }
+            "per_point_soa" => {
+                let (s, [dx, dy, dz]) = (SoaRef::new(sx, sy, sz)?, split3_mut(dst));
+                let (d, qb) = (SoaMut::new(dx, dy, dz)?, QuatBatchRef::new(&w, &x, &y, &z)?);
+                t = std::time::Instant::now();
+                batch::par_sandwich_per_point(e, qb, s, d)?;
+            }
+            _ => {
+                return Err(rotbatch::Error::new(
+                    ErrorKind::InvalidArgument,
+                    format!("unknown operation {op:?}"),
+                ));
+            }
         }
-        Ok(best)
+        Ok(t.elapsed().as_secs_f64())
     }
-    let e = engine()?;
-    py.detach(|| if f32 { run::<f32>(e, n, op, repeat) } else { run::<f64>(e, n, op, repeat) })
-        .map_err(py_err)
+    fn typed<'py, T: Prec>(
+        py: Python<'py>,
+        op: &str,
+        q: Quats<'_>,
+        src: Option<&Bound<'py, PyAny>>,
+        dst: &Bound<'py, PyAny>,
+    ) -> PyResult<f64> {
+        let e = engine()?;
+        let mut dw = dst
+            .cast::<PyArrayDyn<T>>()?
+            .try_readwrite()
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let d = dw.as_slice_mut().map_err(|_| PyValueError::new_err("dst: expected contiguous"))?;
+        let sr = src.map(|s| s.cast::<PyArrayDyn<T>>().map(|a| a.readonly())).transpose()?;
+        let s = match &sr {
+            Some(a) => {
+                a.as_slice().map_err(|_| PyValueError::new_err("src: expected contiguous"))?
+            }
+            None => &[],
+        };
+        py.detach(|| run(e, op, q, s, d)).map_err(py_err)
+    }
+    let flat = q.as_slice().map_err(|_| PyValueError::new_err("quat: expected contiguous"))?;
+    let q = Quats::new(flat)?;
+    if dst.cast::<PyArrayDyn<f32>>().is_ok() {
+        typed::<f32>(py, op, q, src.as_ref(), &dst)
+    } else {
+        typed::<f64>(py, op, q, src.as_ref(), &dst)
+    }
 }
 
 /// The SIMD tier the engine runs and its parallel threshold, for diagnostics.
@@ -616,7 +652,7 @@ fn _rotbatch(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(inv, m)?)?;
     m.add_function(wrap_pyfunction!(angle_between, m)?)?;
     m.add_function(wrap_pyfunction!(apply, m)?)?;
-    m.add_function(wrap_pyfunction!(rust_reference_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(library_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(engine_info, m)?)?;
     extra::register(m)?;
     files::register(m)?;
