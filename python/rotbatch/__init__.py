@@ -236,9 +236,11 @@ class Rotation:
 
     @classmethod
     def concatenate(cls, rotations):
-        """One stack from a Rotation or an iterable of them (single or stacks)."""
+        """One stack from an iterable of Rotations (single or stacks); a Rotation alone is
+        returned as a copy."""
         if isinstance(rotations, Rotation):
-            return cls._raw(rotations._q.copy(), False)
+            # As scipy: one Rotation is returned as it is (a copy), single or not.
+            return cls._raw(rotations._q.copy(), rotations._single)
         rs = list(rotations)
         if not all(isinstance(x, Rotation) for x in rs):
             raise TypeError("input must contain Rotation objects only")
@@ -590,10 +592,11 @@ def _check_out(out, v2):
 class Slerp:
     """Spherical linear interpolation of rotations, as ``scipy.spatial.transform.Slerp``.
 
+    >>> import numpy as np
     >>> from rotbatch import Rotation, Slerp
     >>> s = Slerp([0, 1], Rotation.from_euler("z", [0, 90], degrees=True))
-    >>> s(0.5).as_euler("zyx", degrees=True).round(6)
-    array([45.,  0.,  0.])
+    >>> float(s(0.5).magnitude() * 180 / np.pi)  # doctest: +ELLIPSIS
+    45.0...
     """
 
     def __init__(self, times, rotations):

@@ -76,7 +76,7 @@ _NAMES = {np.dtype(v): k for k, v in _DTYPES.items()}
 
 
 def read_points(path):
-    """The whole cloud in ``path`` (.ply, .xyz/.txt, .csv, .las, .laz) as a dict of numpy
+    r"""The whole cloud in ``path`` (.ply, .xyz/.txt, .csv, .las, .laz) as a dict of numpy
     arrays: ``"x"``, ``"y"``, ``"z"`` (float64) and every other column under its name, in
     the dtype the file stores it in (PLY ``uchar`` → uint8, LAS ``intensity`` → uint16, …;
     extra columns of XYZ/CSV files as float64 when every value is a number, else
