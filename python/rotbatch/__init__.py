@@ -122,7 +122,9 @@ class Rotation:
     @classmethod
     def from_matrix(cls, matrix, *, assume_valid=False):
         """From rotation matrices, shape (3, 3) or (N, 3, 3). A matrix that is not exactly
-        orthonormal is replaced by the nearest rotation; a reflection raises ValueError."""
+        orthonormal is replaced by the nearest rotation; a reflection raises ValueError.
+        ``assume_valid`` is accepted for scipy's signature; the check is always made (it costs
+        less than the conversion)."""
         m = _as_f64(matrix, "matrix")
         if m.ndim not in (2, 3) or m.shape[-2:] != (3, 3):
             raise ValueError(
@@ -130,7 +132,7 @@ class Rotation:
             )
         single = m.ndim == 2
         flat = np.ascontiguousarray(m).reshape(-1)
-        return cls._from_flat(_rb.from_matrix(flat, bool(assume_valid)), single)
+        return cls._from_flat(_rb.from_matrix(flat), single)
 
     @classmethod
     def from_rotvec(cls, rotvec, degrees=False):

@@ -129,28 +129,27 @@ fn canonical<'py>(
 /// N row-major 3×3 matrices (flat) → quaternions. Matrices that drifted from orthonormal are
 /// replaced by their nearest rotation (as scipy accepts them); reflections are refused.
 #[pyfunction]
-#[pyo3(signature = (m, assume_valid))]
 fn from_matrix<'py>(
     py: Python<'py>,
     m: PyReadonlyArrayDyn<'py, f64>,
-    assume_valid: bool,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let m = slice(&m, "matrix")?;
     let rs = m
-        .chunks_exact(9)
+        .as_chunks::<9>()
+        .0
+        .iter()
         .enumerate()
-        .map(|(i, c)| {
-            let rows: [f64; 9] = c.try_into().expect("chunks of 9");
-            let r = if assume_valid {
-                DRotation::try_from_matrix_coeffs(rows)
-            } else {
-                DRotation::try_from_matrix_coeffs(rows).or_else(|_| {
+        .map(|(i, &rows)| {
+            // A rotation within the library's tolerance converts directly; anything else
+            // (a drifted or scaled matrix) goes to its nearest rotation, as scipy accepts it.
+            // Reflections and non-finite entries are refused either way.
+            DRotation::try_from_matrix_coeffs(rows)
+                .or_else(|_| {
                     DRotation::from_matrix_orthonormalized(
                         glam::DMat3::from_cols_array(&rows).transpose(),
                     )
                 })
-            };
-            r.map_err(|e| py_err(e.at_index(i)))
+                .map_err(|e| py_err(e.at_index(i)))
         })
         .collect::<PyResult<Vec<_>>>()?;
     Ok(quats_out(py, &rs))
