@@ -288,3 +288,27 @@ def test_empty_stacks():
 def test_engine_info():
     tier, threshold = rotbatch.engine_info()
     assert tier in {"scalar", "wide", "avx2", "avx512"} and threshold > 0
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: R.from_euler("xyz", [0, np.nan, 0]),
+        lambda: R.from_rotvec([np.inf, 0, 0]),
+        lambda: R.from_matrix(np.full((3, 3), np.nan)),
+        lambda: R.from_mrp([0, np.nan, 1]),
+        lambda: R.identity() ** np.nan,
+        lambda: R.random(3, rng=0).mean(weights=[1, np.nan, 1]),
+        lambda: R.align_vectors([[1, 0, 0], [0, np.nan, 0]], [[1, 0, 0], [0, 1, 0]]),
+    ],
+)
+def test_non_finite_input_is_a_value_error_not_nan(make):
+    with pytest.raises(ValueError):
+        make()
+
+
+def test_error_messages_name_the_index():
+    q = np.ones((5, 4))
+    q[3] = [0, 0, np.nan, 1]
+    with pytest.raises(ValueError, match="index 3"):
+        R.from_quat(q)
