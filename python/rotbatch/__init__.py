@@ -51,9 +51,8 @@ def engine_info():
     return _rb.engine_info()
 
 
-def _as_f64(a, name):
-    arr = np.asarray(a, dtype=np.float64)
-    return arr
+def _as_f64(a):
+    return np.asarray(a, dtype=np.float64)
 
 
 def _soa(q_xyzw_rows):
@@ -108,7 +107,7 @@ class Rotation:
         >>> Rotation.from_quat([1, 0, 0, 0], scalar_first=True).as_quat()
         array([0., 0., 0., 1.])
         """
-        q = _as_f64(quat, "quat")
+        q = _as_f64(quat)
         if q.ndim not in (1, 2) or q.shape[-1] != 4:
             raise ValueError(f"Expected `quat` to have shape (4,) or (N, 4), got {q.shape}.")
         single = q.ndim == 1
@@ -125,7 +124,7 @@ class Rotation:
         orthonormal is replaced by the nearest rotation; a reflection raises ValueError.
         ``assume_valid`` is accepted for scipy's signature; the check is always made (it costs
         less than the conversion)."""
-        m = _as_f64(matrix, "matrix")
+        m = _as_f64(matrix)
         if m.ndim not in (2, 3) or m.shape[-2:] != (3, 3):
             raise ValueError(
                 f"Expected `matrix` to have shape (3, 3) or (N, 3, 3), got {m.shape}"
@@ -138,7 +137,7 @@ class Rotation:
     def from_rotvec(cls, rotvec, degrees=False):
         """From rotation vectors (axis × angle), shape (3,) or (N, 3); radians unless
         ``degrees``."""
-        v = _as_f64(rotvec, "rotvec")
+        v = _as_f64(rotvec)
         if v.ndim not in (1, 2) or v.shape[-1] != 3:
             raise ValueError(
                 f"Expected `rot_vec` to have shape (3,) or (N, 3), got {v.shape}"
@@ -151,7 +150,7 @@ class Rotation:
     @classmethod
     def from_mrp(cls, mrp):
         """From Modified Rodrigues Parameters, shape (3,) or (N, 3)."""
-        p = _as_f64(mrp, "mrp")
+        p = _as_f64(mrp)
         if p.ndim not in (1, 2) or p.shape[-1] != 3:
             raise ValueError(f"Expected `mrp` to have shape (3,) or (N, 3), got {p.shape}")
         single = p.ndim == 1
@@ -167,7 +166,7 @@ class Rotation:
         array([0.    , 0.    , 1.5708])
         """
         num_axes = _check_seq(seq)
-        a = _as_f64(angles, "angles")
+        a = _as_f64(angles)
         if num_axes == 1:
             if a.ndim == 0:
                 single, a2 = True, a.reshape(1, 1)
@@ -256,8 +255,8 @@ class Rotation:
         ½ Σ wᵢ‖aᵢ − R bᵢ‖²; returns ``(rotation, rssd)`` and, when asked, the sensitivity
         matrix. As scipy: one vector pair gives the shortest rotation between them, and one
         infinite weight makes its pair a constraint."""
-        a0 = _as_f64(a, "a")
-        b0 = _as_f64(b, "b")
+        a0 = _as_f64(a)
+        b0 = _as_f64(b)
         a2 = np.atleast_2d(a0)
         b2 = np.atleast_2d(b0)
         if a2.shape[-1] != 3:
@@ -278,7 +277,7 @@ class Rotation:
         if weights is None:
             w = np.ones(n)
         else:
-            w = _as_f64(weights, "weights")
+            w = _as_f64(weights)
             if w.ndim != 1:
                 raise ValueError(f"Expected `weights` to be 1 dimensional, got shape {w.shape}.")
             if n > 1 and w.shape[0] != n:
@@ -490,7 +489,7 @@ class Rotation:
         if weights is None:
             w = np.ones(n)
         else:
-            w = _as_f64(weights, "weights")
+            w = _as_f64(weights)
             if w.ndim != 1:
                 raise ValueError(f"Expected `weights` to be 1 dimensional, got shape {w.shape}.")
             if w.shape[0] != n:
