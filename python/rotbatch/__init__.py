@@ -393,7 +393,7 @@ class Rotation:
         if nrot != 1 and npts != nrot:
             if npts == 1:
                 v2 = np.ascontiguousarray(np.broadcast_to(v2.reshape(1, 3), (nrot, 3)))
-                npts = nrot
+                npts, soa = nrot, False
             else:
                 raise ValueError(
                     "Expected equal numbers of rotations and vectors , or a single "

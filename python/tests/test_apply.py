@@ -197,3 +197,9 @@ def test_concurrent_calls_from_python_threads():
         t.join()
     for res in results:
         np.testing.assert_allclose(res, want, atol=1e-10)
+
+
+def test_one_soa_vector_broadcasts_to_every_rotation():
+    r, s = pair(6)
+    v = np.array([[1.0], [2.0], [3.0]])  # (3, 1): one vector as a structure of arrays
+    np.testing.assert_allclose(r.apply(v), s.apply(v.ravel()), atol=1e-12)
