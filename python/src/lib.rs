@@ -450,8 +450,13 @@ fn rotate_buffers<T: Prec>(
                 Ok(())
             };
             if n < e.par_threshold() {
-                let s: Vec<T> = src.map_or_else(|| dst.to_vec(), <[T]>::to_vec);
-                return work(0, dst, &s);
+                return match src {
+                    Some(s) => work(0, dst, s),
+                    None => {
+                        let s = dst.to_vec();
+                        work(0, dst, &s)
+                    }
+                };
             }
             match src {
                 Some(s) => dst
