@@ -67,6 +67,11 @@ impl<'a> Quats<'a> {
         self.c[0].len()
     }
 
+    /// Rotations `start..end`.
+    pub(crate) fn slice(&self, start: usize, end: usize) -> Self {
+        Self { c: self.c.map(|c| &c[start..end]) }
+    }
+
     /// The i-th rotation. The stored quaternions are unit (every constructor normalizes), so
     /// the library's renormalization only removes rounding.
     pub(crate) fn get(&self, i: usize) -> PyResult<DRotation> {
@@ -326,6 +331,8 @@ enum Rot<'a> {
 /// The precisions points come in, and how each gets the `[w, x, y, z]` blocks of the
 /// per-point kernels from the stored float64 SoA quaternions.
 trait Prec: SimdReal + numpy::Element {
+    /// Whether the stored float64 blocks are this precision (usable without conversion).
+    const STORED: bool;
     fn quat_blocks<'a>(q: Quats<'a>, inverse: bool, parallel: bool) -> [Cow<'a, [Self]>; 4];
 }
 
@@ -340,6 +347,7 @@ fn convert<T: SimdReal>(v: &[f64], s: f64, parallel: bool) -> Vec<T> {
 }
 
 impl Prec for f64 {
+    const STORED: bool = true;
     fn quat_blocks<'a>(q: Quats<'a>, inverse: bool, parallel: bool) -> [Cow<'a, [f64]>; 4] {
         let [x, y, z, w] = q.c;
         if !inverse {
@@ -352,6 +360,7 @@ impl Prec for f64 {
 }
 
 impl Prec for f32 {
+    const STORED: bool = false;
     fn quat_blocks<'a>(q: Quats<'a>, inverse: bool, parallel: bool) -> [Cow<'a, [f32]>; 4] {
         let s = if inverse { -1.0 } else { 1.0 };
         let [x, y, z, w] = q.c;
@@ -414,23 +423,55 @@ fn rotate_buffers<T: Prec>(
             })
         }
         Rot::Each(q, inverse) => {
-            let parallel = q.len() >= e.par_threshold();
-            let [w, x, y, z] = T::quat_blocks(*q, *inverse, parallel);
-            let qb = QuatBatchRef::new(&w, &x, &y, &z)?;
+            let (q, inverse, n) = (*q, *inverse, dst.len() / 3);
+            // Forward float64 rotations read the stored blocks as they are. Anything else
+            // (float32 points, the inverse) is converted chunk by chunk, in cache, right
+            // before the kernel, rather than written out whole and read back.
+            let whole = (T::STORED && !inverse).then(|| T::quat_blocks(q, false, false));
+            let blocks = |start: usize, end: usize| -> [Cow<'_, [T]>; 4] {
+                match &whole {
+                    Some(b) => b.each_ref().map(|c| Cow::Borrowed(&c[start..end])),
+                    None => T::quat_blocks(q.slice(start, end), inverse, false),
+                }
+            };
             if !aos {
                 let [dx, dy, dz] = split3_mut(dst);
-                let d = SoaMut::new(dx, dy, dz)?;
-                return match src {
-                    Some(s) => {
-                        let [sx, sy, sz] = split3(s);
-                        batch::par_sandwich_per_point(e, qb, SoaRef::new(sx, sy, sz)?, d)
+                if let Some([w, x, y, z]) = &whole {
+                    let (qb, d) = (QuatBatchRef::new(w, x, y, z)?, SoaMut::new(dx, dy, dz)?);
+                    return match src {
+                        Some(s) => {
+                            let [sx, sy, sz] = split3(s);
+                            batch::par_sandwich_per_point(e, qb, SoaRef::new(sx, sy, sz)?, d)
+                        }
+                        None => batch::par_sandwich_per_point_in_place(e, qb, d),
+                    };
+                }
+                let srcs = src.map(split3);
+                let one = |start: usize, d: SoaMut<'_, T>| -> rotbatch::Result<()> {
+                    let end = start + d.len();
+                    let [w, x, y, z] = blocks(start, end);
+                    let qb = QuatBatchRef::new(&w, &x, &y, &z)?;
+                    match srcs {
+                        Some([sx, sy, sz]) => {
+                            let r = start..end;
+                            let s = SoaRef::new(&sx[r.clone()], &sy[r.clone()], &sz[r])?;
+                            batch::sandwich_per_point(e, qb, s, d)
+                        }
+                        None => batch::sandwich_per_point_in_place(e, qb, d),
                     }
-                    None => batch::par_sandwich_per_point_in_place(e, qb, d),
                 };
+                if n < e.par_threshold() {
+                    return one(0, SoaMut::new(dx, dy, dz)?);
+                }
+                return dx
+                    .par_chunks_mut(CHUNK)
+                    .zip(dy.par_chunks_mut(CHUNK))
+                    .zip(dz.par_chunks_mut(CHUNK))
+                    .enumerate()
+                    .try_for_each(|(k, ((cx, cy), cz))| one(k * CHUNK, SoaMut::new(cx, cy, cz)?));
             }
             // Interleaved points: the per-point kernels take SoA, so each chunk is split
             // into three small buffers (in cache), rotated and interleaved back.
-            let n = dst.len() / 3;
             let work = |start: usize, d: &mut [T], s: &[T]| -> rotbatch::Result<()> {
                 let m = d.len() / 3;
                 let mut buf = vec![T::from_f64(0.0); 3 * m];
@@ -440,7 +481,8 @@ fn rotate_buffers<T: Prec>(
                     by[i] = p[1];
                     bz[i] = p[2];
                 }
-                let qs = qb.slice(start, start + m);
+                let [w, x, y, z] = blocks(start, start + m);
+                let qs = QuatBatchRef::new(&w, &x, &y, &z)?;
                 batch::sandwich_per_point_in_place(e, qs, SoaMut::new(bx, by, bz)?)?;
                 for (i, p) in d.chunks_exact_mut(3).enumerate() {
                     p[0] = bx[i];
