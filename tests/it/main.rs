@@ -5,6 +5,7 @@ mod bench_report;
 mod cli;
 mod engine;
 mod fuzz_regressions;
+mod io_cloud;
 mod io_formats;
 mod paper;
 mod rotation_props;
