@@ -5,6 +5,8 @@
 //! keeps version, point format and VLRs, with new offsets so the transformed cloud fits the
 //! 32-bit integer range at the original scale.
 
+mod header;
+
 use super::convert::{Chunk, Column, Field, Kind, Sink, Source, Stats};
 use super::output;
 use super::ply::header::Scalar;
@@ -58,6 +60,7 @@ fn read_points(reader: &mut Reader, n: u64, first: u64) -> Result<las::PointData
 }
 
 fn open(path: &Path) -> Result<Reader> {
+    header::validate(path)?;
     guarded(|| Reader::from_path(path))
         .map_err(|_| Error::new(ErrorKind::Parse, "malformed LAS/LAZ header"))?
         .map_err(|e| las_err("not a readable LAS/LAZ file", e))
@@ -98,8 +101,9 @@ fn offset_for(axis: char, lo: f64, hi: f64, scale: f64) -> Result<f64> {
 }
 
 /// Owns a `las::Writer`, whose `Drop` panics when closing fails (e.g. when the header
-/// statistics of a corrupt input cannot be encoded): on an error path the writer is closed
-/// here, and forgotten if even that fails — leaking one buffer rather than aborting.
+/// statistics of a corrupt input cannot be encoded). On an error path the writer is closed
+/// here; if that fails it is dropped under [`guarded`], so its `Drop` panic is caught (and
+/// not printed) while unwinding still frees its fields: nothing leaks, nothing aborts.
 struct Guard(Option<Writer<BufWriter<File>>>);
 
 impl Guard {
@@ -111,7 +115,7 @@ impl Guard {
     fn finish(mut self) -> Result<()> {
         let Some(mut w) = self.0.take() else { return Ok(()) };
         if let Err(e) = w.close() {
-            std::mem::forget(w);
+            drop_quietly(w);
             return Err(werr(e));
         }
         let mut inner = w.into_inner().map_err(werr)?;
@@ -125,9 +129,15 @@ impl Drop for Guard {
         if let Some(mut w) = self.0.take()
             && w.close().is_err()
         {
-            std::mem::forget(w);
+            drop_quietly(w);
         }
     }
+}
+
+/// Drops a writer whose close failed: its `Drop` retries the close and panics; the panic is
+/// caught, and the unwinding drops (frees) the writer's buffer and file handle.
+fn drop_quietly(w: Writer<BufWriter<File>>) {
+    let _ = guarded(move || drop(w));
 }
 
 fn werr(e: impl std::fmt::Display) -> Error {
