@@ -44,6 +44,7 @@
 
 mod convert;
 mod info;
+mod job;
 #[cfg(feature = "las")]
 mod las;
 mod output;
@@ -56,6 +57,7 @@ pub use transform::{AffineTransform, ChunkTransform, ORTHONORMAL_TOLERANCE};
 
 use crate::{Error, ErrorKind, Result};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// Points per chunk unless [`TransformOptions::chunk_points`] says otherwise: large enough
 /// that per-chunk costs vanish, small enough (tens of MB) to stay far from any memory limit.
@@ -131,11 +133,24 @@ pub struct TransformOptions<'a> {
     pub chunk_points: usize,
     /// Called after each chunk with the number of points done so far.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Checked once per chunk: when set (by a signal handler, say), the run stops with an
+    /// [`ErrorKind::Io`] error of kind `Interrupted`, the temporary is removed and the
+    /// output is left untouched.
+    pub interrupt: Option<&'a AtomicBool>,
+    /// Decimal places of x y z in text output (XYZ, CSV); `None` (the default) writes the
+    /// shortest text that reads back to the same number.
+    pub precision: Option<u8>,
 }
 
 impl Default for TransformOptions<'_> {
     fn default() -> Self {
-        Self { force: false, chunk_points: DEFAULT_CHUNK_POINTS, progress: None }
+        Self {
+            force: false,
+            chunk_points: DEFAULT_CHUNK_POINTS,
+            progress: None,
+            interrupt: None,
+            precision: None,
+        }
     }
 }
 
@@ -145,6 +160,8 @@ impl std::fmt::Debug for TransformOptions<'_> {
             .field("force", &self.force)
             .field("chunk_points", &self.chunk_points)
             .field("progress", &self.progress.is_some())
+            .field("interrupt", &self.interrupt.is_some())
+            .field("precision", &self.precision)
             .finish()
     }
 }
@@ -175,6 +192,15 @@ pub fn transform_file(
     let chunk = opts.chunk_points.max(1);
     let progress = opts.progress.unwrap_or(&|_| {});
     let name = input.display();
+    let job = job::Job {
+        input,
+        temp: out.temp_path(),
+        t,
+        chunk,
+        progress,
+        interrupt: opts.interrupt,
+        precision: opts.precision,
+    };
     let report = match (fin, fout) {
         (Format::Ply, Format::Ply) => Report {
             points: ply::transform(input, file, out.temp_path(), t, chunk, progress)
@@ -195,8 +221,7 @@ pub fn transform_file(
         #[cfg(feature = "las")]
         (a, b) if a.is_las() && b.is_las() => {
             let (points, warnings) =
-                las::transform(input, file, b == Format::Laz, t, chunk, progress)
-                    .map_err(|e| e.context(&name))?;
+                las::transform(&job, file, b == Format::Laz).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
         _ => convert::convert(input, fin, file, out.temp_path(), fout, t, chunk, progress)?,

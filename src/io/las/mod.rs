@@ -6,8 +6,10 @@
 //! 32-bit integer range at the original scale.
 
 mod header;
+mod raw;
 
 use super::convert::{Chunk, Column, Field, Kind, Sink, Source, Stats};
+use super::job::Job;
 use super::output;
 use super::ply::header::Scalar;
 use super::transform::{ChunkTransform, apply_checked};
@@ -150,13 +152,43 @@ fn werr(e: impl std::fmt::Display) -> Error {
 /// turn out not to contain the points (some writers leave them stale), the points
 /// themselves are measured in a second read and the output is written again.
 pub(crate) fn transform(
-    input: &Path,
+    job: &Job<'_>,
     mut file: File,
     compress: bool,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
 ) -> Result<(u64, Vec<String>)> {
+    let Some(input) = raw::Input::open(job)? else {
+        // LAZ without a chunk table: only the sequential decoder can walk it.
+        return transform_sequential(job, file, compress);
+    };
+    let copy = file.try_clone().map_err(|e| Error::io("duplicating the output handle", e))?;
+    match raw::rewrite(job, input, copy, compress, None) {
+        Err(e) if e.message().contains(NO_FIT) => {
+            let reopen = || {
+                raw::Input::open(job)?
+                    .ok_or_else(|| Error::new(ErrorKind::Io, "input changed while being read"))
+            };
+            let bounds = raw::measure(job, reopen()?)?;
+            file.set_len(0).map_err(|e| Error::io("truncating the output", e))?;
+            file.seek(std::io::SeekFrom::Start(0))
+                .map_err(|e| Error::io("rewinding the output", e))?;
+            let n = raw::rewrite(job, reopen()?, file, compress, Some(bounds))?;
+            Ok((n, vec![stale_warning(&e)]))
+        }
+        r => r.map(|n| (n, Vec::new())),
+    }
+}
+
+fn stale_warning(e: &Error) -> String {
+    format!("the header bounds do not contain the points ({e}); offsets computed from the points")
+}
+
+/// [`transform`] through the `las` crate's sequential reader and writer.
+fn transform_sequential(
+    job: &Job<'_>,
+    mut file: File,
+    compress: bool,
+) -> Result<(u64, Vec<String>)> {
+    let (input, t, chunk, progress) = (job.input, job.t, job.chunk, job.progress);
     let header = open(input)?.header().clone();
     let b = header.bounds();
     let m = t.affine();
@@ -169,12 +201,7 @@ pub(crate) fn transform(
             file.seek(std::io::SeekFrom::Start(0))
                 .map_err(|e| Error::io("rewinding the output", e))?;
             let n = rewrite(input, file, compress, t, chunk, progress, lo, hi)?;
-            Ok((
-                n,
-                vec![format!(
-                    "the header bounds do not contain the points ({e}); offsets computed from the points"
-                )],
-            ))
+            Ok((n, vec![stale_warning(&e)]))
         }
         r => r.map(|n| (n, Vec::new())),
     }

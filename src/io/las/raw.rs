@@ -1,0 +1,535 @@
+//! The LAS/LAZ record-buffer path: X Y Z are decoded, transformed and encoded in place
+//! inside the raw point records (i32 at bytes 0, 4, 8 in every point format), every other
+//! byte is left as it was, and the header, VLRs and EVLRs are copied with only the offsets,
+//! bounds and pointers patched.
+//!
+//! Reading, transforming and writing run on three threads joined by bounded channels, so
+//! the file is touched once and at most a few chunks are in memory. LAZ is split along its
+//! own chunk table: each compressed chunk is decompressed, transformed and recompressed by
+//! one rayon worker, so the codec's cost scales with the threads; the output is chunked
+//! with a chunk table (the input's chunking when it is LAZ) so other readers can
+//! parallelize too.
+
+use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, read_at};
+use super::{NO_FIT, guarded, offset_for, transformed_box};
+use crate::io::job::Job;
+use crate::io::transform::apply_checked;
+use crate::{Error, ErrorKind, Result};
+use laz::LazVlr;
+use laz::laszip::{ChunkTable, ChunkTableEntry};
+use rayon::prelude::*;
+use std::fs::File;
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
+use std::sync::mpsc::sync_channel;
+
+/// Points per chunk of LAZ written from uncompressed input (laszip's default).
+const LAZ_CHUNK: u64 = 50_000;
+
+/// Scale and offset of one axis.
+#[derive(Debug, Clone, Copy)]
+struct Axis {
+    scale: f64,
+    offset: f64,
+}
+
+/// Transformed bounds of the quantized output coordinates.
+#[derive(Debug, Clone, Copy)]
+struct Bounds {
+    min: [f64; 3],
+    max: [f64; 3],
+}
+
+impl Bounds {
+    fn empty() -> Self {
+        Self { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] }
+    }
+    fn merge(&mut self, o: &Bounds) {
+        for k in 0..3 {
+            self.min[k] = self.min[k].min(o.min[k]);
+            self.max[k] = self.max[k].max(o.max[k]);
+        }
+    }
+}
+
+/// Where the input's points come from.
+enum Points {
+    /// Uncompressed records.
+    Las,
+    /// LAZ chunks: (byte offset, entry) for each, with the VLR that decodes them.
+    Laz { vlr: LazVlr, chunks: Vec<(u64, ChunkTableEntry)> },
+}
+
+/// The input as read by the record-buffer path.
+pub(crate) struct Input {
+    layout: Layout,
+    file: File,
+    points: Points,
+}
+
+impl Input {
+    /// Opens the input; `None` for a LAZ file without a chunk table (only the sequential
+    /// decoder can read it).
+    pub(crate) fn open(job: &Job<'_>) -> Result<Option<Self>> {
+        let (layout, mut file) = Layout::open(job.input)?;
+        let points = if layout.compressed {
+            let vlr = LazVlr::from_buffer(layout.laszip_payload(&mut file)?)
+                .map_err(|e| Error::new(ErrorKind::Parse, format!("laszip VLR: {e}")))?;
+            if vlr.items_size() != u64::from(layout.record_len) {
+                return Err(Error::new(
+                    ErrorKind::Parse,
+                    format!(
+                        "laszip VLR describes {}-byte points, the header {}-byte records (byte 105)",
+                        vlr.items_size(),
+                        layout.record_len
+                    ),
+                ));
+            }
+            let Some(at) = header::check_chunk_table(&layout, &mut file)? else {
+                return Ok(None);
+            };
+            let chunks = read_chunk_table(&layout, &mut file, &vlr, at)?;
+            Points::Laz { vlr, chunks }
+        } else {
+            Points::Las
+        };
+        Ok(Some(Self { layout, file, points }))
+    }
+}
+
+/// Reads the chunk table (its count already checked against the file) and checks that the
+/// chunks lie inside the point data and hold the header's point count.
+fn read_chunk_table(
+    l: &Layout,
+    f: &mut File,
+    vlr: &LazVlr,
+    at: ChunkTableAt,
+) -> Result<Vec<(u64, ChunkTableEntry)>> {
+    let end = l.end_of_points.max(at.at + 8).min(l.file_len);
+    let mut buf = vec![0u8; (end - at.at) as usize];
+    read_at(f, at.at, &mut buf)?;
+    let variable = vlr.uses_variable_size_chunks();
+    let table = guarded(|| ChunkTable::read(&mut std::io::Cursor::new(&buf), variable))
+        .map_err(|_| {
+            Error::new(ErrorKind::Parse, format!("byte {}: corrupt LAZ chunk table", at.at))
+        })?
+        .map_err(|e| {
+            Error::new(ErrorKind::Parse, format!("byte {}: LAZ chunk table: {e}", at.at))
+        })?;
+    let mut pos = l.offset_to_points + 8;
+    let mut left = l.points;
+    let mut out = Vec::with_capacity(table.len());
+    for (i, e) in table.as_ref().iter().enumerate() {
+        let mut e = *e;
+        if !variable {
+            e.point_count = u64::from(vlr.chunk_size()).min(left);
+        }
+        if e.point_count == 0 && left > 0 || e.point_count > left {
+            return Err(Error::new(
+                ErrorKind::Parse,
+                format!(
+                    "LAZ chunk {i} (table at byte {}) holds {} points, but only {left} of the \
+                     header's {} remain",
+                    at.at, e.point_count, l.points
+                ),
+            ));
+        }
+        if pos + e.byte_count > at.at {
+            return Err(Error::new(
+                ErrorKind::Parse,
+                format!(
+                    "LAZ chunk {i} of {} bytes at byte {pos} runs into the chunk table at byte {}",
+                    e.byte_count, at.at
+                ),
+            ));
+        }
+        if e.point_count > 0 {
+            out.push((pos, e));
+        }
+        pos += e.byte_count;
+        left -= e.point_count;
+    }
+    if left > 0 {
+        return Err(Error::new(
+            ErrorKind::Parse,
+            format!(
+                "the LAZ chunk table (byte {}) covers {} points; the header declares {}",
+                at.at,
+                l.points - left,
+                l.points
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+/// A written part (bytes, points) and the bounds of its coordinates.
+type Done = ((Vec<u8>, u64), Bounds);
+
+/// One batch of work: parts (raw record blocks or compressed chunks) and their point counts.
+struct Unit {
+    first: u64,
+    parts: Vec<(Vec<u8>, u64)>,
+}
+
+/// Rewrites the input with every coordinate transformed; returns the point count. With
+/// `bounds`, the output offsets are chosen for those (transformed) bounds; otherwise from
+/// the header's bounds, transformed.
+pub(crate) fn rewrite(
+    job: &Job<'_>,
+    input: Input,
+    out: File,
+    compress: bool,
+    bounds: Option<([f64; 3], [f64; 3])>,
+) -> Result<u64> {
+    let Input { layout: l, file: mut fin, points } = input;
+    let m = job.t.affine();
+    let (lo, hi) = bounds.unwrap_or_else(|| transformed_box(&m, l.min, l.max));
+    let old = [0, 1, 2].map(|k| Axis { scale: l.scale[k], offset: l.offset[k] });
+    let mut new = old;
+    for (k, axis) in ['x', 'y', 'z'].into_iter().enumerate() {
+        new[k].offset = offset_for(axis, lo[k], hi[k], old[k].scale)?;
+    }
+    let out_vlr = match (&points, compress) {
+        (_, false) => None,
+        (Points::Laz { vlr, .. }, true) => Some(vlr.clone()),
+        (Points::Las, true) => {
+            let extra = l.record_len - min_len(l.format);
+            let b = laz::LazVlrBuilder::default()
+                .with_point_format(l.format, extra)
+                .map_err(|e| Error::new(ErrorKind::Unsupported, format!("LAZ: {e}")))?;
+            Some(b.with_fixed_chunk_size(LAZ_CHUNK as u32).build())
+        }
+    };
+    let mut w = BufWriter::with_capacity(1 << 20, out);
+    let werr = |e: std::io::Error| Error::io(format!("writing {}", job.temp.display()), e);
+    let mut head = l.header.clone();
+    w.write_all(&head).map_err(werr)?;
+    // VLRs, minus the input's laszip record; the output's own when compressing.
+    let mut n_vlrs = 0u32;
+    let mut vlr_end = l.header.len() as u64;
+    for v in &l.vlrs {
+        vlr_end = v.at + v.total;
+        if v.is_laszip() {
+            continue;
+        }
+        let mut b = vec![0u8; v.total as usize];
+        read_at(&mut fin, v.at, &mut b)?;
+        w.write_all(&b).map_err(werr)?;
+        n_vlrs += 1;
+    }
+    if let Some(vlr) = &out_vlr {
+        let mut payload = Vec::new();
+        vlr.write_to(&mut payload).map_err(werr)?;
+        let mut h = [0u8; VLR_HEADER as usize];
+        h[2..2 + LazVlr::USER_ID.len()].copy_from_slice(LazVlr::USER_ID.as_bytes());
+        h[18..20].copy_from_slice(&LazVlr::RECORD_ID.to_le_bytes());
+        h[20..22].copy_from_slice(&(payload.len() as u16).to_le_bytes());
+        h[22..22 + LazVlr::DESCRIPTION.len()].copy_from_slice(LazVlr::DESCRIPTION.as_bytes());
+        w.write_all(&h).and_then(|_| w.write_all(&payload)).map_err(werr)?;
+        n_vlrs += 1;
+    }
+    // Bytes between the VLRs and the points (user-defined padding) are carried.
+    let mut gap = vec![0u8; (l.offset_to_points - vlr_end) as usize];
+    read_at(&mut fin, vlr_end, &mut gap)?;
+    w.write_all(&gap).map_err(werr)?;
+    let offset_to_points = w.stream_position().map_err(werr)?;
+    let table_at = offset_to_points;
+    if out_vlr.is_some() {
+        // The chunk-table offset, patched at the end.
+        w.write_all(&[0u8; 8]).map_err(werr)?;
+    }
+
+    let threads = rayon::current_num_threads().max(1);
+    let chunk = job.chunk.max(1) as u64;
+    let rl = u64::from(l.record_len);
+    let mut bounds = Bounds::empty();
+    let mut done = 0u64;
+    // Three stages: the reader fills units, this thread transforms, the writer drains.
+    let (mut w, table) = std::thread::scope(|s| -> Result<(BufWriter<File>, ChunkTable)> {
+        let (to_work, from_read) = sync_channel::<Result<Unit>>(2);
+        let (to_write, from_work) = sync_channel::<Vec<(Vec<u8>, u64)>>(2);
+        let points_ref = &points;
+        // Its own handle: the reader seeks while this thread later reads the EVLRs.
+        let mut fin = File::open(job.input).map_err(|e| Error::io("opening", e))?;
+        let l_ref = &l;
+        s.spawn(move || {
+            let send = |u| to_work.send(u).is_ok();
+            match points_ref {
+                Points::Las => {
+                    // Uncompressed → LAZ: parts of one LAZ chunk each, a few per unit.
+                    let (per_part, parts) =
+                        if compress { (LAZ_CHUNK, threads as u64) } else { (chunk, 1) };
+                    let mut at = l_ref.offset_to_points;
+                    let mut first = 0u64;
+                    while first < l_ref.points {
+                        let mut u = Unit { first, parts: Vec::new() };
+                        let mut next = first;
+                        while next < l_ref.points && (u.parts.len() as u64) < parts {
+                            let n = per_part.min(l_ref.points - next);
+                            let mut b = vec![0u8; (n * rl) as usize];
+                            if let Err(e) = read_at(&mut fin, at, &mut b) {
+                                send(Err(e));
+                                return;
+                            }
+                            at += n * rl;
+                            next += n;
+                            u.parts.push((b, n));
+                        }
+                        first = next;
+                        if !send(Ok(u)) {
+                            return;
+                        }
+                    }
+                }
+                Points::Laz { chunks, .. } => {
+                    let mut first = 0u64;
+                    for batch in chunks.chunks(threads.max(2)) {
+                        let mut u = Unit { first, parts: Vec::new() };
+                        for (pos, e) in batch {
+                            let mut b = vec![0u8; e.byte_count as usize];
+                            if let Err(e) = read_at(&mut fin, *pos, &mut b) {
+                                send(Err(e));
+                                return;
+                            }
+                            first += e.point_count;
+                            u.parts.push((b, e.point_count));
+                        }
+                        if !send(Ok(u)) {
+                            return;
+                        }
+                    }
+                }
+            }
+        });
+        let writer = s.spawn(move || -> Result<(BufWriter<File>, ChunkTable)> {
+            let mut table = ChunkTable::default();
+            for parts in from_work {
+                for (b, n) in parts {
+                    w.write_all(&b).map_err(werr)?;
+                    table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
+                }
+            }
+            Ok((w, table))
+        });
+        let work = (|| -> Result<()> {
+            for u in from_read {
+                let u = u?;
+                job.check_interrupted()?;
+                let mut starts = Vec::with_capacity(u.parts.len());
+                let mut first = u.first;
+                for (_, n) in &u.parts {
+                    starts.push(first);
+                    first += n;
+                }
+                let one = |((b, n), first): ((Vec<u8>, u64), u64)| -> Result<Done> {
+                    let mut rec = match &points {
+                        Points::Las => b,
+                        Points::Laz { vlr, .. } => decompress(&b, n, vlr, rl, first)?,
+                    };
+                    let bb = transform_records(job, &mut rec, rl as usize, first, old, new)?;
+                    let bytes = match &out_vlr {
+                        None => rec,
+                        Some(vlr) => compress_chunk(&rec, n, vlr, first)?,
+                    };
+                    Ok(((bytes, n), bb))
+                };
+                let outs: Vec<Result<Done>> = if u.parts.len() > 1 {
+                    u.parts.into_par_iter().zip(starts).map(one).collect()
+                } else {
+                    u.parts.into_iter().zip(starts).map(one).collect()
+                };
+                let mut parts = Vec::with_capacity(outs.len());
+                for o in outs {
+                    let (p, bb) = o?;
+                    bounds.merge(&bb);
+                    done += p.1;
+                    parts.push(p);
+                }
+                if to_write.send(parts).is_err() {
+                    break;
+                }
+                (job.progress)(done);
+            }
+            Ok(())
+        })();
+        drop(to_write);
+        let written =
+            writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"))?;
+        work?;
+        written
+    })?;
+    if done != l.points {
+        return Err(Error::new(
+            ErrorKind::Parse,
+            format!("read {done} points; the header declares {}", l.points),
+        ));
+    }
+    if let Some(vlr) = &out_vlr {
+        let at = w.stream_position().map_err(werr)?;
+        table.write_to(&mut w, vlr).map_err(werr)?;
+        w.seek(SeekFrom::Start(table_at)).map_err(werr)?;
+        w.write_all(&(at as i64).to_le_bytes()).map_err(werr)?;
+        w.seek(SeekFrom::End(0)).map_err(werr)?;
+    }
+    // EVLRs, verbatim.
+    let evlr_start = w.stream_position().map_err(werr)?;
+    for v in &l.evlrs {
+        let mut b = vec![0u8; v.total as usize];
+        read_at(&mut fin, v.at, &mut b)?;
+        w.write_all(&b).map_err(werr)?;
+    }
+    // The header, patched: where the points start, the VLR count, compression, offsets,
+    // exact bounds and the EVLR pointer.
+    head[header::AT_OFFSET_TO_POINTS..][..4]
+        .copy_from_slice(&(offset_to_points as u32).to_le_bytes());
+    head[header::AT_NUMBER_OF_VLRS..][..4].copy_from_slice(&n_vlrs.to_le_bytes());
+    let fmt = head[header::AT_POINT_FORMAT] & 0x3f;
+    head[header::AT_POINT_FORMAT] = if compress { fmt | 0x80 } else { fmt };
+    for k in 0..3 {
+        head[header::AT_OFFSET + 8 * k..][..8].copy_from_slice(&new[k].offset.to_le_bytes());
+        let (lo, hi) = if done == 0 { (0.0, 0.0) } else { (bounds.min[k], bounds.max[k]) };
+        head[header::AT_BOUNDS + 16 * k..][..8].copy_from_slice(&hi.to_le_bytes());
+        head[header::AT_BOUNDS + 16 * k + 8..][..8].copy_from_slice(&lo.to_le_bytes());
+    }
+    if l.version.1 >= 4 && head.len() >= header::AT_EVLR_START + 8 {
+        let v = if l.evlrs.is_empty() { 0 } else { evlr_start };
+        head[header::AT_EVLR_START..][..8].copy_from_slice(&v.to_le_bytes());
+    }
+    w.seek(SeekFrom::Start(0)).map_err(werr)?;
+    w.write_all(&head).map_err(werr)?;
+    w.seek(SeekFrom::End(0)).map_err(werr)?;
+    crate::io::output::finish(w, job.temp)?;
+    Ok(done)
+}
+
+fn min_len(format: u8) -> u16 {
+    [20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67][usize::from(format.min(10))]
+}
+
+/// Decompresses one LAZ chunk of `n` points.
+fn decompress(b: &[u8], n: u64, vlr: &LazVlr, rl: u64, first: u64) -> Result<Vec<u8>> {
+    let mut out = vec![0u8; (n * rl) as usize];
+    let entry = ChunkTableEntry { point_count: n, byte_count: b.len() as u64 };
+    let corrupt = || {
+        Error::new(
+            ErrorKind::Parse,
+            format!("points {first}–{}: corrupt compressed point data", first + n - 1),
+        )
+    };
+    guarded(|| laz::par_decompress(b, &mut out, vlr, &[entry]))
+        .map_err(|_| corrupt())?
+        .map_err(|e| corrupt().context(format_args!("{e}")))?;
+    Ok(out)
+}
+
+/// Compresses `n` records as one LAZ chunk.
+fn compress_chunk(rec: &[u8], n: u64, vlr: &LazVlr, first: u64) -> Result<Vec<u8>> {
+    // A fixed-size VLR of exactly this chunk's length makes the codec emit one chunk.
+    let one =
+        laz::LazVlrBuilder::new(vlr.items().clone()).with_fixed_chunk_size(n.max(1) as u32).build();
+    let mut out = Vec::with_capacity(rec.len() / 4);
+    guarded(|| laz::laszip::parallel::par_compress(&mut out, rec, &one))
+        .map_err(|_| Error::new(ErrorKind::Io, format!("point {first}: LAZ encoder failed")))?
+        .map_err(|e| Error::new(ErrorKind::Io, format!("point {first}: LAZ encoder: {e}")))?;
+    Ok(out)
+}
+
+/// Decodes X Y Z of each record, transforms them and encodes them back on the new offsets;
+/// returns the bounds of the written (quantized) coordinates.
+fn transform_records(
+    job: &Job<'_>,
+    rec: &mut [u8],
+    rl: usize,
+    first: u64,
+    old: [Axis; 3],
+    new: [Axis; 3],
+) -> Result<Bounds> {
+    let n = rec.len() / rl;
+    let mut xyz: [Vec<f64>; 3] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    for (i, r) in rec.chunks_exact(rl).enumerate() {
+        for k in 0..3 {
+            let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+            xyz[k][i] = f64::from(q) * old[k].scale + old[k].offset;
+        }
+    }
+    let [x, y, z] = &mut xyz;
+    apply_checked(job.t, false, first, x, y, z)?;
+    let mut b = Bounds::empty();
+    for (i, r) in rec.chunks_exact_mut(rl).enumerate() {
+        for k in 0..3 {
+            let v = xyz[k][i];
+            let s = ((v - new[k].offset) / new[k].scale).round();
+            if !(s >= f64::from(i32::MIN) && s <= f64::from(i32::MAX)) {
+                return Err(Error::new(
+                    ErrorKind::OutOfRange,
+                    format!(
+                        "point {}: transformed {} = {v} {NO_FIT} at scale {} and offset {}",
+                        first + i as u64,
+                        ['x', 'y', 'z'][k],
+                        new[k].scale,
+                        new[k].offset
+                    ),
+                ));
+            }
+            let q = s as i32;
+            r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
+            let back = f64::from(q) * new[k].scale + new[k].offset;
+            b.min[k] = b.min[k].min(back);
+            b.max[k] = b.max[k].max(back);
+        }
+    }
+    Ok(b)
+}
+
+/// The transformed bounds of the actual points (for files whose header bounds are stale):
+/// a read-only pass over the records.
+pub(crate) fn measure(job: &Job<'_>, input: Input) -> Result<([f64; 3], [f64; 3])> {
+    let Input { layout: l, file: mut fin, points } = input;
+    let rl = u64::from(l.record_len);
+    let old = [0, 1, 2].map(|k| Axis { scale: l.scale[k], offset: l.offset[k] });
+    let mut b = Bounds::empty();
+    let mut part = |rec: Vec<u8>, first: u64| -> Result<()> {
+        let n = rec.len() / rl as usize;
+        let mut xyz: [Vec<f64>; 3] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        for (i, r) in rec.chunks_exact(rl as usize).enumerate() {
+            for k in 0..3 {
+                let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+                xyz[k][i] = f64::from(q) * old[k].scale + old[k].offset;
+            }
+        }
+        let [x, y, z] = &mut xyz;
+        apply_checked(job.t, false, first, x, y, z)?;
+        for (k, axis) in xyz.iter().enumerate() {
+            for &v in axis {
+                b.min[k] = b.min[k].min(v);
+                b.max[k] = b.max[k].max(v);
+            }
+        }
+        job.check_interrupted()
+    };
+    match &points {
+        Points::Las => {
+            let chunk = job.chunk.max(1) as u64;
+            let mut first = 0;
+            while first < l.points {
+                let n = chunk.min(l.points - first);
+                let mut rec = vec![0u8; (n * rl) as usize];
+                read_at(&mut fin, l.offset_to_points + first * rl, &mut rec)?;
+                part(rec, first)?;
+                first += n;
+            }
+        }
+        Points::Laz { vlr, chunks } => {
+            let mut first = 0;
+            for (pos, e) in chunks {
+                let mut c = vec![0u8; e.byte_count as usize];
+                fin.seek(SeekFrom::Start(*pos))
+                    .and_then(|_| fin.read_exact(&mut c))
+                    .map_err(|e| Error::io("reading LAZ chunk", e))?;
+                part(decompress(&c, e.point_count, vlr, rl, first)?, first)?;
+                first += e.point_count;
+            }
+        }
+    }
+    Ok((b.min, b.max))
+}
