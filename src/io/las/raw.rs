@@ -248,6 +248,8 @@ pub(crate) fn rewrite(
     let (mut w, table) = std::thread::scope(|s| -> Result<(BufWriter<File>, ChunkTable)> {
         let (to_work, from_read) = sync_channel::<Result<Unit>>(2);
         let (to_write, from_work) = sync_channel::<Vec<(Vec<u8>, u64)>>(2);
+        // Written buffers go back to the reader: no fresh pages (faults, zeroing) per chunk.
+        let (free_tx, free_rx) = sync_channel::<Vec<u8>>(4 * threads + 4);
         let points_ref = &points;
         // Its own handle: the reader seeks while this thread later reads the EVLRs.
         let mut fin = File::open(job.input).map_err(|e| Error::io("opening", e))?;
@@ -266,8 +268,8 @@ pub(crate) fn rewrite(
                         let mut next = first;
                         while next < l_ref.points && (u.parts.len() as u64) < parts {
                             let n = per_part.min(l_ref.points - next);
-                            let mut b = vec![0u8; (n * rl) as usize];
-                            if let Err(e) = read_at(&mut fin, at, &mut b) {
+                            let mut b = free_rx.try_recv().unwrap_or_default();
+                            if let Err(e) = read_into(&mut fin, at, n * rl, &mut b) {
                                 send(Err(e));
                                 return;
                             }
@@ -286,8 +288,8 @@ pub(crate) fn rewrite(
                     for batch in chunks.chunks(threads.max(2)) {
                         let mut u = Unit { first, parts: Vec::new() };
                         for (pos, e) in batch {
-                            let mut b = vec![0u8; e.byte_count as usize];
-                            if let Err(e) = read_at(&mut fin, *pos, &mut b) {
+                            let mut b = free_rx.try_recv().unwrap_or_default();
+                            if let Err(e) = read_into(&mut fin, *pos, e.byte_count, &mut b) {
                                 send(Err(e));
                                 return;
                             }
@@ -307,6 +309,7 @@ pub(crate) fn rewrite(
                 for (b, n) in parts {
                     w.write_all(&b).map_err(werr)?;
                     table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
+                    let _ = free_tx.try_send(b);
                 }
             }
             Ok((w, table))
@@ -402,6 +405,23 @@ pub(crate) fn rewrite(
     Ok(done)
 }
 
+/// Replaces `b`'s contents with the `len` bytes at `at`, reusing its allocation (no zeroing:
+/// `read_to_end` fills the spare capacity directly).
+fn read_into(f: &mut File, at: u64, len: u64, b: &mut Vec<u8>) -> Result<()> {
+    b.clear();
+    let got = f
+        .seek(SeekFrom::Start(at))
+        .and_then(|_| f.take(len).read_to_end(b))
+        .map_err(|e| Error::io(format!("reading {len} bytes at byte {at}"), e))?;
+    if (got as u64) < len {
+        return Err(Error::new(
+            ErrorKind::Parse,
+            format!("file ends at byte {}; {len} bytes expected from byte {at}", at + got as u64),
+        ));
+    }
+    Ok(())
+}
+
 fn min_len(format: u8) -> u16 {
     [20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67][usize::from(format.min(10))]
 }
@@ -453,13 +473,17 @@ fn transform_records(
         }
     }
     let [x, y, z] = &mut xyz;
-    apply_checked(job.t, false, first, x, y, z)?;
+    // Decoded integers are finite by construction, and the encoder below rejects whatever
+    // is not (inf/NaN fail its range test), so the seam is called without the finite scans.
+    job.t.apply_f64(x, y, z)?;
     let mut b = Bounds::empty();
     for (i, r) in rec.chunks_exact_mut(rl).enumerate() {
         for k in 0..3 {
             let v = xyz[k][i];
-            let s = ((v - new[k].offset) / new[k].scale).round();
-            if !(s >= f64::from(i32::MIN) && s <= f64::from(i32::MAX)) {
+            let s = (v - new[k].offset) / new[k].scale;
+            // Half away from zero (as the `las` crate rounds) without a libm call: the cast
+            // truncates, the fraction is exact, and the range test also rejects NaN.
+            if !(s > f64::from(i32::MIN) - 0.5 && s < f64::from(i32::MAX) + 0.5) {
                 return Err(Error::new(
                     ErrorKind::OutOfRange,
                     format!(
@@ -471,7 +495,9 @@ fn transform_records(
                     ),
                 ));
             }
-            let q = s as i32;
+            let t = s as i64;
+            let f = s - t as f64;
+            let q = (t + i64::from(f >= 0.5) - i64::from(f <= -0.5)) as i32;
             r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
             let back = f64::from(q) * new[k].scale + new[k].offset;
             b.min[k] = b.min[k].min(back);
