@@ -12,6 +12,8 @@ use spec::{Center, RotationSpec, TransformSpec};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -90,6 +92,10 @@ struct RotateArgs {
     /// transpose and are re-normalized.
     #[arg(long)]
     allow_affine: bool,
+    /// Decimal places of x y z in text output (.xyz, .txt, .csv); the default writes the
+    /// shortest digits that read back to the same number.
+    #[arg(long, value_name = "DIGITS", value_parser = clap::value_parser!(u8).range(0..=17))]
+    precision: Option<u8>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     threads: Option<u16>,
@@ -140,8 +146,27 @@ fn stdout(text: &str) -> Result<(), Fail> {
     }
 }
 
+/// SIGINT and SIGTERM set `stop` (checked by the io layer once per chunk, which then
+/// removes the temporary) and record which signal came in `which`; a second signal ends
+/// the process at once, as an impatient user expects.
+fn on_signals(stop: &Arc<AtomicBool>, which: &Arc<AtomicUsize>) -> Result<(), Fail> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::flag;
+    let fail = |e: std::io::Error| Fail(1, format!("installing signal handlers: {e}"));
+    for (sig, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+        // Registered first, so it sees the flag as it was before this signal set it.
+        flag::register_conditional_shutdown(sig, code, Arc::clone(stop)).map_err(fail)?;
+        flag::register_usize(sig, Arc::clone(which), sig as usize).map_err(fail)?;
+        flag::register(sig, Arc::clone(stop)).map_err(fail)?;
+    }
+    Ok(())
+}
+
 fn rotate(a: RotateArgs) -> Result<(), Fail> {
     let usage = |m: String| Fail(2, m);
+    let stop = Arc::new(AtomicBool::new(false));
+    let which = Arc::new(AtomicUsize::new(0));
+    on_signals(&stop, &which)?;
     let rotation = [a.euler, a.quat, a.quat_xyzw, a.axis_angle, a.matrix]
         .into_iter()
         .flatten()
@@ -193,11 +218,27 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
                 b.set_position(done);
             }
         };
-        let opts =
-            TransformOptions { force: a.force, progress: Some(&progress), ..Default::default() };
+        let opts = TransformOptions {
+            force: a.force,
+            progress: Some(&progress),
+            interrupt: Some(&stop),
+            precision: a.precision,
+            ..Default::default()
+        };
         let report = transform_file(&a.input, &a.output, &t, &opts);
         if let Some(b) = &bar {
             b.finish_and_clear();
+        }
+        if stop.load(Ordering::Relaxed) {
+            // The temporary is gone (dropped with the failed run); OUTPUT was never touched.
+            let (code, name) = match which.load(Ordering::Relaxed) {
+                s if s == signal_hook::consts::SIGTERM as usize => (143, "SIGTERM"),
+                _ => (130, "SIGINT"),
+            };
+            return Err(Fail(
+                code,
+                format!("interrupted by {name}; {} left as it was", a.output.display()),
+            ));
         }
         let report = report?;
         for w in &report.warnings {

@@ -27,11 +27,48 @@ impl Job<'_> {
     /// An error once the interrupt flag is set; checked once per chunk.
     pub(crate) fn check_interrupted(&self) -> Result<()> {
         match self.interrupt {
-            Some(f) if f.load(Ordering::Relaxed) => Err(Error::io(
-                "stopped",
-                std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted"),
-            )),
+            Some(f) if f.load(Ordering::Relaxed) => Err(interrupted()),
             _ => Ok(()),
         }
+    }
+}
+
+/// The interrupt check, placed on the one seam every chunk of every format goes through:
+/// a [`ChunkTransform`] that fails once the flag is set, before touching the chunk.
+pub(crate) struct Interruptible<'a> {
+    pub(crate) inner: &'a dyn ChunkTransform,
+    pub(crate) flag: &'a AtomicBool,
+}
+
+impl Interruptible<'_> {
+    fn check(&self) -> Result<()> {
+        if self.flag.load(Ordering::Relaxed) { Err(interrupted()) } else { Ok(()) }
+    }
+}
+
+/// The error of a run stopped by its interrupt flag.
+pub(crate) fn interrupted() -> Error {
+    Error::io("stopped", std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted"))
+}
+
+impl ChunkTransform for Interruptible<'_> {
+    fn apply_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()> {
+        self.check()?;
+        self.inner.apply_f32(x, y, z)
+    }
+    fn apply_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()> {
+        self.check()?;
+        self.inner.apply_f64(x, y, z)
+    }
+    fn apply_normals_f32(&self, x: &mut [f32], y: &mut [f32], z: &mut [f32]) -> Result<()> {
+        self.check()?;
+        self.inner.apply_normals_f32(x, y, z)
+    }
+    fn apply_normals_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()> {
+        self.check()?;
+        self.inner.apply_normals_f64(x, y, z)
+    }
+    fn affine(&self) -> [f64; 12] {
+        self.inner.affine()
     }
 }

@@ -192,6 +192,14 @@ pub fn transform_file(
     let chunk = opts.chunk_points.max(1);
     let progress = opts.progress.unwrap_or(&|_| {});
     let name = input.display();
+    let guarded;
+    let t: &dyn ChunkTransform = match opts.interrupt {
+        Some(flag) => {
+            guarded = job::Interruptible { inner: t, flag };
+            &guarded
+        }
+        None => t,
+    };
     let job = job::Job {
         input,
         temp: out.temp_path(),

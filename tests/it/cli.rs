@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 mod real_data;
+#[cfg(unix)]
+mod signals;
 
 pub(crate) fn run(args: &[&str]) -> Output {
     assert_cmd::Command::new(env!("CARGO_BIN_EXE_rotbatch")).args(args).output().unwrap()
