@@ -19,7 +19,6 @@ pub(crate) struct Job<'a> {
     /// Set (by a signal handler, say) to stop at the next chunk.
     pub(crate) interrupt: Option<&'a AtomicBool>,
     /// Decimal places of x y z in text output; `None` is lossless (shortest round trip).
-    #[allow(dead_code)]
     pub(crate) precision: Option<u8>,
 }
 

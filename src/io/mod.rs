@@ -217,13 +217,11 @@ pub fn transform_file(
         },
         (Format::Xyz, Format::Xyz) => {
             let (points, warnings) =
-                text::transform_xyz(input, file, out.temp_path(), t, chunk, progress)
-                    .map_err(|e| e.context(&name))?;
+                text::transform_xyz(&job, file).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
         (Format::Csv, Format::Csv) => Report {
-            points: text::transform_csv(input, file, out.temp_path(), t, chunk, progress)
-                .map_err(|e| e.context(&name))?,
+            points: text::transform_csv(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
         #[cfg(feature = "las")]

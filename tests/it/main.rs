@@ -4,6 +4,7 @@ mod batch;
 mod bench_report;
 mod cli;
 mod engine;
+mod io_files;
 mod io_formats;
 mod paper;
 mod rotation_props;

@@ -4,10 +4,12 @@
 //! columns, comment lines and line endings are copied verbatim. Coordinates are read as f64
 //! and printed in the shortest form that reads back to the same f64.
 
+mod rewrite;
+
 use super::convert::{Chunk, Column, Field, Kind, Sink, Source};
+use super::job::Job;
 use super::output;
 use super::ply::header::Scalar;
-use super::transform::{ChunkTransform, apply_checked};
 use crate::{Error, ErrorKind, Result};
 use std::fmt::Write as _;
 use std::fs::File;
@@ -145,129 +147,12 @@ fn parse_coord(line: u64, name: &str, tok: &str) -> Result<f64> {
     t.parse::<f64>().map_err(|_| parse_err(line, format!("{name} value {t:?} is not a number")))
 }
 
-/// One line of a chunk: its text, and for a data line where its target fields are.
-struct LineRec {
-    text: String,
-    /// (start, end, target slot) of each transformed field; empty for verbatim lines.
-    targets: Vec<(usize, usize, usize)>,
-}
-
-/// The six target arrays of a chunk: x y z, then the normals.
-#[derive(Default)]
-struct Targets {
-    v: [Vec<f64>; 6],
-    lines: Vec<u64>,
-}
-
-/// Shared driver of the XYZ and CSV rewrites: `parse` turns a data line into target
-/// ranges and values; everything else is verbatim.
-#[allow(clippy::type_complexity, clippy::too_many_arguments)]
-fn rewrite(
-    mut lines: Lines,
-    mut first: Option<String>,
-    file: File,
-    temp: &Path,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
-    normals: bool,
-    parse: &dyn Fn(u64, &str, &mut Vec<(usize, usize, usize)>, &mut [f64; 6]) -> Result<bool>,
-) -> Result<u64> {
-    let mut w = output::buffered(file);
-    let werr = |e| Error::io(format!("writing {}", temp.display()), e);
-    if let Some(h) = first.take() {
-        w.write_all(h.as_bytes()).map_err(werr)?;
-    }
-    let mut recs: Vec<LineRec> = Vec::new();
-    let mut tg = Targets::default();
-    let mut done = 0u64;
-    let mut out = String::new();
-    let mut eof = false;
-    while !eof {
-        let mut used = 0;
-        tg.v.iter_mut().for_each(Vec::clear);
-        tg.lines.clear();
-        let mut n = 0;
-        while n < chunk {
-            if used == recs.len() {
-                recs.push(LineRec { text: String::new(), targets: Vec::new() });
-            }
-            let r = &mut recs[used];
-            if !lines.next(&mut r.text)? {
-                eof = true;
-                break;
-            }
-            used += 1;
-            r.targets.clear();
-            let mut vals = [0.0; 6];
-            if parse(lines.line, &r.text, &mut r.targets, &mut vals)? {
-                for (k, v) in vals.iter().enumerate() {
-                    tg.v[k].push(*v);
-                }
-                tg.lines.push(lines.line);
-                n += 1;
-            }
-        }
-        let [x, y, z, nx, ny, nz] = &mut tg.v;
-        let at = |e: Error, lines: &[u64]| match e
-            .message()
-            .strip_prefix("point ")
-            .and_then(|m| m.split(':').next())
-            .and_then(|i| i.parse::<u64>().ok())
-        {
-            Some(i) => e.context(format_args!("line {}", lines[(i - done) as usize])),
-            None => e,
-        };
-        apply_checked(t, false, done, x, y, z).map_err(|e| at(e, &tg.lines))?;
-        if normals {
-            apply_checked(t, true, done, nx, ny, nz).map_err(|e| at(e, &tg.lines))?;
-        }
-        let mut p = 0;
-        for r in &mut recs[..used] {
-            if r.targets.is_empty() {
-                w.write_all(r.text.as_bytes()).map_err(werr)?;
-                continue;
-            }
-            r.targets.sort_unstable();
-            out.clear();
-            let mut last = 0;
-            for &(a, b, slot) in &r.targets {
-                out.push_str(&r.text[last..a]);
-                push_f64(&mut out, tg.v[slot][p]);
-                last = b;
-            }
-            out.push_str(&r.text[last..]);
-            w.write_all(out.as_bytes()).map_err(werr)?;
-            p += 1;
-        }
-        done += n as u64;
-        progress(done);
-    }
-    output::finish(w, temp)?;
-    Ok(done)
-}
-
 /// Rewrites an XYZ file; returns the point count and any warning.
-pub(crate) fn transform_xyz(
-    input: &Path,
-    file: File,
-    temp: &Path,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<(u64, Vec<String>)> {
-    let lines = Lines::open(input)?;
-    let wide = std::cell::Cell::new(false);
-    let parse = |ln: u64, text: &str, tgt: &mut Vec<(usize, usize, usize)>, v: &mut [f64; 6]| {
-        let data = parse_xyz_line(ln, text, tgt, v)?;
-        if data && !wide.get() && tokens(body(text)).nth(5).is_some() {
-            wide.set(true);
-        }
-        Ok(data)
-    };
-    let n = rewrite(lines, None, file, temp, t, chunk, progress, false, &parse)?;
+pub(crate) fn transform_xyz(job: &Job<'_>, file: File) -> Result<(u64, Vec<String>)> {
+    let lines = Lines::open(job.input)?;
+    let (n, wide) = rewrite::rewrite(job, lines.r, 0, b"", file, &XyzParser)?;
     let mut warnings = Vec::new();
-    if wide.get() {
+    if wide {
         // XYZ columns have no names, so normals cannot be told from colors or scalars.
         warnings.push(
             "columns after x y z were copied unchanged; if some are normals, they were not \
@@ -276,6 +161,51 @@ pub(crate) fn transform_xyz(
         );
     }
     Ok((n, warnings))
+}
+
+/// XYZ data lines: the first three whitespace-separated columns.
+struct XyzParser;
+
+impl rewrite::LineParser for XyzParser {
+    fn slots(&self) -> usize {
+        3
+    }
+    fn parse(
+        &self,
+        ln: u64,
+        b: &str,
+        reps: &mut Vec<(u32, u32, u8)>,
+        v: &mut [f64; 6],
+        wide: &mut bool,
+    ) -> Result<bool> {
+        if is_comment(b) {
+            return Ok(false);
+        }
+        let mut toks = tokens(b);
+        for (k, slot) in v.iter_mut().enumerate().take(3) {
+            let Some((a, e)) = toks.next() else {
+                return Err(parse_err(
+                    ln,
+                    format!("{k} column(s); expected at least three (x y z)"),
+                ));
+            };
+            let tok = &b[a..e];
+            *slot = tok.parse::<f64>().map_err(|_| {
+                parse_err(
+                    ln,
+                    format!(
+                        "column {} value {tok:?} is not a number; expected x y z as the first three columns",
+                        k + 1
+                    ),
+                )
+            })?;
+            reps.push((a as u32, e as u32, k as u8));
+        }
+        if !*wide && toks.nth(2).is_some() {
+            *wide = true;
+        }
+        Ok(true)
+    }
 }
 
 fn parse_xyz_line(
@@ -396,32 +326,113 @@ impl CsvHeader {
 }
 
 /// Rewrites a CSV file.
-pub(crate) fn transform_csv(
-    input: &Path,
-    file: File,
-    temp: &Path,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<u64> {
-    let mut lines = Lines::open(input)?;
+pub(crate) fn transform_csv(job: &Job<'_>, file: File) -> Result<u64> {
+    let mut lines = Lines::open(job.input)?;
     let mut head = String::new();
     let h = CsvHeader::read(&mut lines, &mut head)?;
-    let targets = h.targets();
-    let parse = |ln: u64, text: &str, tgt: &mut Vec<(usize, usize, usize)>, v: &mut [f64; 6]| {
-        if is_comment(text) {
+    let mut slot_of = vec![u8::MAX; h.names.len()];
+    for (c, slot) in h.targets() {
+        slot_of[c] = slot as u8;
+    }
+    let p = CsvParser { slots: if h.normals.is_some() { 6 } else { 3 }, h, slot_of };
+    let line = lines.line;
+    Ok(rewrite::rewrite(job, lines.r, line, head.as_bytes(), file, &p)?.0)
+}
+
+/// CSV data lines: the columns the header names x, y, z (and nx, ny, nz).
+struct CsvParser {
+    h: CsvHeader,
+    /// For each column, its target slot (`u8::MAX` for a carried column).
+    slot_of: Vec<u8>,
+    slots: usize,
+}
+
+impl rewrite::LineParser for CsvParser {
+    fn slots(&self) -> usize {
+        self.slots
+    }
+    fn parse(
+        &self,
+        ln: u64,
+        b: &str,
+        reps: &mut Vec<(u32, u32, u8)>,
+        v: &mut [f64; 6],
+        _wide: &mut bool,
+    ) -> Result<bool> {
+        if is_comment(b) {
             return Ok(false);
         }
-        let b = body(text);
-        let f = h.split(ln, b)?;
-        for &(c, slot) in &targets {
-            let (a, e) = f[c];
-            v[slot] = parse_coord(ln, &h.names[c], &b[a..e])?;
-            tgt.push((a, e, slot));
+        let start = reps.len();
+        let mut bad: Option<Error> = None;
+        let n = csv_scan(b, self.h.delim, |c, a, e| {
+            let Some(&slot) = self.slot_of.get(c).filter(|&&s| s != u8::MAX) else { return };
+            if bad.is_none() {
+                match parse_coord_fast(&b[a..e]) {
+                    Some(x) => {
+                        v[usize::from(slot)] = x;
+                        reps.push((a as u32, e as u32, slot));
+                    }
+                    None => bad = Some(coord_err(ln, &self.h.names[c], &b[a..e])),
+                }
+            }
+        })
+        .ok_or_else(|| parse_err(ln, "unterminated quote"))?;
+        if n != self.h.names.len() {
+            return Err(parse_err(
+                ln,
+                format!("{n} fields; expected {} as in the header row", self.h.names.len()),
+            ));
         }
+        if let Some(e) = bad {
+            return Err(e);
+        }
+        debug_assert_eq!(reps.len() - start, self.slots);
         Ok(true)
-    };
-    rewrite(lines, Some(head), file, temp, t, chunk, progress, h.normals.is_some(), &parse)
+    }
+}
+
+/// Calls `f(column, start, end)` for each field of a CSV row (double quotes may enclose
+/// delimiters; `""` inside quotes is a quote); returns the field count, or None for an
+/// unterminated quote. Fields come in increasing order, so the replacements are sorted.
+fn csv_scan(line: &str, delim: u8, mut f: impl FnMut(usize, usize, usize)) -> Option<usize> {
+    let b = line.as_bytes();
+    let (mut start, mut col, mut i, mut quoted) = (0, 0, 0, false);
+    while i < b.len() {
+        let c = b[i];
+        if quoted {
+            if c == b'"' {
+                if b.get(i + 1) == Some(&b'"') {
+                    i += 1;
+                } else {
+                    quoted = false;
+                }
+            }
+        } else if c == b'"' {
+            quoted = true;
+        } else if c == delim {
+            f(col, start, i);
+            col += 1;
+            start = i + 1;
+        }
+        i += 1;
+    }
+    if quoted {
+        return None;
+    }
+    f(col, start, b.len());
+    Some(col + 1)
+}
+
+/// A coordinate field's value without allocating: trimmed, and unquoted when quoted.
+fn parse_coord_fast(tok: &str) -> Option<f64> {
+    let t = tok.trim();
+    let t = t.strip_prefix('"').and_then(|t| t.strip_suffix('"')).unwrap_or(t);
+    t.trim().parse::<f64>().ok()
+}
+
+fn coord_err(line: u64, name: &str, tok: &str) -> Error {
+    let t = unquote(tok);
+    parse_err(line, format!("{name} value {t:?} is not a number"))
 }
 
 /// XYZ in the neutral model: extra columns as text, named `col4`, `col5`, ….

@@ -1,0 +1,284 @@
+//! The XYZ/CSV rewrite: blocks of lines, parsed and formatted in parallel.
+//!
+//! A reader thread cuts the file into blocks that end at a line break; each block is split
+//! into pieces (again at line breaks) that rayon workers parse, transform and format; a
+//! writer thread writes the pieces in order. Nothing is allocated per line: a piece keeps
+//! its coordinates in six arrays and, per point, the byte ranges of the fields it replaces,
+//! and the output is the piece's own bytes with those ranges substituted.
+
+use super::parse_err;
+use crate::io::job::Job;
+use crate::io::output;
+use crate::io::transform::apply_checked;
+use crate::{Error, ErrorKind, Result};
+use rayon::prelude::*;
+use std::fs::File;
+use std::io::{BufReader, Read, Write};
+use std::sync::mpsc::sync_channel;
+
+/// How the fields of a data line are found.
+pub(crate) trait LineParser: Sync {
+    /// Number of fields replaced per point (3, or 6 with normals).
+    fn slots(&self) -> usize;
+    /// For a data line (`body` without its terminator), pushes `(start, end, slot)` for
+    /// each replaced field, in increasing `start` order, and its value into `v`; returns
+    /// false for a comment or blank line. `wide` is set when an XYZ line has more than
+    /// five columns.
+    fn parse(
+        &self,
+        line: u64,
+        body: &str,
+        reps: &mut Vec<(u32, u32, u8)>,
+        v: &mut [f64; 6],
+        wide: &mut bool,
+    ) -> Result<bool>;
+}
+
+/// One piece of a block, parsed.
+#[derive(Default)]
+struct Piece {
+    v: [Vec<f64>; 6],
+    /// Per point, `slots` replacements (byte ranges within the piece).
+    reps: Vec<(u32, u32, u8)>,
+    /// Line of each point, relative to the piece's first line (for error messages).
+    lines: Vec<u32>,
+    wide: bool,
+}
+
+/// Splits `b` into about `n` ranges, each ending just after a line break (the last at the
+/// end of `b`).
+fn split_lines(b: &[u8], n: usize) -> Vec<(usize, usize)> {
+    let mut out = Vec::with_capacity(n);
+    let mut start = 0;
+    let step = b.len().div_ceil(n.max(1)).max(1);
+    while start < b.len() {
+        let mut end = (start + step).min(b.len());
+        if end < b.len() {
+            end = b[end..].iter().position(|&c| c == b'\n').map_or(b.len(), |p| end + p + 1);
+        }
+        out.push((start, end));
+        start = end;
+    }
+    out
+}
+
+fn count_lines(b: &[u8]) -> u64 {
+    // Byte-wide partial sums (at most 255 per lane) vectorize to a few instructions per
+    // 64 bytes; a plain `filter().count()` widens every byte to 64 bits first.
+    b.chunks(255)
+        .map(|c| u64::from(c.iter().map(|&x| u8::from(x == b'\n')).fold(0u8, u8::wrapping_add)))
+        .sum()
+}
+
+/// Parses one piece whose first line is `first_line` (1-based).
+fn parse_piece(p: &dyn LineParser, text: &[u8], first_line: u64) -> Result<Piece> {
+    let text = std::str::from_utf8(text).map_err(|e| {
+        parse_err(first_line + count_lines(&text[..e.valid_up_to()]), "not UTF-8 text")
+    })?;
+    let mut out = Piece::default();
+    let mut vals = [0.0; 6];
+    let mut at = 0usize;
+    for (local, raw) in text.split_inclusive('\n').enumerate() {
+        let local = local as u32;
+        let body = raw.trim_end_matches(['\n', '\r']);
+        let before = out.reps.len();
+        let ln = first_line + u64::from(local);
+        if p.parse(ln, body, &mut out.reps, &mut vals, &mut out.wide)? {
+            for r in &mut out.reps[before..] {
+                r.0 += at as u32;
+                r.1 += at as u32;
+            }
+            for (k, v) in out.v.iter_mut().enumerate().take(p.slots()) {
+                v.push(vals[k]);
+            }
+            out.lines.push(local);
+        }
+        at += raw.len();
+    }
+    Ok(out)
+}
+
+/// Writes `v` as the shortest digits that read back to `v` (std's `{}` in the everyday
+/// range, `{:e}` outside it, as [`super::push_f64`]) or with `precision` decimals.
+fn put(out: &mut Vec<u8>, v: f64, precision: Option<u8>, buf: &mut zmij::Buffer) {
+    if let Some(p) = precision {
+        let _ = write!(out, "{v:.*}", usize::from(p));
+        return;
+    }
+    let a = v.abs();
+    if a == 0.0 || (1e-5..1e16).contains(&a) {
+        let s = buf.format_finite(v);
+        if !s.contains('e') {
+            // zmij writes "11.0" where std writes "11".
+            out.extend_from_slice(s.strip_suffix(".0").unwrap_or(s).as_bytes());
+            return;
+        }
+    }
+    let mut s = String::new();
+    super::push_f64(&mut s, v);
+    out.extend_from_slice(s.as_bytes());
+}
+
+/// Transforms a parsed piece (its first point is point `base`) and formats it.
+fn finish_piece(
+    job: &Job<'_>,
+    p: &mut Piece,
+    text: &[u8],
+    slots: usize,
+    base: u64,
+    first_line: u64,
+) -> Result<Vec<u8>> {
+    let line_of = |e: Error, p: &Piece| -> Error {
+        let i = e
+            .message()
+            .strip_prefix("point ")
+            .and_then(|m| m.split(':').next())
+            .and_then(|i| i.parse::<u64>().ok());
+        match i.and_then(|i| p.lines.get((i - base) as usize)) {
+            Some(&l) => e.context(format_args!("line {}", first_line + u64::from(l))),
+            None => e,
+        }
+    };
+    {
+        let [x, y, z, nx, ny, nz] = &mut p.v;
+        let r = apply_checked(job.t, false, base, x, y, z).and_then(|()| {
+            if slots == 6 { apply_checked(job.t, true, base, nx, ny, nz) } else { Ok(()) }
+        });
+        if let Err(e) = r {
+            return Err(line_of(e, p));
+        }
+    }
+    let mut out = Vec::with_capacity(text.len() + text.len() / 4);
+    let mut buf = zmij::Buffer::new();
+    let mut last = 0usize;
+    for (i, reps) in p.reps.chunks_exact(slots).enumerate() {
+        for &(a, b, slot) in reps {
+            out.extend_from_slice(&text[last..a as usize]);
+            put(&mut out, p.v[usize::from(slot)][i], job.precision, &mut buf);
+            last = b as usize;
+        }
+    }
+    out.extend_from_slice(&text[last..]);
+    Ok(out)
+}
+
+/// Block size: about `chunk` short lines, between 256 KiB and 16 MiB. About eight blocks
+/// (raw, parsed, formatted) are alive at once, so the default stays near 12 MB.
+fn block_bytes(chunk: usize) -> usize {
+    (chunk.saturating_mul(24)).clamp(1 << 18, 16 << 20)
+}
+
+/// Rewrites the rest of `r` (whose next line is `line + 1`) after `head` was written;
+/// returns the point count and whether any XYZ line had more than five columns.
+pub(crate) fn rewrite(
+    job: &Job<'_>,
+    mut r: BufReader<File>,
+    line: u64,
+    head: &[u8],
+    file: File,
+    p: &dyn LineParser,
+) -> Result<(u64, bool)> {
+    let mut w = output::buffered(file);
+    let werr = |e| Error::io(format!("writing {}", job.temp.display()), e);
+    w.write_all(head).map_err(werr)?;
+    let slots = p.slots();
+    let threads = rayon::current_num_threads().max(1);
+    let block = block_bytes(job.chunk);
+    let mut done = 0u64;
+    let mut wide = false;
+    let (w, result) = std::thread::scope(|s| {
+        let (to_work, from_read) = sync_channel::<Result<Vec<u8>>>(1);
+        let (to_write, from_work) = sync_channel::<Vec<Vec<u8>>>(1);
+        s.spawn(move || {
+            // Each block ends after a line break; the rest of a line waits for the next.
+            let mut carry: Vec<u8> = Vec::new();
+            loop {
+                let mut b = std::mem::take(&mut carry);
+                let want = block.saturating_sub(b.len()).max(1 << 16);
+                let got = (&mut r).take(want as u64).read_to_end(&mut b);
+                let n = match got {
+                    Ok(n) => n,
+                    Err(e) => {
+                        let _ = to_work.send(Err(Error::io("reading", e)));
+                        return;
+                    }
+                };
+                if n > 0 {
+                    if let Some(cut) = b.iter().rposition(|&c| c == b'\n') {
+                        carry = b.split_off(cut + 1);
+                    } else {
+                        // One line longer than the block: keep reading it.
+                        carry = b;
+                        continue;
+                    }
+                }
+                if b.is_empty() {
+                    return;
+                }
+                if to_work.send(Ok(b)).is_err() {
+                    return;
+                }
+            }
+        });
+        let writer = s.spawn(move || -> Result<BufWriter> {
+            for pieces in from_work {
+                for b in pieces {
+                    w.write_all(&b).map_err(werr)?;
+                }
+            }
+            Ok(w)
+        });
+        let result = (|| -> Result<()> {
+            let mut next_line = line + 1;
+            for item in from_read {
+                let b = item?;
+                let first = next_line;
+                job.check_interrupted()?;
+                let ranges = if b.len() >= 1 << 18 {
+                    split_lines(&b, 2 * threads)
+                } else {
+                    vec![(0, b.len())]
+                };
+                let mut firsts = Vec::with_capacity(ranges.len());
+                let mut l = first;
+                for &(a, e) in &ranges {
+                    firsts.push(l);
+                    l += count_lines(&b[a..e]);
+                }
+                next_line = l;
+                let mut pieces: Vec<Piece> = ranges
+                    .par_iter()
+                    .zip(&firsts)
+                    .map(|(&(a, e), &f)| parse_piece(p, &b[a..e], f))
+                    .collect::<Result<_>>()?;
+                let mut bases = Vec::with_capacity(pieces.len());
+                for pc in &pieces {
+                    bases.push(done);
+                    done += pc.lines.len() as u64;
+                    wide |= pc.wide;
+                }
+                let outs: Vec<Vec<u8>> = pieces
+                    .par_iter_mut()
+                    .zip(ranges.par_iter())
+                    .zip(bases.par_iter().zip(firsts.par_iter()))
+                    .map(|((pc, &(a, e)), (&base, &f))| {
+                        finish_piece(job, pc, &b[a..e], slots, base, f)
+                    })
+                    .collect::<Result<_>>()?;
+                if to_write.send(outs).is_err() {
+                    break;
+                }
+                (job.progress)(done);
+            }
+            Ok(())
+        })();
+        drop(to_write);
+        let w = writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"));
+        (w, result)
+    });
+    result?;
+    output::finish(w??, job.temp)?;
+    Ok((done, wide))
+}
+
+type BufWriter = std::io::BufWriter<File>;

@@ -1,0 +1,145 @@
+//! Integration tests: io_files — the streaming paths at sizes where they split work
+//! (text pieces, LAZ chunks, record blocks), their chunking, and `precision`.
+
+use crate::io_formats::{Enc, dir, opts, ply_bytes, tf};
+use rotbatch::io::{TransformOptions, transform_file};
+use std::path::Path;
+use std::sync::Mutex;
+
+/// XYZ lines `i/4 2i/4 -i/4 tag`, a comment every 1000 lines, CRLF on every seventh.
+fn big_xyz(n: usize) -> String {
+    let mut s = String::new();
+    for i in 0..n {
+        if i % 1000 == 0 {
+            s.push_str("# block\n");
+        }
+        let f = i as f64 / 4.0;
+        let end = if i % 7 == 0 { "\r\n" } else { "\n" };
+        s.push_str(&format!("{f} {} {} t{i}{end}", 2.0 * f, -f));
+    }
+    s
+}
+
+#[test]
+fn text_split_into_parallel_pieces_keeps_every_line_in_order() {
+    let d = dir();
+    let (a, b) = (d.path().join("a.xyz"), d.path().join("b.xyz"));
+    let n = 150_000;
+    std::fs::write(&a, big_xyz(n)).unwrap();
+    // Small chunks: many blocks, each cut into pieces at line breaks.
+    let r =
+        transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 5000, ..opts() }).unwrap();
+    assert_eq!(r.points, n as u64);
+    let out = std::fs::read_to_string(&b).unwrap();
+    let mut i = 0;
+    for line in out.split_inclusive('\n') {
+        if line.starts_with('#') {
+            assert_eq!(line, "# block\n");
+            continue;
+        }
+        let f = i as f64 / 4.0;
+        // (x, y, z) → (10 − y, 20 + x, 30 + z)
+        let end = if i % 7 == 0 { "\r\n" } else { "\n" };
+        let want = format!("{} {} {} t{i}{end}", 10.0 - 2.0 * f, 20.0 + f, 30.0 - f);
+        assert_eq!(line, want, "point {i}");
+        i += 1;
+    }
+    assert_eq!(i, n);
+}
+
+#[test]
+fn text_errors_deep_in_a_big_file_name_the_right_line() {
+    let d = dir();
+    let (a, b) = (d.path().join("a.xyz"), d.path().join("b.xyz"));
+    let mut s = big_xyz(120_000);
+    // Line numbers count the comment lines: 1 comment per 1000 points before it.
+    let at = s.match_indices('\n').nth(100_000).unwrap().0 + 1;
+    s.insert_str(at, "1 2 oops\n");
+    std::fs::write(&a, s).unwrap();
+    let e = transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 7000, ..opts() })
+        .unwrap_err();
+    assert!(e.to_string().contains("line 100002") && e.to_string().contains("oops"), "{e}");
+    assert!(!b.exists());
+}
+
+#[test]
+fn precision_sets_the_decimals_of_text_coordinates_only() {
+    let d = dir();
+    let (a, b) = (d.path().join("a.xyz"), d.path().join("b.csv"));
+    std::fs::write(&a, "1 2 3 0.123456789\n").unwrap();
+    transform_file(
+        &a,
+        &d.path().join("o.xyz"),
+        &tf(),
+        &TransformOptions { precision: Some(2), ..opts() },
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read_to_string(d.path().join("o.xyz")).unwrap(),
+        "8.00 21.00 33.00 0.123456789\n"
+    );
+    std::fs::write(&b, "x,y,z\n1,2,3\n").unwrap();
+    transform_file(
+        &b,
+        &d.path().join("o.csv"),
+        &tf(),
+        &TransformOptions { precision: Some(0), ..opts() },
+    )
+    .unwrap();
+    assert_eq!(std::fs::read_to_string(d.path().join("o.csv")).unwrap(), "x,y,z\n8,21,33\n");
+}
+
+/// The points reported after each chunk: the file is processed in bounded steps.
+fn steps(input: &Path, output: &Path, chunk: usize) -> Vec<u64> {
+    let seen = Mutex::new(Vec::new());
+    let progress = |done: u64| seen.lock().unwrap().push(done);
+    let o = TransformOptions { chunk_points: chunk, progress: Some(&progress), ..opts() };
+    transform_file(input, output, &tf(), &o).unwrap();
+    let v = seen.into_inner().unwrap();
+    let mut last = 0;
+    v.iter()
+        .map(|&d| {
+            let s = d - last;
+            last = d;
+            s
+        })
+        .collect()
+}
+
+#[test]
+fn every_format_streams_in_bounded_chunks() {
+    let d = dir();
+    let n = 200_000;
+    let ply = d.path().join("a.ply");
+    std::fs::write(&ply, ply_bytes(Enc::Le, n)).unwrap();
+    let s = steps(&ply, &d.path().join("b.ply"), 10_000);
+    assert!(s.len() >= 20 && s.iter().all(|&k| k <= 10_000), "PLY {s:?}");
+
+    let xyz = d.path().join("a.xyz");
+    std::fs::write(&xyz, big_xyz(n)).unwrap();
+    // Text goes in blocks of at least 256 KiB: lines here are ≥ 14 bytes.
+    let s = steps(&xyz, &d.path().join("b.xyz"), 1000);
+    assert!(s.len() >= 10 && s.iter().all(|&k| k <= (256 << 10) / 14), "XYZ {s:?}");
+
+    #[cfg(feature = "las")]
+    {
+        let las = d.path().join("a.las");
+        crate::io_formats::write_las(&las, n);
+        let s = steps(&las, &d.path().join("b.las"), 10_000);
+        assert!(s.len() >= 20 && s.iter().all(|&k| k <= 10_000), "LAS {s:?}");
+        // LAZ: a few 50 000-point chunks per step, one per worker thread.
+        let laz = d.path().join("b.laz");
+        let s = steps(&las, &laz, 10_000);
+        let per = 50_000 * rayon::current_num_threads().max(1) as u64;
+        assert!(s.len() >= 2 && s.iter().all(|&k| k <= per), "LAS→LAZ {s:?}");
+        let s = steps(&laz, &d.path().join("c.laz"), 10_000);
+        assert!(s.len() >= 2 && s.iter().all(|&k| k <= per.max(100_000)), "LAZ {s:?}");
+        // And the chunked LAZ reads back with the las crate, every point transformed twice.
+        let mut r = las::Reader::from_path(d.path().join("c.laz")).unwrap();
+        assert_eq!(r.header().number_of_points(), n as u64);
+        let p: Vec<las::Point> = r.read_all().unwrap().points().map(|p| p.unwrap()).collect();
+        // Twice (x, y) → (10 − y, 20 + x) is (x, y) → (−10 − x, 30 − y).
+        let want_x = |i: usize| -(1000.0 + i as f64) - 10.0;
+        assert!((p[1234].x - want_x(1234)).abs() < 1e-3, "{}", p[1234].x);
+    }
+}
