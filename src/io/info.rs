@@ -1,7 +1,8 @@
 //! `info`: what a file holds, read in one streaming pass.
 
 use super::Format;
-use super::convert::{Chunk, open_source};
+use super::convert::open_source;
+use super::model::Chunk;
 use crate::Result;
 use std::fmt;
 use std::path::Path;

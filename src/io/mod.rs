@@ -47,6 +47,7 @@ mod info;
 mod job;
 #[cfg(feature = "las")]
 mod las;
+mod model;
 mod output;
 mod ply;
 mod text;
@@ -211,8 +212,7 @@ pub fn transform_file(
     };
     let report = match (fin, fout) {
         (Format::Ply, Format::Ply) => Report {
-            points: ply::transform(input, file, out.temp_path(), t, chunk, progress)
-                .map_err(|e| e.context(&name))?,
+            points: ply::transform(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
         (Format::Xyz, Format::Xyz) => {
@@ -230,7 +230,7 @@ pub fn transform_file(
                 las::transform(&job, file, b == Format::Laz).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
-        _ => convert::convert(input, fin, file, out.temp_path(), fout, t, chunk, progress)?,
+        _ => convert::convert(&job, fin, fout, file)?,
     };
     out.commit()?;
     Ok(report)

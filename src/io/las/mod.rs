@@ -8,8 +8,8 @@
 mod header;
 mod raw;
 
-use super::convert::{Chunk, Column, Field, Kind, Sink, Source, Stats};
 use super::job::Job;
+use super::model::{Chunk, Column, Field, Kind, Sink, Source, Stats};
 use super::output;
 use super::ply::header::Scalar;
 use super::transform::{ChunkTransform, apply_checked};

@@ -13,6 +13,7 @@ mod source;
 
 pub(crate) use source::{PlySink, PlySource};
 
+use super::job::Job;
 use super::output;
 use super::transform::{ChunkTransform, Coord, apply_checked};
 use crate::{Error, ErrorKind, Result};
@@ -21,7 +22,6 @@ use header::{Element, Encoding, Header, Scalar};
 use std::fmt::Display;
 use std::fs::File;
 use std::io::{BufReader, Write};
-use std::path::Path;
 
 /// Which vertex properties are transformed.
 #[derive(Debug, Clone, Copy)]
@@ -192,14 +192,8 @@ impl<T: PlyCoord> Soa<T> {
 }
 
 /// Rewrites a PLY file with positions and normals transformed; returns the vertex count.
-pub(crate) fn transform(
-    input: &Path,
-    file: File,
-    temp: &Path,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<u64> {
+pub(crate) fn transform(job: &Job<'_>, file: File) -> Result<u64> {
+    let (input, temp, t, chunk, progress) = (job.input, job.temp, job.t, job.chunk, job.progress);
     let f = File::open(input).map_err(|e| Error::io("opening", e))?;
     let mut r = BufReader::with_capacity(1 << 16, f);
     let h = Header::read(&mut r)?;

@@ -3,7 +3,7 @@
 use super::body::{Body, Records, value};
 use super::header::{Element, Encoding, Header, Property, Scalar, write_header};
 use super::{VertexPlan, plan, vertex_element};
-use crate::io::convert::{Chunk, Column, Field, Kind, Sink, Source};
+use crate::io::model::{Chunk, Column, Field, Kind, Sink, Source};
 use crate::io::output;
 use crate::{Error, ErrorKind, Result};
 use std::fs::File;

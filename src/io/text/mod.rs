@@ -6,8 +6,8 @@
 
 mod rewrite;
 
-use super::convert::{Chunk, Column, Field, Kind, Sink, Source};
 use super::job::Job;
+use super::model::{Chunk, Column, Field, Kind, Sink, Source};
 use super::output;
 use super::ply::header::Scalar;
 use crate::{Error, ErrorKind, Result};
