@@ -258,9 +258,14 @@ pub(crate) fn rewrite(
             let send = |u| to_work.send(u).is_ok();
             match points_ref {
                 Points::Las => {
-                    // Uncompressed → LAZ: parts of one LAZ chunk each, a few per unit.
-                    let (per_part, parts) =
-                        if compress { (LAZ_CHUNK, threads as u64) } else { (chunk, 1) };
+                    // Uncompressed → LAZ: parts of one LAZ chunk each, one per worker. To LAS:
+                    // a chunk per unit, split between the workers (decoding and encoding
+                    // the integers is most of the CPU time).
+                    let (per_part, parts) = if compress {
+                        (LAZ_CHUNK, threads as u64)
+                    } else {
+                        (chunk.div_ceil(threads as u64).max(1), threads as u64)
+                    };
                     let mut at = l_ref.offset_to_points;
                     let mut first = 0u64;
                     while first < l_ref.points {

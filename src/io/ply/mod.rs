@@ -19,6 +19,7 @@ use super::transform::{ChunkTransform, Coord, apply_checked};
 use crate::{Error, ErrorKind, Result};
 use body::{Body, Records};
 use header::{Element, Encoding, Header, Scalar};
+use rayon::prelude::*;
 use std::fmt::Display;
 use std::fs::File;
 use std::io::{BufReader, Write};
@@ -283,6 +284,37 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
                     break;
                 }
             };
+            let threads = rayon::current_num_threads();
+            let split =
+                recs.fixed().filter(|_| enc != Encoding::Ascii && threads > 1 && recs.n >= 1 << 14);
+            if let Some((stride, rel)) = split {
+                // Fixed-size binary records, split between the workers: each gathers,
+                // transforms and scatters its own slice of the buffer in place.
+                let rel = rel.to_vec();
+                let per = recs.n.div_ceil(threads);
+                let r: Result<()> =
+                    recs.buf.par_chunks_mut(per * stride).enumerate().try_for_each(|(k, part)| {
+                        fixed_part::<T, U>(
+                            t,
+                            part,
+                            stride,
+                            &rel,
+                            plan,
+                            big,
+                            done + (k * per) as u64,
+                        )
+                    });
+                if let Err(e) = r {
+                    result = Err(locate(e, &recs, done));
+                    break;
+                }
+                let n = recs.n as u64;
+                if out_tx.send(recs).is_err() {
+                    break;
+                }
+                progress(done + n);
+                continue;
+            }
             let mut step = || -> Result<()> {
                 pos.gather(&recs, enc, plan.pos);
                 pos.apply(t, false, done).map_err(|e| locate(e, &recs, done))?;
@@ -320,6 +352,48 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
         reader.join().map_err(|_| lost())?;
         result.and(written)
     })
+}
+
+/// Gathers, transforms and scatters positions (and normals) of the fixed-size records in
+/// `buf`, the first being point `base`.
+fn fixed_part<T: PlyCoord, U: PlyCoord>(
+    t: &dyn ChunkTransform,
+    buf: &mut [u8],
+    stride: usize,
+    rel: &[usize],
+    plan: &VertexPlan,
+    big: bool,
+    base: u64,
+) -> Result<()> {
+    fn triple<V: PlyCoord>(
+        t: &dyn ChunkTransform,
+        buf: &mut [u8],
+        stride: usize,
+        o: [usize; 3],
+        normals: bool,
+        big: bool,
+        base: u64,
+    ) -> Result<()> {
+        let n = buf.len() / stride;
+        let (mut x, mut y, mut z) = (vec![V::ZERO; n], vec![V::ZERO; n], vec![V::ZERO; n]);
+        for (((r, x), y), z) in buf.chunks_exact(stride).zip(&mut x).zip(&mut y).zip(&mut z) {
+            *x = V::read(&r[o[0]..], big);
+            *y = V::read(&r[o[1]..], big);
+            *z = V::read(&r[o[2]..], big);
+        }
+        apply_checked(t, normals, base, &mut x, &mut y, &mut z)?;
+        for (((r, x), y), z) in buf.chunks_exact_mut(stride).zip(x).zip(y).zip(z) {
+            x.put(&mut r[o[0]..], big);
+            y.put(&mut r[o[1]..], big);
+            z.put(&mut r[o[2]..], big);
+        }
+        Ok(())
+    }
+    triple::<T>(t, buf, stride, plan.pos.map(|j| rel[j]), false, big, base)?;
+    if let Some((idx, _)) = plan.normals {
+        triple::<U>(t, buf, stride, idx.map(|j| rel[j]), true, big, base)?;
+    }
+    Ok(())
 }
 
 /// Adds the line (ascii) or the byte offset (binary) of the point an error names.
