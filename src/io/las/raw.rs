@@ -469,47 +469,102 @@ fn transform_records(
     old: [Axis; 3],
     new: [Axis; 3],
 ) -> Result<Bounds> {
+    // The worker's own arrays, kept across chunks: fresh ones would fault in new pages
+    // on every chunk (a tenth of the whole run).
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<[Vec<f64>; 4]> = const {
+            std::cell::RefCell::new([Vec::new(), Vec::new(), Vec::new(), Vec::new()])
+        };
+    }
+    SCRATCH.with(|s| {
+        let [x, y, z, q] = &mut *s.borrow_mut();
+        encode_records(job, rec, rl, first, old, new, [x, y, z], q)
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn encode_records(
+    job: &Job<'_>,
+    rec: &mut [u8],
+    rl: usize,
+    first: u64,
+    old: [Axis; 3],
+    new: [Axis; 3],
+    xyz: [&mut Vec<f64>; 3],
+    q: &mut Vec<f64>,
+) -> Result<Bounds> {
     let n = rec.len() / rl;
-    let mut xyz: [Vec<f64>; 3] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-    for (i, r) in rec.chunks_exact(rl).enumerate() {
-        for k in 0..3 {
-            let q = i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
-            xyz[k][i] = f64::from(q) * old[k].scale + old[k].offset;
+    let [x, y, z] = xyz;
+    for v in [&mut *x, &mut *y, &mut *z, &mut *q] {
+        v.resize(n, 0.0);
+    }
+    let mut xyz = [&mut x[..n], &mut y[..n], &mut z[..n]];
+    // One axis at a time: the strided gather stays simple and the arithmetic runs over
+    // plain arrays, where it vectorizes.
+    for (k, axis) in xyz.iter_mut().enumerate() {
+        for (r, v) in rec.chunks_exact(rl).zip(axis.iter_mut()) {
+            *v =
+                f64::from(i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]));
         }
+        let (sc, off) = (old[k].scale, old[k].offset);
+        axis.iter_mut().for_each(|v| *v = *v * sc + off);
     }
     let [x, y, z] = &mut xyz;
     // Decoded integers are finite by construction, and the encoder below rejects whatever
     // is not (inf/NaN fail its range test), so the seam is called without the finite scans.
     job.t.apply_f64(x, y, z)?;
     let mut b = Bounds::empty();
-    for (i, r) in rec.chunks_exact_mut(rl).enumerate() {
-        for k in 0..3 {
-            let v = xyz[k][i];
-            let s = (v - new[k].offset) / new[k].scale;
-            // Half away from zero (as the `las` crate rounds) without a libm call: the cast
-            // truncates, the fraction is exact, and the range test also rejects NaN.
-            if !(s > f64::from(i32::MIN) - 0.5 && s < f64::from(i32::MAX) + 0.5) {
-                return Err(Error::new(
-                    ErrorKind::OutOfRange,
-                    format!(
-                        "point {}: transformed {} = {v} {NO_FIT} at scale {} and offset {}",
-                        first + i as u64,
-                        ['x', 'y', 'z'][k],
-                        new[k].scale,
-                        new[k].offset
-                    ),
-                ));
-            }
-            let t = s as i64;
-            let f = s - t as f64;
-            let q = (t + i64::from(f >= 0.5) - i64::from(f <= -0.5)) as i32;
-            r[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
-            let back = f64::from(q) * new[k].scale + new[k].offset;
-            b.min[k] = b.min[k].min(back);
-            b.max[k] = b.max[k].max(back);
+    let q = &mut q[..n];
+    for (k, axis) in xyz.iter().enumerate() {
+        let (sc, off) = (new[k].scale, new[k].offset);
+        let (mut lo, mut hi, mut ok) = (f64::INFINITY, f64::NEG_INFINITY, true);
+        for (q, &v) in q.iter_mut().zip(axis.iter()) {
+            let r = round_half_away((v - off) / sc);
+            // Also false for NaN (and for inf, which rounds to NaN).
+            ok &= r >= f64::from(i32::MIN) && r <= f64::from(i32::MAX);
+            lo = lo.min(r);
+            hi = hi.max(r);
+            *q = r;
+        }
+        if !ok {
+            let i =
+                q.iter().position(|r| !(*r >= f64::from(i32::MIN) && *r <= f64::from(i32::MAX)));
+            let i = i.unwrap_or(0);
+            return Err(Error::new(
+                ErrorKind::OutOfRange,
+                format!(
+                    "point {}: transformed {} = {} {NO_FIT} at scale {sc} and offset {off}",
+                    first + i as u64,
+                    ['x', 'y', 'z'][k],
+                    axis[i],
+                ),
+            ));
+        }
+        for (r, &v) in rec.chunks_exact_mut(rl).zip(q.iter()) {
+            // In range and integral: the cast is exact.
+            r[4 * k..4 * k + 4].copy_from_slice(&(v as i32).to_le_bytes());
+        }
+        if n > 0 {
+            let (a, c) = (lo * sc + off, hi * sc + off);
+            b.min[k] = a.min(c);
+            b.max[k] = a.max(c);
         }
     }
     Ok(b)
+}
+
+/// Rounds half away from zero, as the `las` crate does, in plain arithmetic (no libm call,
+/// so it vectorizes on every target): adding and subtracting 2⁵² rounds to nearest-even;
+/// a tie that went down is moved up. Beyond 2⁵² every double is an integer already, far
+/// outside the i32 range the caller checks; NaN stays NaN and inf stays inf.
+#[inline(always)]
+fn round_half_away(s: f64) -> f64 {
+    const BIG: f64 = 4_503_599_627_370_496.0;
+    let a = s.abs();
+    let r = (a + BIG) - BIG;
+    let r = if r - a == -0.5 { r + 1.0 } else { r };
+    let r = if a >= BIG { a } else { r };
+    r.copysign(s)
 }
 
 /// The transformed bounds of the actual points (for files whose header bounds are stale):
@@ -563,4 +618,34 @@ pub(crate) fn measure(job: &Job<'_>, input: Input) -> Result<([f64; 3], [f64; 3]
         }
     }
     Ok((b.min, b.max))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_half_away;
+
+    #[test]
+    fn rounding_is_half_away_from_zero_like_f64_round() {
+        let cases = [
+            0.0,
+            -0.0,
+            0.5,
+            1.5,
+            2.5,
+            -2.5,
+            2.4999999999999996,
+            0.49999999999999994,
+            7.5e9,
+            -3.2,
+            1e300,
+        ];
+        for s in cases {
+            assert_eq!(round_half_away(s).to_bits(), s.round().to_bits(), "{s}");
+        }
+        for i in -100_000..100_000 {
+            let s = f64::from(i) * 0.173 + 0.5 * f64::from(i % 3);
+            assert_eq!(round_half_away(s), s.round(), "{s}");
+        }
+        assert!(round_half_away(f64::NAN).is_nan() && round_half_away(f64::INFINITY).is_infinite());
+    }
 }

@@ -247,6 +247,8 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
     let enc = body.encoding;
     let big = enc == Encoding::BinaryBe;
     let (mut pos, mut nrm) = (Soa::<T>::new(), Soa::<U>::new());
+    // Per-worker arrays of the split path, kept across chunks (no fresh pages per chunk).
+    let mut scratch: Vec<(Soa<T>, Soa<U>)> = Vec::new();
     let lost = || Error::new(ErrorKind::Io, "a reader or writer thread stopped unexpectedly");
     std::thread::scope(|sc| {
         let (full_tx, full_rx) = sync_channel::<Result<(u64, Records)>>(1);
@@ -292,17 +294,15 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
                 // transforms and scatters its own slice of the buffer in place.
                 let rel = rel.to_vec();
                 let per = recs.n.div_ceil(threads);
-                let r: Result<()> =
-                    recs.buf.par_chunks_mut(per * stride).enumerate().try_for_each(|(k, part)| {
-                        fixed_part::<T, U>(
-                            t,
-                            part,
-                            stride,
-                            &rel,
-                            plan,
-                            big,
-                            done + (k * per) as u64,
-                        )
+                scratch.resize_with(threads, || (Soa::new(), Soa::new()));
+                let r: Result<()> = recs
+                    .buf
+                    .par_chunks_mut(per * stride)
+                    .zip(scratch.par_iter_mut())
+                    .enumerate()
+                    .try_for_each(|(k, (part, (sp, sn)))| {
+                        let base = done + (k * per) as u64;
+                        fixed_part::<T, U>(t, part, stride, &rel, plan, big, base, sp, sn)
                     });
                 if let Err(e) = r {
                     result = Err(locate(e, &recs, done));
@@ -355,7 +355,8 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
 }
 
 /// Gathers, transforms and scatters positions (and normals) of the fixed-size records in
-/// `buf`, the first being point `base`.
+/// `buf`, the first being point `base`, through the worker's own arrays.
+#[allow(clippy::too_many_arguments)]
 fn fixed_part<T: PlyCoord, U: PlyCoord>(
     t: &dyn ChunkTransform,
     buf: &mut [u8],
@@ -364,34 +365,38 @@ fn fixed_part<T: PlyCoord, U: PlyCoord>(
     plan: &VertexPlan,
     big: bool,
     base: u64,
+    sp: &mut Soa<T>,
+    sn: &mut Soa<U>,
 ) -> Result<()> {
     fn triple<V: PlyCoord>(
         t: &dyn ChunkTransform,
         buf: &mut [u8],
         stride: usize,
         o: [usize; 3],
-        normals: bool,
-        big: bool,
-        base: u64,
+        (normals, big, base): (bool, bool, u64),
+        s: &mut Soa<V>,
     ) -> Result<()> {
         let n = buf.len() / stride;
-        let (mut x, mut y, mut z) = (vec![V::ZERO; n], vec![V::ZERO; n], vec![V::ZERO; n]);
-        for (((r, x), y), z) in buf.chunks_exact(stride).zip(&mut x).zip(&mut y).zip(&mut z) {
+        let [x, y, z] = &mut s.0;
+        for v in [&mut *x, &mut *y, &mut *z] {
+            v.resize(n, V::ZERO);
+        }
+        for (((r, x), y), z) in buf.chunks_exact(stride).zip(&mut *x).zip(&mut *y).zip(&mut *z) {
             *x = V::read(&r[o[0]..], big);
             *y = V::read(&r[o[1]..], big);
             *z = V::read(&r[o[2]..], big);
         }
-        apply_checked(t, normals, base, &mut x, &mut y, &mut z)?;
-        for (((r, x), y), z) in buf.chunks_exact_mut(stride).zip(x).zip(y).zip(z) {
+        apply_checked(t, normals, base, &mut x[..n], &mut y[..n], &mut z[..n])?;
+        for (((r, x), y), z) in buf.chunks_exact_mut(stride).zip(&*x).zip(&*y).zip(&*z) {
             x.put(&mut r[o[0]..], big);
             y.put(&mut r[o[1]..], big);
             z.put(&mut r[o[2]..], big);
         }
         Ok(())
     }
-    triple::<T>(t, buf, stride, plan.pos.map(|j| rel[j]), false, big, base)?;
+    triple::<T>(t, buf, stride, plan.pos.map(|j| rel[j]), (false, big, base), sp)?;
     if let Some((idx, _)) = plan.normals {
-        triple::<U>(t, buf, stride, idx.map(|j| rel[j]), true, big, base)?;
+        triple::<U>(t, buf, stride, idx.map(|j| rel[j]), (true, big, base), sn)?;
     }
     Ok(())
 }
