@@ -78,7 +78,14 @@ fn parse_piece(p: &dyn LineParser, text: &[u8], first_line: u64) -> Result<Piece
     let mut out = Piece::default();
     let mut vals = [0.0; 6];
     let mut at = 0usize;
-    for (local, raw) in text.split_inclusive('\n').enumerate() {
+    // The memchr crate's SIMD search: std's line splitting went a word at a time.
+    let mut start = 0usize;
+    let ends = memchr::memchr_iter(b'\n', text.as_bytes())
+        .map(|i| i + 1)
+        .chain((!text.is_empty() && !text.ends_with('\n')).then_some(text.len()));
+    for (local, end) in ends.enumerate() {
+        let raw = &text[start..end];
+        start = end;
         let local = local as u32;
         let body = raw.trim_end_matches(['\n', '\r']);
         let before = out.reps.len();
@@ -172,7 +179,7 @@ fn block_bytes(chunk: usize) -> usize {
 /// returns the point count and whether any XYZ line had more than five columns.
 pub(crate) fn rewrite(
     job: &Job<'_>,
-    mut r: BufReader<File>,
+    r: BufReader<File>,
     line: u64,
     head: &[u8],
     file: File,
@@ -191,7 +198,10 @@ pub(crate) fn rewrite(
         let (to_write, from_work) = sync_channel::<Vec<Vec<u8>>>(1);
         s.spawn(move || {
             // Each block ends after a line break; the rest of a line waits for the next.
-            let mut carry: Vec<u8> = Vec::new();
+            // What the header reader had buffered, then the file itself: reading through
+            // the BufReader would copy every byte once more.
+            let mut carry: Vec<u8> = r.buffer().to_vec();
+            let mut r = r.into_inner();
             loop {
                 let mut b = std::mem::take(&mut carry);
                 let want = block.saturating_sub(b.len()).max(1 << 16);
