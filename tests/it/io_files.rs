@@ -127,13 +127,13 @@ fn every_format_streams_in_bounded_chunks() {
         crate::io_formats::write_las(&las, n);
         let s = steps(&las, &d.path().join("b.las"), 10_000);
         assert!(s.len() >= 20 && s.iter().all(|&k| k <= 10_000), "LAS {s:?}");
-        // LAZ: a few 50 000-point chunks per step, one per worker thread.
+        // LAZ: 50 000-point chunks, four per worker thread and step.
         let laz = d.path().join("b.laz");
         let s = steps(&las, &laz, 10_000);
-        let per = 50_000 * rayon::current_num_threads().max(1) as u64;
-        assert!(s.len() >= 2 && s.iter().all(|&k| k <= per), "LAS→LAZ {s:?}");
+        let per = 4 * 50_000 * rayon::current_num_threads().max(1) as u64;
+        assert!(!s.is_empty() && s.iter().all(|&k| k <= per), "LAS→LAZ {s:?}");
         let s = steps(&laz, &d.path().join("c.laz"), 10_000);
-        assert!(s.len() >= 2 && s.iter().all(|&k| k <= per.max(100_000)), "LAZ {s:?}");
+        assert!(!s.is_empty() && s.iter().all(|&k| k <= per), "LAZ {s:?}");
         // And the chunked LAZ reads back with the las crate, every point transformed twice.
         let mut r = las::Reader::from_path(d.path().join("c.laz")).unwrap();
         assert_eq!(r.header().number_of_points(), n as u64);

@@ -258,11 +258,12 @@ pub(crate) fn rewrite(
             let send = |u| to_work.send(u).is_ok();
             match points_ref {
                 Points::Las => {
-                    // Uncompressed → LAZ: parts of one LAZ chunk each, one per worker. To LAS:
+                    // Uncompressed → LAZ: parts of one LAZ chunk each, four per worker (so a worker
+                    // the OS holds up does not leave the others idle at the join). To LAS:
                     // a chunk per unit, split between the workers (decoding and encoding
                     // the integers is most of the CPU time).
                     let (per_part, parts) = if compress {
-                        (LAZ_CHUNK, threads as u64)
+                        (LAZ_CHUNK, 4 * threads as u64)
                     } else {
                         (chunk.div_ceil(threads as u64).max(1), threads as u64)
                     };
@@ -289,8 +290,9 @@ pub(crate) fn rewrite(
                     }
                 }
                 Points::Laz { chunks, .. } => {
+                    // Four chunks per worker and unit, for the same reason.
                     let mut first = 0u64;
-                    for batch in chunks.chunks(threads.max(2)) {
+                    for batch in chunks.chunks(4 * threads) {
                         let mut u = Unit { first, parts: Vec::new() };
                         for (pos, e) in batch {
                             let mut b = free_rx.try_recv().unwrap_or_default();
