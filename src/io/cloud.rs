@@ -35,9 +35,10 @@
 //! # }
 //! ```
 
+use super::convert::open_source;
 #[cfg(feature = "las")]
-use super::convert::Stats;
-use super::convert::{Chunk, Column, Field, Kind, Sink, open_source};
+use super::model::Stats;
+use super::model::{Chunk, Column, Field, Kind, Sink};
 use super::ply::header::Scalar;
 use super::{DEFAULT_CHUNK_POINTS, Format, output, text};
 use crate::{Error, ErrorKind, Result};

@@ -45,8 +45,10 @@
 mod cloud;
 mod convert;
 mod info;
+mod job;
 #[cfg(feature = "las")]
 mod las;
+mod model;
 mod output;
 mod ply;
 mod text;
@@ -58,6 +60,7 @@ pub use transform::{AffineTransform, ChunkTransform, ORTHONORMAL_TOLERANCE};
 
 use crate::{Error, ErrorKind, Result};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// Points per chunk unless [`TransformOptions::chunk_points`] says otherwise: large enough
 /// that per-chunk costs vanish, small enough (tens of MB) to stay far from any memory limit.
@@ -133,11 +136,24 @@ pub struct TransformOptions<'a> {
     pub chunk_points: usize,
     /// Called after each chunk with the number of points done so far.
     pub progress: Option<&'a (dyn Fn(u64) + Sync)>,
+    /// Checked once per chunk: when set (by a signal handler, say), the run stops with an
+    /// [`ErrorKind::Io`] error of kind `Interrupted`, the temporary is removed and the
+    /// output is left untouched.
+    pub interrupt: Option<&'a AtomicBool>,
+    /// Decimal places of x y z in text output (XYZ, CSV); `None` (the default) writes the
+    /// shortest text that reads back to the same number.
+    pub precision: Option<u8>,
 }
 
 impl Default for TransformOptions<'_> {
     fn default() -> Self {
-        Self { force: false, chunk_points: DEFAULT_CHUNK_POINTS, progress: None }
+        Self {
+            force: false,
+            chunk_points: DEFAULT_CHUNK_POINTS,
+            progress: None,
+            interrupt: None,
+            precision: None,
+        }
     }
 }
 
@@ -147,6 +163,8 @@ impl std::fmt::Debug for TransformOptions<'_> {
             .field("force", &self.force)
             .field("chunk_points", &self.chunk_points)
             .field("progress", &self.progress.is_some())
+            .field("interrupt", &self.interrupt.is_some())
+            .field("precision", &self.precision)
             .finish()
     }
 }
@@ -177,31 +195,44 @@ pub fn transform_file(
     let chunk = opts.chunk_points.max(1);
     let progress = opts.progress.unwrap_or(&|_| {});
     let name = input.display();
+    let guarded;
+    let t: &dyn ChunkTransform = match opts.interrupt {
+        Some(flag) => {
+            guarded = job::Interruptible { inner: t, flag };
+            &guarded
+        }
+        None => t,
+    };
+    let job = job::Job {
+        input,
+        temp: out.temp_path(),
+        t,
+        chunk,
+        progress,
+        interrupt: opts.interrupt,
+        precision: opts.precision,
+    };
     let report = match (fin, fout) {
         (Format::Ply, Format::Ply) => Report {
-            points: ply::transform(input, file, out.temp_path(), t, chunk, progress)
-                .map_err(|e| e.context(&name))?,
+            points: ply::transform(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
         (Format::Xyz, Format::Xyz) => {
             let (points, warnings) =
-                text::transform_xyz(input, file, out.temp_path(), t, chunk, progress)
-                    .map_err(|e| e.context(&name))?;
+                text::transform_xyz(&job, file).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
         (Format::Csv, Format::Csv) => Report {
-            points: text::transform_csv(input, file, out.temp_path(), t, chunk, progress)
-                .map_err(|e| e.context(&name))?,
+            points: text::transform_csv(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
         #[cfg(feature = "las")]
         (a, b) if a.is_las() && b.is_las() => {
             let (points, warnings) =
-                las::transform(input, file, b == Format::Laz, t, chunk, progress)
-                    .map_err(|e| e.context(&name))?;
+                las::transform(&job, file, b == Format::Laz).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
-        _ => convert::convert(input, fin, file, out.temp_path(), fout, t, chunk, progress)?,
+        _ => convert::convert(&job, fin, fout, file)?,
     };
     out.commit()?;
     Ok(report)

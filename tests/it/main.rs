@@ -6,6 +6,7 @@ mod cli;
 mod engine;
 mod fuzz_regressions;
 mod io_cloud;
+mod io_files;
 mod io_formats;
 mod paper;
 mod rotation_props;

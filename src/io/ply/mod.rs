@@ -13,15 +13,16 @@ mod source;
 
 pub(crate) use source::{PlySink, PlySource};
 
+use super::job::Job;
 use super::output;
 use super::transform::{ChunkTransform, Coord, apply_checked};
 use crate::{Error, ErrorKind, Result};
 use body::{Body, Records};
 use header::{Element, Encoding, Header, Scalar};
+use rayon::prelude::*;
 use std::fmt::Display;
 use std::fs::File;
 use std::io::{BufReader, Write};
-use std::path::Path;
 
 /// Which vertex properties are transformed.
 #[derive(Debug, Clone, Copy)]
@@ -192,14 +193,8 @@ impl<T: PlyCoord> Soa<T> {
 }
 
 /// Rewrites a PLY file with positions and normals transformed; returns the vertex count.
-pub(crate) fn transform(
-    input: &Path,
-    file: File,
-    temp: &Path,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<u64> {
+pub(crate) fn transform(job: &Job<'_>, file: File) -> Result<u64> {
+    let (input, temp, t, chunk, progress) = (job.input, job.temp, job.t, job.chunk, job.progress);
     let f = File::open(input).map_err(|e| Error::io("opening", e))?;
     let mut r = BufReader::with_capacity(1 << 16, f);
     let h = Header::read(&mut r)?;
@@ -252,6 +247,8 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
     let enc = body.encoding;
     let big = enc == Encoding::BinaryBe;
     let (mut pos, mut nrm) = (Soa::<T>::new(), Soa::<U>::new());
+    // Per-worker arrays of the split path, kept across chunks (no fresh pages per chunk).
+    let mut scratch: Vec<(Soa<T>, Soa<U>)> = Vec::new();
     let lost = || Error::new(ErrorKind::Io, "a reader or writer thread stopped unexpectedly");
     std::thread::scope(|sc| {
         let (full_tx, full_rx) = sync_channel::<Result<(u64, Records)>>(1);
@@ -289,6 +286,35 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
                     break;
                 }
             };
+            let threads = rayon::current_num_threads();
+            let split =
+                recs.fixed().filter(|_| enc != Encoding::Ascii && threads > 1 && recs.n >= 1 << 14);
+            if let Some((stride, rel)) = split {
+                // Fixed-size binary records, split between the workers: each gathers,
+                // transforms and scatters its own slice of the buffer in place.
+                let rel = rel.to_vec();
+                let per = recs.n.div_ceil(threads);
+                scratch.resize_with(threads, || (Soa::new(), Soa::new()));
+                let r: Result<()> = recs
+                    .buf
+                    .par_chunks_mut(per * stride)
+                    .zip(scratch.par_iter_mut())
+                    .enumerate()
+                    .try_for_each(|(k, (part, (sp, sn)))| {
+                        let base = done + (k * per) as u64;
+                        fixed_part::<T, U>(t, part, stride, &rel, plan, big, base, sp, sn)
+                    });
+                if let Err(e) = r {
+                    result = Err(locate(e, &recs, done));
+                    break;
+                }
+                let n = recs.n as u64;
+                if out_tx.send(recs).is_err() {
+                    break;
+                }
+                progress(done + n);
+                continue;
+            }
             let mut step = || -> Result<()> {
                 pos.gather(&recs, enc, plan.pos);
                 pos.apply(t, false, done).map_err(|e| locate(e, &recs, done))?;
@@ -326,6 +352,53 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
         reader.join().map_err(|_| lost())?;
         result.and(written)
     })
+}
+
+/// Gathers, transforms and scatters positions (and normals) of the fixed-size records in
+/// `buf`, the first being point `base`, through the worker's own arrays.
+#[allow(clippy::too_many_arguments)]
+fn fixed_part<T: PlyCoord, U: PlyCoord>(
+    t: &dyn ChunkTransform,
+    buf: &mut [u8],
+    stride: usize,
+    rel: &[usize],
+    plan: &VertexPlan,
+    big: bool,
+    base: u64,
+    sp: &mut Soa<T>,
+    sn: &mut Soa<U>,
+) -> Result<()> {
+    fn triple<V: PlyCoord>(
+        t: &dyn ChunkTransform,
+        buf: &mut [u8],
+        stride: usize,
+        o: [usize; 3],
+        (normals, big, base): (bool, bool, u64),
+        s: &mut Soa<V>,
+    ) -> Result<()> {
+        let n = buf.len() / stride;
+        let [x, y, z] = &mut s.0;
+        for v in [&mut *x, &mut *y, &mut *z] {
+            v.resize(n, V::ZERO);
+        }
+        for (((r, x), y), z) in buf.chunks_exact(stride).zip(&mut *x).zip(&mut *y).zip(&mut *z) {
+            *x = V::read(&r[o[0]..], big);
+            *y = V::read(&r[o[1]..], big);
+            *z = V::read(&r[o[2]..], big);
+        }
+        apply_checked(t, normals, base, &mut x[..n], &mut y[..n], &mut z[..n])?;
+        for (((r, x), y), z) in buf.chunks_exact_mut(stride).zip(&*x).zip(&*y).zip(&*z) {
+            x.put(&mut r[o[0]..], big);
+            y.put(&mut r[o[1]..], big);
+            z.put(&mut r[o[2]..], big);
+        }
+        Ok(())
+    }
+    triple::<T>(t, buf, stride, plan.pos.map(|j| rel[j]), (false, big, base), sp)?;
+    if let Some((idx, _)) = plan.normals {
+        triple::<U>(t, buf, stride, idx.map(|j| rel[j]), (true, big, base), sn)?;
+    }
+    Ok(())
 }
 
 /// Adds the line (ascii) or the byte offset (binary) of the point an error names.
