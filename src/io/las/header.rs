@@ -384,8 +384,13 @@ pub(crate) fn check_chunk_table(l: &Layout, f: &mut File) -> Result<Option<Chunk
 pub(crate) fn validate(path: &Path) -> Result<Layout> {
     let (l, mut f) = Layout::open(path)?;
     if l.compressed {
-        l.laszip_payload(&mut f)?;
-        check_chunk_table(&l, &mut f)?;
+        let vlr = laz::LazVlr::from_buffer(l.laszip_payload(&mut f)?)
+            .map_err(|e| bad(format!("laszip VLR: {e}")))?;
+        if let Some(at) = check_chunk_table(&l, &mut f)? {
+            // The sequential decoder trusts the layer sizes inside each chunk too.
+            let chunks = super::raw::read_chunk_table(&l, &mut f, &vlr, at)?;
+            super::layers::check_chunks(&mut f, vlr.items(), &chunks)?;
+        }
     }
     Ok(l)
 }

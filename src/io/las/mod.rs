@@ -6,6 +6,7 @@
 //! 32-bit integer range at the original scale.
 
 mod header;
+mod layers;
 mod raw;
 
 use super::job::Job;

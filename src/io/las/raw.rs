@@ -88,6 +88,7 @@ impl Input {
                 return Ok(None);
             };
             let chunks = read_chunk_table(&layout, &mut file, &vlr, at)?;
+            super::layers::check_chunks(&mut file, vlr.items(), &chunks)?;
             Points::Laz { vlr, chunks }
         } else {
             Points::Las
@@ -98,7 +99,7 @@ impl Input {
 
 /// Reads the chunk table (its count already checked against the file) and checks that the
 /// chunks lie inside the point data and hold the header's point count.
-fn read_chunk_table(
+pub(crate) fn read_chunk_table(
     l: &Layout,
     f: &mut File,
     vlr: &LazVlr,
