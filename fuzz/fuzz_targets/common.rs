@@ -43,7 +43,9 @@ pub fn transform(ext: &str, data: &[u8]) {
     // Small chunks cross chunk edges on tiny inputs; one-point chunks are left out because a
     // COPC reader pays a seek per call, which under AddressSanitizer passes the timeout.
     let chunk_points = [2, 3, 7, 61, 1000][(pick / 5) % 5];
-    let opts = TransformOptions { force: true, chunk_points, progress: None };
+    // Text output lossless or rounded to a few decimals.
+    let precision = [None, Some(0), Some(3), Some(17)][(pick / 25) % 4];
+    let opts = TransformOptions { force: true, chunk_points, precision, ..Default::default() };
     for out_ext in [ext, TARGETS[pick % TARGETS.len()]] {
         let output = d.join(format!("out.{out_ext}"));
         // Errors are fine (that is what bad input must give); panics and aborts are not.
