@@ -8,21 +8,29 @@
 //!
 //! Options: `--points N`, `--threads T`, `--repeat R`, `--precision f32|f64`,
 //! `--tier scalar|wide|avx2|avx512`, `--method M[,M...]` (matrix, matrix-inplace, quat,
-//! affine, aos, per-point, euler-per-point; default all), `--json` (one object per line).
+//! affine, aos, per-point, per-point-raw, per-point-inplace, euler-per-point,
+//! deskew-per-point; default all), `--validation strict|normalize|skip` (the per-point
+//! methods' policy, default strict), `--json` (one object per line).
+//!
+//! Memory: each method allocates its own inputs and outputs, runs, and frees them; the f64
+//! reference is made point by point while checking. A size whose largest method does not
+//! fit in `MemAvailable` is refused before anything is allocated.
 
 use std::process::ExitCode;
 use std::time::Instant;
 
 use glam::DVec3;
+use rayon::prelude::*;
 use rotbatch::batch::{
-    AngleUnit, QuatBatch, Validation, par_euler_roof, par_quat_roof, par_sandwich_per_point,
-    rotate_points, rotate_points_euler,
+    AngleUnit, QuatBatch, Validation, deskew_points, par_euler_roof, par_quat_roof,
+    par_quat_roof_in_place, par_sandwich_per_point, par_time_roof, rotate_points,
+    rotate_points_euler, rotate_points_in_place,
 };
 use rotbatch::dispatch::{Engine, SimdReal, Tier};
 use rotbatch::points::PointCloud;
 use rotbatch::{DRotation, DTransform, EulerSeq};
 
-const METHODS: [&str; 8] = [
+const METHODS: [&str; 10] = [
     "matrix",
     "matrix-inplace",
     "quat",
@@ -30,7 +38,9 @@ const METHODS: [&str; 8] = [
     "aos",
     "per-point",
     "per-point-raw",
+    "per-point-inplace",
     "euler-per-point",
+    "deskew-per-point",
 ];
 
 struct Options {
@@ -158,54 +168,105 @@ fn time(repeat: usize, points: usize, mut f: impl FnMut()) -> f64 {
     )
 }
 
-/// Deterministic points in a 100 m cube (splitmix64), so every run rotates the same cloud.
-fn make_points(n: usize) -> Vec<[f64; 3]> {
-    let mut s = 0x2545_F491_4F6C_DD1D_u64;
-    let mut next = || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
+/// Point `i` of a deterministic cloud in a 100 m cube (splitmix64, whose state after `k`
+/// steps is `seed + k·γ`), so any point is made on demand: neither the cloud nor its f64
+/// reference is ever held whole.
+fn point(i: usize) -> [f64; 3] {
+    let at = |k: u64| {
+        let mut z = 0x2545_F491_4F6C_DD1D_u64.wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 53) as f64 * 200.0 - 100.0
     };
-    (0..n).map(|_| [next(), next(), next()]).collect()
-}
-
-fn max_err<T: SimdReal>(got: &PointCloud<T>, want: &[DVec3]) -> f64 {
-    let (x, y, z) = (got.x(), got.y(), got.z());
-    want.iter()
-        .enumerate()
-        .map(|(i, w)| {
-            let g = DVec3::new(x[i].to_f64(), y[i].to_f64(), z[i].to_f64());
-            (g - *w).abs().max_element()
-        })
-        .fold(0.0, f64::max)
-}
-
-fn max_err_aos<T: SimdReal>(got: &[[T; 3]], want: &[DVec3]) -> f64 {
-    got.iter()
-        .zip(want)
-        .map(|(g, w)| {
-            let g = DVec3::new(g[0].to_f64(), g[1].to_f64(), g[2].to_f64());
-            (g - *w).abs().max_element()
-        })
-        .fold(0.0, f64::max)
+    let k = 3 * i as u64;
+    [at(k + 1), at(k + 2), at(k + 3)]
 }
 
 fn to_t<T: SimdReal, const N: usize>(a: [f64; N]) -> [T; N] {
     a.map(T::from_f64)
 }
 
-fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
-    let pts64 = make_points(o.points);
-    let src = PointCloud::<T>::from_fn(o.points, |i| to_t(pts64[i]));
-    // The cloud as stored in T, widened back: the reference rotates exactly the inputs the
-    // kernels see, so the error measures the kernels and not the input rounding.
-    let exact: Vec<DVec3> =
-        src.iter().map(|p| DVec3::new(p[0].to_f64(), p[1].to_f64(), p[2].to_f64())).collect();
-    let mut dst = PointCloud::<T>::zeros(o.points);
+/// Point `i` as the kernels see it (stored in `T`), widened back: the reference rotates
+/// exactly these inputs, so the error measures the kernels and not the input rounding.
+fn exact<T: SimdReal>(i: usize) -> DVec3 {
+    let p: [T; 3] = to_t(point(i));
+    DVec3::new(p[0].to_f64(), p[1].to_f64(), p[2].to_f64())
+}
 
+/// Largest |coordinate − reference| over `n` points, the reference made point by point
+/// (in parallel chunks), so checking needs no memory beyond the result being checked.
+fn max_err<T: SimdReal>(
+    n: usize,
+    got: impl Fn(usize) -> [T; 3] + Sync,
+    want: impl Fn(usize) -> DVec3 + Sync,
+) -> f64 {
+    (0..n)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|i| {
+            let g = got(i);
+            let g = DVec3::new(g[0].to_f64(), g[1].to_f64(), g[2].to_f64());
+            (g - want(i)).abs().max_element()
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+fn cloud_err<T: SimdReal>(c: &PointCloud<T>, want: impl Fn(usize) -> DVec3 + Sync) -> f64 {
+    let (x, y, z) = (c.x(), c.y(), c.z());
+    max_err(c.len(), |i| [x[i], y[i], z[i]], want)
+}
+
+/// Bytes per point a method holds while it runs: its inputs and outputs (the roof timed
+/// beside it writes into the method's own output).
+fn bytes_per_point(method: &str, size: usize) -> usize {
+    size * match method {
+        "matrix" | "quat" | "affine" => 6,
+        "matrix-inplace" | "aos" => 3,
+        "per-point" | "per-point-raw" => 4 + 6,
+        "per-point-inplace" => 4 + 3,
+        "euler-per-point" => 3 + 6,
+        "deskew-per-point" => 1 + 6,
+        other => unreachable!("method {other} was validated"),
+    }
+}
+
+/// `MemAvailable` from `/proc/meminfo`, in bytes (`None` where there is no such file).
+fn mem_available() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Refuses up front, with the figures, a size whose largest method cannot fit in the
+/// memory available now (rather than being ended by the kernel's OOM killer part-way).
+fn check_memory(o: &Options) -> Result<(), String> {
+    let size = if o.precision == "f64" { 8 } else { 4 };
+    let Some((method, bpp)) =
+        o.methods.iter().map(|m| (m.as_str(), bytes_per_point(m, size))).max_by_key(|&(_, b)| b)
+    else {
+        return Ok(());
+    };
+    let need = (bpp as u64).saturating_mul(o.points as u64);
+    // Headroom for the process itself, the thread stacks and the allocator.
+    let need_total = need + (64 << 20);
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    match mem_available() {
+        Some(avail) if need_total > avail => Err(format!(
+            "{} points need {:.2} GiB for method {method} ({bpp} bytes a point, {}), but only \
+             {:.2} GiB is available (MemAvailable); choose fewer points or other methods",
+            o.points,
+            gib(need),
+            o.precision,
+            gib(avail)
+        )),
+        _ => Ok(()),
+    }
+}
+
+fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
+    let n = o.points;
     // The paper's yaw-pitch-roll T = Rz(γ)·Ry(β)·Rx(α), with a translation for the affine.
     let seq = EulerSeq::PAPER_ZYX;
     let rot = DRotation::from_euler_degrees(seq, [30.0, 20.0, 10.0])?;
@@ -214,107 +275,179 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
     let m: [T; 9] = to_t(rot.to_matrix_coeffs());
     let q: [T; 4] = to_t(rot.to_quat_coeffs());
     let a: [T; 12] = to_t(affine.to_affine_coeffs());
-    let rotated: Vec<DVec3> = exact.iter().map(|p| rot.transform_point3(*p)).collect();
-    let moved: Vec<DVec3> = exact.iter().map(|p| affine.transform_point3(*p)).collect();
+    let rotated = |i: usize| rot.transform_point3(exact::<T>(i));
+    let moved = |i: usize| affine.transform_point3(exact::<T>(i));
 
     // Per-point rotations: point i turns about z by an angle that grows with i, the shape of
     // a spinning sensor's sweep.
-    let n = o.points;
     let yaw = |i: usize| (i as f64 / n.max(1) as f64) * std::f64::consts::TAU;
     let per_point_rot = |i: usize| DRotation::from_rotation_z(yaw(i)).then(rot);
-    let quats = QuatBatch::<T>::from_fn(n, |i| to_t(per_point_rot(i).to_quat_coeffs()));
-    let euler: Vec<[f64; 3]> = (0..n).map(|i| per_point_rot(i).to_euler(seq).angles).collect();
-    let angle = |k: usize| -> Vec<T> { euler.iter().map(|e| T::from_f64(e[k])).collect() };
-    let (a0, a1, a2) = (angle(0), angle(1), angle(2));
-    let angles = [a0.as_slice(), a1.as_slice(), a2.as_slice()];
-    let per_point_ref: Vec<DVec3> =
-        exact.iter().enumerate().map(|(i, p)| per_point_rot(i).transform_point3(*p)).collect();
-
-    // Roofs use their own output buffers so each can be timed right beside its method.
-    let mut roof_dst = PointCloud::<T>::zeros(n);
-    let mut scratch = src.clone();
-    let mut copy = || engine.par_copy(&src, &mut roof_dst).expect("copy roof");
-    let mut touch = || engine.par_touch_in_place(&mut scratch).expect("in-place roof");
-    // Per-point roofs move the same data as the per-point methods: the rotations (four
-    // quaternion or three angle arrays) and the points in, the points out.
-    let (mut roof_q, mut roof_e) = (PointCloud::<T>::zeros(n), PointCloud::<T>::zeros(n));
-    let mut quat_roof =
-        || par_quat_roof(&engine, quats.as_ref(), &src, &mut roof_q).expect("per-point roof");
-    let mut euler_roof = || par_euler_roof(&engine, angles, &src, &mut roof_e).expect("Euler roof");
+    let per_point_ref = |i: usize| per_point_rot(i).transform_point3(exact::<T>(i));
+    // Deskew: point i at time t = i/n between two poses a quarter turn apart, the reference
+    // an f64 slerp written out here (independent of the library's geodesic form).
+    let (q0, q1) = (rot, DRotation::from_rotation_z(std::f64::consts::FRAC_PI_2).then(rot));
+    let time = |i: usize| i as f64 / n.max(1) as f64;
+    let slerp_ref = |i: usize| {
+        let (a, mut b) = (q0.to_quat_coeffs(), q1.to_quat_coeffs());
+        let mut d: f64 = (0..4).map(|k| a[k] * b[k]).sum();
+        if d < 0.0 {
+            b = b.map(|v| -v);
+            d = -d;
+        }
+        let th = d.min(1.0).acos();
+        let t = time(i);
+        let (wa, wb) = (((1.0 - t) * th).sin() / th.sin(), (t * th).sin() / th.sin());
+        let qt = std::array::from_fn(|k| wa * a[k] + wb * b[k]);
+        DRotation::try_from_quat_coeffs(qt).expect("unit").transform_point3(exact::<T>(i))
+    };
+    let src_cloud = || PointCloud::<T>::from_fn(n, |i| to_t(point(i)));
 
     let mut rows = Vec::new();
     for method in &o.methods {
-        let mut c = src.clone();
-        let mut aos = src.to_aos();
-        // (first result's error, median time, roof time scaled to the method's traffic)
+        // Each method allocates what it needs here and frees it at the end of the arm.
+        // Roofs write into the method's own output, so they cost no memory of their own.
+        // (first result's error, median time, roof time)
         let (max_abs_err, median_s, roof_s) = match method.as_str() {
-            "matrix" => {
-                engine.par_matrix(&m, &src, &mut dst)?;
-                let err = max_err(&dst, &rotated);
-                let mut f = || engine.par_matrix(&m, &src, &mut dst).expect("matrix");
-                let (t, r) = time_beside(o, &mut f, &mut copy);
+            "matrix" | "quat" | "affine" => {
+                let src = src_cloud();
+                let mut dst = PointCloud::<T>::zeros(n);
+                let op = |dst: &mut PointCloud<T>| match method.as_str() {
+                    "matrix" => engine.par_matrix(&m, &src, dst),
+                    "quat" => engine.par_quat(&q, &src, dst),
+                    _ => engine.par_affine(&a, &src, dst),
+                };
+                op(&mut dst)?;
+                let err = if method == "affine" {
+                    cloud_err(&dst, moved)
+                } else {
+                    cloud_err(&dst, rotated)
+                };
+                let dst = std::cell::RefCell::new(dst);
+                let mut f = || op(&mut dst.borrow_mut()).expect("out of place");
+                let mut roof = || engine.par_copy(&src, &mut *dst.borrow_mut()).expect("copy");
+                let (t, r) = time_beside(o, &mut f, &mut roof);
                 (err, t, r)
             }
             "matrix-inplace" => {
                 // The first pass checks the result; the timed passes keep rotating the copy.
+                let mut c = src_cloud();
                 engine.par_matrix_in_place(&m, &mut c)?;
-                let err = max_err(&c, &rotated);
-                let mut f = || engine.par_matrix_in_place(&m, &mut c).expect("in place");
-                let (t, r) = time_beside(o, &mut f, &mut touch);
-                (err, t, r)
-            }
-            "quat" => {
-                engine.par_quat(&q, &src, &mut dst)?;
-                let err = max_err(&dst, &rotated);
-                let mut f = || engine.par_quat(&q, &src, &mut dst).expect("quat");
-                let (t, r) = time_beside(o, &mut f, &mut copy);
-                (err, t, r)
-            }
-            "affine" => {
-                engine.par_affine(&a, &src, &mut dst)?;
-                let err = max_err(&dst, &moved);
-                let mut f = || engine.par_affine(&a, &src, &mut dst).expect("affine");
-                let (t, r) = time_beside(o, &mut f, &mut copy);
+                let err = cloud_err(&c, rotated);
+                let c = std::cell::RefCell::new(c);
+                let mut f =
+                    || engine.par_matrix_in_place(&m, &mut *c.borrow_mut()).expect("in place");
+                let mut roof = || engine.par_touch_in_place(&mut *c.borrow_mut()).expect("roof");
+                let (t, r) = time_beside(o, &mut f, &mut roof);
                 (err, t, r)
             }
             "aos" => {
+                let mut aos: Vec<[T; 3]> = (0..n).map(|i| to_t(point(i))).collect();
                 engine.par_aos_matrix_in_place(&m, aos.as_mut_slice())?;
-                let err = max_err_aos(&aos, &rotated);
-                let mut f = || engine.par_aos_matrix_in_place(&m, aos.as_mut_slice()).expect("aos");
-                let (t, r) = time_beside(o, &mut f, &mut touch);
+                let err = max_err(n, |i| aos[i], rotated);
+                let aos = std::cell::RefCell::new(aos);
+                let mut f = || {
+                    engine
+                        .par_aos_matrix_in_place(&m, aos.borrow_mut().as_mut_slice())
+                        .expect("aos")
+                };
+                // The SoA in-place roof on the same bytes: the interleaved buffer read as
+                // three arrays of n (the pass rewrites every value unchanged).
+                let mut roof = || {
+                    let mut b = aos.borrow_mut();
+                    let flat = b.as_flattened_mut();
+                    let (x, rest) = flat.split_at_mut(n);
+                    let (y, z) = rest.split_at_mut(n);
+                    let pts = rotbatch::SoaMut::new(x, y, z).expect("equal thirds");
+                    engine.par_touch_in_place(pts).expect("in-place roof");
+                };
+                let (t, r) = time_beside(o, &mut f, &mut roof);
                 (err, t, r)
             }
-            "per-point" => {
+            "per-point" | "per-point-raw" => {
+                let quats = QuatBatch::<T>::from_fn(n, |i| to_t(per_point_rot(i).to_quat_coeffs()));
+                let src = src_cloud();
+                let mut dst = PointCloud::<T>::zeros(n);
+                let (raw, policy) = (method == "per-point-raw", o.validation);
+                let op = |dst: &mut PointCloud<T>| {
+                    if raw {
+                        par_sandwich_per_point(&engine, quats.as_ref(), &src, dst)
+                    } else {
+                        rotate_points(&engine, quats.as_ref(), &src, dst, policy).map(drop)
+                    }
+                };
+                op(&mut dst)?;
+                let err = cloud_err(&dst, per_point_ref);
+                let dst = std::cell::RefCell::new(dst);
+                let mut f = || op(&mut dst.borrow_mut()).expect("per-point");
+                let mut roof = || {
+                    par_quat_roof(&engine, quats.as_ref(), &src, &mut *dst.borrow_mut())
+                        .expect("per-point roof")
+                };
+                let (t, r) = time_beside(o, &mut f, &mut roof);
+                (err, t, r)
+            }
+            "per-point-inplace" => {
+                let quats = QuatBatch::<T>::from_fn(n, |i| to_t(per_point_rot(i).to_quat_coeffs()));
+                let mut c = src_cloud();
                 let policy = o.validation;
-                rotate_points(&engine, quats.as_ref(), &src, &mut dst, policy)?;
-                let err = max_err(&dst, &per_point_ref);
+                rotate_points_in_place(&engine, quats.as_ref(), &mut c, policy)?;
+                let err = cloud_err(&c, per_point_ref);
+                let c = std::cell::RefCell::new(c);
                 let mut f = || {
-                    rotate_points(&engine, quats.as_ref(), &src, &mut dst, policy)
-                        .expect("per-point");
+                    rotate_points_in_place(&engine, quats.as_ref(), &mut *c.borrow_mut(), policy)
+                        .expect("per-point in place");
                 };
-                let (t, r) = time_beside(o, &mut f, &mut quat_roof);
-                (err, t, r)
-            }
-            "per-point-raw" => {
-                par_sandwich_per_point(&engine, quats.as_ref(), &src, &mut dst)?;
-                let err = max_err(&dst, &per_point_ref);
-                let mut f = || {
-                    par_sandwich_per_point(&engine, quats.as_ref(), &src, &mut dst)
-                        .expect("per-point-raw");
+                let mut roof = || {
+                    par_quat_roof_in_place(&engine, quats.as_ref(), &mut *c.borrow_mut())
+                        .expect("in-place per-point roof")
                 };
-                let (t, r) = time_beside(o, &mut f, &mut quat_roof);
+                let (t, r) = time_beside(o, &mut f, &mut roof);
                 (err, t, r)
             }
             "euler-per-point" => {
+                let mut e: [Vec<T>; 3] = std::array::from_fn(|_| Vec::with_capacity(n));
+                for i in 0..n {
+                    let ang = per_point_rot(i).to_euler(seq).angles;
+                    for k in 0..3 {
+                        e[k].push(T::from_f64(ang[k]));
+                    }
+                }
+                let angles = [e[0].as_slice(), e[1].as_slice(), e[2].as_slice()];
+                let src = src_cloud();
+                let mut dst = PointCloud::<T>::zeros(n);
                 let (unit, policy) = (AngleUnit::Radians, o.validation);
-                rotate_points_euler(&engine, seq, unit, angles, &src, &mut dst, policy)?;
-                let err = max_err(&dst, &per_point_ref);
-                let mut f = || {
-                    rotate_points_euler(&engine, seq, unit, angles, &src, &mut dst, policy)
-                        .expect("euler-per-point");
+                let op = |dst: &mut PointCloud<T>| {
+                    rotate_points_euler(&engine, seq, unit, angles, &src, dst, policy).map(drop)
                 };
-                let (t, r) = time_beside(o, &mut f, &mut euler_roof);
+                op(&mut dst)?;
+                let err = cloud_err(&dst, per_point_ref);
+                let dst = std::cell::RefCell::new(dst);
+                let mut f = || op(&mut dst.borrow_mut()).expect("euler-per-point");
+                let mut roof = || {
+                    par_euler_roof(&engine, angles, &src, &mut *dst.borrow_mut())
+                        .expect("Euler roof")
+                };
+                let (t, r) = time_beside(o, &mut f, &mut roof);
                 (err, t, r)
+            }
+            "deskew-per-point" => {
+                let t: Vec<T> = (0..n).map(|i| T::from_f64(time(i))).collect();
+                let (p0, p1) = (to_t(q0.to_quat_coeffs()), to_t(q1.to_quat_coeffs()));
+                let src = src_cloud();
+                let mut dst = PointCloud::<T>::zeros(n);
+                let policy = o.validation;
+                let op = |dst: &mut PointCloud<T>| {
+                    deskew_points(&engine, p0, p1, &t, &src, dst, policy).map(drop)
+                };
+                op(&mut dst)?;
+                // The reference takes the time as stored in T, like the points.
+                let err = cloud_err(&dst, slerp_ref);
+                let dst = std::cell::RefCell::new(dst);
+                let mut f = || op(&mut dst.borrow_mut()).expect("deskew");
+                let mut roof =
+                    || par_time_roof(&engine, &t, &src, &mut *dst.borrow_mut()).expect("time roof");
+                let (tm, r) = time_beside(o, &mut f, &mut roof);
+                (err, tm, r)
             }
             other => unreachable!("method {other} was validated"),
         };
@@ -348,6 +481,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Err(e) = check_memory(&o) {
+        eprintln!("rotate_million: {e}");
+        return ExitCode::from(2);
+    }
     let engine = match o.tier.map_or_else(Engine::new, Engine::with_tier) {
         Ok(e) => e,
         Err(e) => {

@@ -11,7 +11,7 @@ use super::EulerSeq;
 use super::algebra::same_len;
 use super::convert::AngleUnit;
 use super::drive::{
-    CHUNK, Dst, EulerSource, Plan, QuatSource, Source, Src, TimeSource, run_span,
+    CHUNK, Dst, EulerSource, Plan, QuatSource, Source, Src, TimeSource, refuse, run_span,
     run_span_in_place, strict_check,
 };
 use super::kernels::{self as k, EulerPlan, Geodesic};
@@ -192,6 +192,37 @@ pub fn par_euler_roof<'a, 'b, T: SimdReal>(
     raw(engine, TrafficRoof, angles, src, dst, true)
 }
 
+/// In-place [`par_quat_roof`]: reads the quaternions and the points, writes the points back
+/// unchanged (40 bytes a point in f32), as [`rotate_points_in_place`] moves its data.
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_quat_roof_in_place<'a, T: SimdReal>(
+    engine: &Engine,
+    q: QuatBatchRef<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
+) -> Result<()> {
+    let pts = pts.into();
+    check_len("rotating points", q.len(), pts.len())?;
+    raw_in_place(engine, TrafficRoof, q.components(), pts, true)
+}
+
+/// [`par_quat_roof`] for per-point times: reads the times and the points, writes the
+/// points unchanged, as [`deskew_points`] moves its data.
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `t`.
+pub fn par_time_roof<'a, 'b, T: SimdReal>(
+    engine: &Engine,
+    t: &[T],
+    src: impl Into<SoaRef<'a, T>>,
+    dst: impl Into<SoaMut<'b, T>>,
+) -> Result<()> {
+    let (src, dst) = (src.into(), dst.into());
+    check_points(t.len(), &src, &dst)?;
+    raw(engine, TrafficRoof, [t], src, dst, true)
+}
+
 /// [`sandwich_per_point`] split across the current rayon pool from
 /// [`Engine::par_threshold`] points on; bit-identical to the one-thread result.
 ///
@@ -300,16 +331,21 @@ fn drive<T: SimdReal, const K: usize, S: Source<T, K>>(
 ) -> Result<BatchReport> {
     let (src, dst) = (src.slices(), dst.into_slices());
     let task = par_chunk(engine, src[0].len());
-    if policy == Validation::Strict {
-        strict_check(s, engine.tier(), task, src)?;
-    }
+    // No pre-pass, whatever the policy: `run_span` checks while it rotates, and under
+    // `Strict` a refused batch leaves the destination unspecified.
     let plan = Plan { tier: engine.tier(), stream: engine.streams::<T>(src[0].len()), policy };
-    match task {
-        None => run_span(s, plan, 0, src, dst),
-        Some(c) => {
-            merge(par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, src, dst)))
+    let parts = match task {
+        None => vec![run_span(s, plan, 0, src, dst)],
+        Some(c) => par_split(c, src, dst, |base, src, dst| run_span(s, plan, base, src, dst)),
+    };
+    let mut acc = BatchReport::default();
+    for r in parts {
+        match r? {
+            Some(r) => acc.merge(r),
+            None => return Err(refuse(s, src)),
         }
     }
+    Ok(acc)
 }
 
 fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
@@ -320,13 +356,19 @@ fn drive_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
 ) -> Result<BatchReport> {
     let pts = pts.into_slices();
     let task = par_chunk(engine, pts[0].len());
-    if policy == Validation::Strict {
-        strict_check(s, engine.tier(), task, [&*pts[0], &*pts[1], &*pts[2]])?;
-    }
+    let known = match policy {
+        Validation::Strict => {
+            Some(strict_check(s, engine.tier(), task, [&*pts[0], &*pts[1], &*pts[2]])?)
+        }
+        _ => None,
+    };
+    let known = known.as_deref();
     let plan = Plan { tier: engine.tier(), stream: false, policy };
     match task {
-        None => run_span_in_place(s, plan, 0, pts),
-        Some(c) => merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, p))),
+        None => run_span_in_place(s, plan, 0, pts, known),
+        Some(c) => {
+            merge(par_split_in_place(c, pts, |base, p| run_span_in_place(s, plan, base, p, known)))
+        }
     }
 }
 
@@ -361,8 +403,10 @@ fn merge(parts: Vec<Result<BatchReport>>) -> Result<BatchReport> {
 ///
 /// # Errors
 /// [`ErrorKind::LengthMismatch`]; under [`Validation::Strict`],
-/// [`ErrorKind::InvalidQuaternion`] or [`ErrorKind::NonFinite`] naming the first bad index
-/// (nothing written then).
+/// [`ErrorKind::InvalidQuaternion`] or [`ErrorKind::NonFinite`] naming the first bad index.
+/// The destination's contents are then unspecified: checking happens in the same pass as
+/// rotating (the source is never written, so nothing is lost), which makes `Strict` cost
+/// no more than the other policies out of place.
 pub fn rotate_points<'a, 'b, T: SimdReal>(
     engine: &Engine,
     q: QuatBatchRef<'_, T>,
@@ -407,7 +451,8 @@ fn euler_source<'a, T: SimdReal>(
 ///
 /// # Errors
 /// [`ErrorKind::LengthMismatch`]; under [`Validation::Strict`], [`ErrorKind::NonFinite`]
-/// naming the first bad index (nothing written then).
+/// naming the first bad index (the destination's contents then unspecified, as for
+/// [`rotate_points`]).
 pub fn rotate_points_euler<'a, 'b, T: SimdReal>(
     engine: &Engine,
     seq: EulerSeq,
@@ -468,7 +513,8 @@ fn pose<T: Real>(q: [T; 4], name: &str, policy: Validation) -> Result<[T; 4]> {
 /// # Errors
 /// [`ErrorKind::LengthMismatch`]; [`ErrorKind::InvalidQuaternion`] if a pose is zero or not
 /// finite, or (except under [`Validation::Normalize`]) not unit; under
-/// [`Validation::Strict`], [`ErrorKind::NonFinite`] naming the first bad index.
+/// [`Validation::Strict`], [`ErrorKind::NonFinite`] naming the first bad index (the
+/// destination's contents then unspecified, as for [`rotate_points`]).
 pub fn deskew_points<'a, 'b, T: SimdReal>(
     engine: &Engine,
     q0: [T; 4],

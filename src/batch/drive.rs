@@ -9,8 +9,8 @@ use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::QuatBatchRef;
 use super::validate::{BatchReport, Class, Validation, strict_error, unit_tolerance};
 use super::vector::{
-    AnyTier, Apply, Check, CheckedApply, CheckedApplyInPlace, ChunkCheck, EulerOp, QuatOp,
-    RangeCheck, SpanCheck, TimeOp, UnitCheck, trig_limit,
+    AnyTier, Apply, ApplyInPlace, Check, CheckedApply, CheckedApplyInPlace, ChunkCheck, EulerOp,
+    QuatOp, RangeCheck, SpanCheck, TimeOp, UnitCheck, trig_limit,
 };
 use crate::dispatch::{self, SimdReal, Tier};
 use crate::kernel::Scalar;
@@ -302,20 +302,38 @@ fn run_chunk<T: SimdReal, const K: usize, S: Source<T, K>>(
     Ok(())
 }
 
+/// Whether any element of `a..b` is one the policy refuses (a bad rotation or point).
+fn any_bad<T: SimdReal, const K: usize, S: Source<T, K>>(
+    s: &S,
+    ins: &[&[T]; K],
+    src: &Src<'_, T>,
+    a: usize,
+    b: usize,
+) -> bool {
+    (a..b).any(|i| {
+        s.classify(std::array::from_fn(|j| ins[j][i])) != Class::Ok
+            || !src.iter().all(|c| c[i].is_finite())
+    })
+}
+
 /// Elements `base..base + dst.len()`, out of place (`src` and `dst` already cut to them;
-/// `base` a multiple of [`CHUNK`]).
+/// `base` a multiple of [`CHUNK`]). `None` under [`Validation::Strict`] when an element is
+/// bad: the caller then builds the error from the whole batch ([`refuse`]), and `dst` holds
+/// whatever the pass wrote.
 ///
 /// One fused pass tests and rotates every chunk (inputs read once); the chunks that fail
 /// the test — rare: a bad element, or a valid one outside the tier op's range — are then
 /// redone element by element, in ascending order, so `skipped` stays sorted. Which chunks
-/// those are depends only on their contents, never on the thread split.
+/// those are depends only on their contents, never on the thread split. `Strict` costs
+/// nothing extra here: the source is never written, so checking while rotating loses
+/// nothing when the batch is refused.
 pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     plan: Plan,
     base: usize,
     src: Src<'_, T>,
     dst: Dst<'_, T>,
-) -> Result<BatchReport> {
+) -> Result<Option<BatchReport>> {
     let n = dst[0].len();
     let mut rep = BatchReport { len: n, ..BatchReport::default() };
     let ins = s.inputs().map(|a| &a[base..base + n]);
@@ -332,37 +350,73 @@ pub(crate) fn run_span<T: SimdReal, const K: usize, S: Source<T, K>>(
             chunk: CHUNK,
         },
     )?;
+    let bounds = |c: usize| (c * CHUNK, (c * CHUNK + CHUNK).min(n));
+    if plan.policy == Validation::Strict
+        && redo.iter().any(|&c| {
+            let (a, b) = bounds(c);
+            any_bad(s, &ins, &src, a, b)
+        })
+    {
+        return Ok(None);
+    }
     for c in redo {
-        let (a, b) = (c * CHUNK, (c * CHUNK + CHUNK).min(n));
+        let (a, b) = bounds(c);
         let src = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
         let dst = [&mut dx[a..b], &mut dy[a..b], &mut dz[a..b]];
         run_chunk(s, Plan { stream: false, ..plan }, base + a, src, dst, &mut rep)?;
     }
-    Ok(rep)
+    Ok(Some(rep))
 }
 
 /// Elements `base..base + pts.len()`, in place: as [`run_span`], the clean chunks rotated
 /// in the fused pass (tested, then rotated from L1), the others redone element by element.
+///
+/// With `known`, the chunks of this span that the [`strict_check`] pre-pass found
+/// suspect (global indices, ascending): every element is then known to be valid, so the
+/// other chunks take the plain tier op with no second test, and the suspects the
+/// per-element path.
 pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     plan: Plan,
     base: usize,
     pts: Dst<'_, T>,
+    known: Option<&[usize]>,
 ) -> Result<BatchReport> {
     let n = pts[0].len();
     let mut rep = BatchReport { len: n, ..BatchReport::default() };
     let ins = s.inputs().map(|a| &a[base..base + n]);
     let [px, py, pz] = pts;
-    let redo = dispatch::run(
-        plan.tier,
-        CheckedApplyInPlace {
-            op: s.op(),
-            check: s.check(),
-            ins,
-            pts: [&mut *px, &mut *py, &mut *pz],
-            chunk: CHUNK,
-        },
-    )?;
+    let redo = match known {
+        None => dispatch::run(
+            plan.tier,
+            CheckedApplyInPlace {
+                op: s.op(),
+                check: s.check(),
+                ins,
+                pts: [&mut *px, &mut *py, &mut *pz],
+                chunk: CHUNK,
+            },
+        )?,
+        Some(all) => {
+            // This span's suspects, as local chunk indices.
+            let (c0, c1) = (base / CHUNK, (base + n).div_ceil(CHUNK));
+            let lo = all.partition_point(|&c| c < c0);
+            let hi = all.partition_point(|&c| c < c1);
+            let local: Vec<usize> = all[lo..hi].iter().map(|&c| c - c0).collect();
+            // The clean runs between suspects, each in one dispatch.
+            let mut a = 0;
+            for &c in local.iter().chain(std::iter::once(&n.div_ceil(CHUNK))) {
+                let b = (c * CHUNK).min(n);
+                if b > a {
+                    let ins = ins.map(|v| &v[a..b]);
+                    let pts = [&mut px[a..b], &mut py[a..b], &mut pz[a..b]];
+                    dispatch::run(plan.tier, ApplyInPlace { op: s.op(), ins, pts })?;
+                }
+                a = ((c + 1) * CHUNK).min(n);
+            }
+            local
+        }
+    };
     // Each redone chunk is copied to the stack (in L1) and rotated back into place, so the
     // in-place path shares the out-of-place code and skipped points come back unchanged.
     let mut buf = [[T::ZERO; CHUNK]; 3];
@@ -381,28 +435,22 @@ pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     Ok(rep)
 }
 
-/// The [`Validation::Strict`] pre-pass: the error naming the first bad element with the
-/// batch's counts, or `Ok` when there is none (valid elements outside the tier op's range,
-/// such as huge angles, are fine: the apply pass takes them element by element).
+/// The [`Validation::Strict`] pre-pass of the in-place functions: the error naming the
+/// first bad element with the batch's counts, or the chunks (global indices, ascending)
+/// the apply pass must take element by element — valid elements outside the tier op's
+/// range, such as huge angles.
 ///
-/// `Strict` must write nothing when any element is bad, so every input is read once here
-/// before the first store, and again by the apply pass: at 10M points that second read
-/// comes from memory (the inputs are far larger than the caches). This pass is
-/// read-only and compute-light (the chunk test's sums, one dispatch per task, `task`
-/// points per rayon task) so it runs at read bandwidth.
-///
-/// Measured (AVX-512, f32, 10M points, 2 threads, one run): `Strict` 32.6 ms against
-/// 17.7 ms for `Normalize` — this pass costs about as much as the apply pass. Reads alone
-/// reach ~11 GB/s on one core here (25–27 ms for the 280 MB) against ~19 GB/s for the
-/// one-thread streaming-store copy, so `Strict` stays near 0.4 of the 40-byte traffic
-/// roof. A software prefetch 2 KiB ahead of every stream measured no gain (35–37 ms both
-/// ways); the former pass, one dispatch per 512-point chunk, took 35.5 ms in all.
+/// In place, `Strict` must write nothing when any element is bad, so every input is read
+/// once here before the first store, and again by the apply pass. This pass reads the
+/// rotations and the points once and writes nothing (the chunk test's sums, one dispatch
+/// per rayon task); the apply pass after it skips the test. Out of place needs no
+/// pre-pass ([`run_span`]).
 pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
     s: &S,
     tier: Tier,
     task: Option<usize>,
     src: Src<'_, T>,
-) -> Result<()> {
+) -> Result<Vec<usize>> {
     let n = src[0].len();
     let ins = s.inputs().map(|a| &a[..n]);
     // Chunks that fail the branch-free test in `a..b` (a multiple of CHUNK), as global
@@ -423,14 +471,20 @@ pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
             .concat(),
     };
     // The exact test, on the suspects only.
-    let bad_at = |i: usize| {
-        s.classify(std::array::from_fn(|j| ins[j][i])) != Class::Ok
-            || !src.iter().all(|c| c[i].is_finite())
-    };
-    let any_bad = suspects.iter().any(|&c| (c * CHUNK..(c * CHUNK + CHUNK).min(n)).any(&bad_at));
-    if !any_bad {
-        return Ok(());
+    if suspects.iter().any(|&c| any_bad(s, &ins, &src, c * CHUNK, (c * CHUNK + CHUNK).min(n))) {
+        return Err(refuse(s, src));
     }
+    Ok(suspects)
+}
+
+/// The [`Validation::Strict`] error for a batch known to hold a bad element: the first
+/// one, why, and the counts of every kind (a full pass, on the error path only).
+pub(crate) fn refuse<T: SimdReal, const K: usize, S: Source<T, K>>(
+    s: &S,
+    src: Src<'_, T>,
+) -> crate::Error {
+    let n = src[0].len();
+    let ins = s.inputs().map(|a| &a[..n]);
     let mut rep = BatchReport { len: n, ..BatchReport::default() };
     let mut first = None;
     for i in 0..n {
@@ -441,8 +495,6 @@ pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
             first = Some((i, class == Class::Ok, class));
         }
     }
-    match first {
-        None => Ok(()),
-        Some((i, is_point, class)) => Err(strict_error(S::WHAT, i, is_point, class, &rep)),
-    }
+    let (i, is_point, class) = first.unwrap_or((0, false, Class::NonFinite));
+    strict_error(S::WHAT, i, is_point, class, &rep)
 }

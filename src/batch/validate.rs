@@ -9,9 +9,12 @@ use crate::{Error, ErrorKind, Real};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 pub enum Validation {
     /// Refuse the whole batch: the error names the first bad index and why, with the counts
-    /// of every kind of bad element. All input is checked before anything is written (one
-    /// extra read of the input: for batches larger than the caches, about twice the time
-    /// of the other modes).
+    /// of every kind of bad element. Out of place the check runs in the same pass as the
+    /// rotation, so it costs nothing measurable, and on error the destination's contents
+    /// are unspecified (the source is never written). In place every rotation and point is
+    /// checked before anything is written: one extra read-only pass over the rotations and
+    /// the points (measured figures in `docs/benchmarks.md`), and the points are unchanged
+    /// on error.
     #[default]
     Strict,
     /// Rescale non-unit quaternions (rotate by `q/|q|`, counted as non-unit); elements that

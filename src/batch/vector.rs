@@ -5,8 +5,8 @@
 //! A kernel here is a [`RotOp`] — per lane, `K` input streams (a quaternion's four
 //! components, three Euler angles, one time, nine matrix coefficients) and a point in, the
 //! rotated point out — walked by [`drive`] / [`drive_in_place`] with the engine's one tail
-//! policy: the last partial block goes through zero-padded stack buffers and the same vector
-//! code, so results are bit-identical whatever the chunking or thread count.
+//! policy: the last partial block goes through partial (masked) loads and stores and the
+//! same vector code, so results are bit-identical whatever the chunking or thread count.
 //!
 //! Arithmetic order is part of the specification: the FMA tiers differ from Scalar only by
 //! fusing `mul_add`/`neg_mul_add`.
@@ -316,6 +316,21 @@ fn load_k<T: Real, S: Simd<T>, const K: usize>(s: S, a: &[&[T]; K], i: usize) ->
     std::array::from_fn(|k| s.load(&a[k][i..]))
 }
 
+/// The tail: the elements from `i` on (fewer than `LANES`) through partial loads — masked
+/// on the AVX tiers — so the same vector code runs on them.
+#[inline(always)]
+fn load_k_partial<T: Real, S: Simd<T>, const K: usize>(s: S, a: &[&[T]; K], i: usize) -> [S::V; K] {
+    std::array::from_fn(|k| s.load_partial(&a[k][i..]))
+}
+
+#[inline(always)]
+fn store3_partial<T: Real, S: Simd<T>>(s: S, d: [&mut [T]; 3], i: usize, r: [S::V; 3]) {
+    let [dx, dy, dz] = d;
+    s.store_partial(&mut dx[i..], r[0]);
+    s.store_partial(&mut dy[i..], r[1]);
+    s.store_partial(&mut dz[i..], r[2]);
+}
+
 /// Stores one block of rotated points at `i`: streaming stores (bypassing the caches where
 /// the address is aligned for them, else plain stores) or ordinary ones.
 #[inline(always)]
@@ -359,24 +374,8 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
         s.stream_fence();
     }
     if i < n {
-        let m = n - i;
-        let mut bi = [[T::ZERO; MAX_LANES]; K];
-        let mut bp = [[T::ZERO; MAX_LANES]; 3];
-        for k in 0..K {
-            bi[k][..m].copy_from_slice(&ins[k][i..]);
-        }
-        for k in 0..3 {
-            bp[k][..m].copy_from_slice(&src[k][i..]);
-        }
-        let r = op.apply(
-            s,
-            std::array::from_fn(|k| s.load(&bi[k])),
-            std::array::from_fn(|k| s.load(&bp[k])),
-        );
-        for (k, d) in [dx, dy, dz].into_iter().enumerate() {
-            s.store(&mut bp[k], r[k]);
-            d[i..].copy_from_slice(&bp[k][..m]);
-        }
+        let r = op.apply(s, load_k_partial(s, &ins, i), load_k_partial(s, &src, i));
+        store3_partial(s, [dx, dy, dz], i, r);
     }
 }
 
@@ -402,25 +401,9 @@ pub(crate) fn drive_in_place<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S,
         i += S::LANES;
     }
     if i < n {
-        let m = n - i;
-        let mut bi = [[T::ZERO; MAX_LANES]; K];
-        let mut bp = [[T::ZERO; MAX_LANES]; 3];
-        for k in 0..K {
-            bi[k][..m].copy_from_slice(&ins[k][i..]);
-        }
-        let mut pts = [px, py, pz];
-        for k in 0..3 {
-            bp[k][..m].copy_from_slice(&pts[k][i..]);
-        }
-        let r = op.apply(
-            s,
-            std::array::from_fn(|k| s.load(&bi[k])),
-            std::array::from_fn(|k| s.load(&bp[k])),
-        );
-        for (k, d) in pts.iter_mut().enumerate() {
-            s.store(&mut bp[k], r[k]);
-            d[i..].copy_from_slice(&bp[k][..m]);
-        }
+        let p = [s.load_partial(&px[i..]), s.load_partial(&py[i..]), s.load_partial(&pz[i..])];
+        let r = op.apply(s, load_k_partial(s, &ins, i), p);
+        store3_partial(s, [px, py, pz], i, r);
     }
 }
 
@@ -548,6 +531,7 @@ any_tier!(EulerOp<T>, 3);
 any_tier!(TimeOp<T>, 1);
 any_tier!(TrafficRoof, 4);
 any_tier!(TrafficRoof, 3);
+any_tier!(TrafficRoof, 1);
 
 /// Per-element Euler angles to quaternions on one tier: three angle streams in
 /// (composition order), four component streams out.
@@ -574,15 +558,9 @@ impl<T: Real> Kernel<T> for EulerToQuat<'_, T> {
             i += S::LANES;
         }
         if i < n {
-            let m = n - i;
-            let mut b = [[T::ZERO; MAX_LANES]; 4];
-            for k in 0..3 {
-                b[k][..m].copy_from_slice(&a[k][i..]);
-            }
-            let q = self.op.quat(s, std::array::from_fn(|k| s.load(&b[k])));
-            for (k, o) in out.iter_mut().enumerate() {
-                s.store(&mut b[k], q[k]);
-                o[i..].copy_from_slice(&b[k][..m]);
+            let q = self.op.quat(s, load_k_partial(s, &a, i));
+            for (o, v) in out.iter_mut().zip(q) {
+                s.store_partial(&mut o[i..], v);
             }
         }
     }
@@ -664,10 +642,29 @@ fn verdict<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
 }
 
+/// The verdict on a partial vector of `r` elements (masked-off lanes, loaded as zeros, are
+/// left out of the sums): the tail is then tested and rotated like any whole vector.
+#[inline(always)]
+fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    v: [S::V; K],
+    p: [S::V; 3],
+    r: usize,
+) -> bool {
+    let zero = s.splat(T::ZERO);
+    let acc = accumulate(s, check, (zero, zero), v, p);
+    let mut b = [[T::ZERO; MAX_LANES]; 2];
+    s.store(&mut b[0], acc.0);
+    s.store(&mut b[1], acc.1);
+    let sum = |a: &[T]| a[..r].iter().fold(T::ZERO, |acc, &v| acc + v);
+    sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
+}
+
 /// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
 /// count): each vector is tested and rotated in the same pass over the inputs, so they are
-/// read once from memory. A chunk that fails the test, or ends in a partial vector, is
-/// still written (with whatever the tier op gives) and its index returned: the caller must
+/// read once from memory; a partial last vector goes through masked loads and stores and
+/// the same code. A chunk that fails the test is still written (with whatever the tier op gives) and its index returned: the caller must
 /// redo it element by element. Streaming stores are fenced once, at the end.
 ///
 /// Measured (AVX-512, f32, 10M points, 2 threads, back-to-back runs on the shared
@@ -711,7 +708,13 @@ where
             store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
             i += S::LANES;
         }
-        if i < b || !verdict(s, &check, acc) {
+        let mut ok = true;
+        if i < b {
+            let (v, p) = (load_k_partial(s, &ins, i), load_k_partial(s, &src, i));
+            ok = tail_ok(s, &check, v, p, b - i);
+            store3_partial(s, [&mut *dx, &mut *dy, &mut *dz], i, op.apply(s, v, p));
+        }
+        if !(ok && verdict(s, &check, acc)) {
             redo.push(c);
         }
         a = b;
@@ -755,17 +758,29 @@ where
             acc = accumulate(s, &check, acc, load_k(s, &ins, i), p);
             i += S::LANES;
         }
-        if i < b || !verdict(s, &check, acc) {
+        let tail = |px: &[T], py: &[T], pz: &[T]| {
+            let p = [s.load_partial(&px[i..]), s.load_partial(&py[i..]), s.load_partial(&pz[i..])];
+            (load_k_partial(s, &ins, i), p)
+        };
+        let ok = i == b || {
+            let (v, p) = tail(px, py, pz);
+            tail_ok(s, &check, v, p, b - i)
+        };
+        if !(ok && verdict(s, &check, acc)) {
             redo.push(c);
         } else {
-            let mut i = a;
-            while i + S::LANES <= b {
-                let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
-                let r = op.apply(s, load_k(s, &ins, i), p);
-                s.store(&mut px[i..], r[0]);
-                s.store(&mut py[i..], r[1]);
-                s.store(&mut pz[i..], r[2]);
-                i += S::LANES;
+            let mut j = a;
+            while j + S::LANES <= b {
+                let p = [s.load(&px[j..]), s.load(&py[j..]), s.load(&pz[j..])];
+                let r = op.apply(s, load_k(s, &ins, j), p);
+                s.store(&mut px[j..], r[0]);
+                s.store(&mut py[j..], r[1]);
+                s.store(&mut pz[j..], r[2]);
+                j += S::LANES;
+            }
+            if i < b {
+                let (v, p) = tail(px, py, pz);
+                store3_partial(s, [&mut *px, &mut *py, &mut *pz], i, op.apply(s, v, p));
             }
         }
         a = b;
@@ -829,7 +844,7 @@ where
 }
 
 /// The chunk test alone over a span, `chunk` elements at a time: the indices of the chunks
-/// that fail it or end in a partial vector (a read-only pass at memory speed).
+/// that fail it (a read-only pass at memory speed).
 pub(crate) struct SpanCheck<'a, T, C, const K: usize> {
     pub(crate) check: C,
     pub(crate) ins: [&'a [T]; K],
@@ -855,7 +870,11 @@ impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for SpanCheck<'_, T, C, 
                 acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));
                 i += S::LANES;
             }
-            if i < b || !verdict(s, &self.check, acc) {
+            let ok = i == b || {
+                let (v, p) = (load_k_partial(s, &ins, i), load_k_partial(s, &src, i));
+                tail_ok(s, &self.check, v, p, b - i)
+            };
+            if !(ok && verdict(s, &self.check, acc)) {
                 suspects.push(c);
             }
             a = b;

@@ -22,10 +22,16 @@ pub trait Op2<T: Real, S: Simd<T>>: Copy {
     fn apply(&self, s: S, x: S::V, y: S::V) -> (S::V, S::V);
 }
 
-/// How far ahead the AoS loop prefetches, in bytes. Measured (AVX-512, f32, in place):
-/// none 1.45, 1 KiB 1.84, 2 KiB 1.83, 4 KiB 1.80 Gpoints/s at 1M points (SoA: 2.2); at 100k
-/// points none 3.6, 2 KiB 4.65–5.0, 1 and 4 KiB ~3.4–3.5.
-pub const AOS_PREFETCH_BYTES: usize = 2048;
+/// How far ahead of each stream the AoS loop prefetches, in bytes. Measured (AVX-512, f32,
+/// in place, 2 threads, fraction of the SoA in-place roof on the same bytes, shared and
+/// loaded machine, three rounds): at 10M points 2 KiB 0.54–0.68, 4 KiB 0.66–0.80 (with
+/// two streams 0.71–0.80); at 1M points all settings 0.91–0.93. Earlier, at 1M points,
+/// none 1.45, 1 KiB 1.84, 2 KiB 1.83, 4 KiB 1.80 Gpoints/s.
+pub const AOS_PREFETCH_BYTES: usize = 4096;
+
+/// Equal parts of an interleaved array the AoS loop walks side by side (see
+/// [`map3_aos_in_place`]).
+pub const AOS_STREAMS: usize = 2;
 
 /// Points per AoS block: a multiple of every tier's lane count, small enough for the stack.
 pub const AOS_BLOCK: usize = 64;
@@ -163,12 +169,31 @@ pub fn map3_aos_in_place<T: Real, S: Simd<T>, O: Op3<T, S>>(s: S, op: &O, pts: &
     if S::NATIVE_AOS3 {
         let flat = pts.as_flattened_mut();
         // One interleaved stream gets fewer lines in flight from the hardware prefetcher
-        // than SoA's three; a software prefetch this far ahead closes part of the gap.
+        // than SoA's three: the body walks AOS_STREAMS equal parts of the array in
+        // lockstep, so the prefetcher follows that many streams, and a software prefetch
+        // ahead of each closes the rest of the gap.
+        let block = 3 * S::LANES;
+        let part = flat.len() / (AOS_STREAMS * block) * block;
+        let (body, rest) = flat.split_at_mut(part * AOS_STREAMS);
         let ahead = AOS_PREFETCH_BYTES / std::mem::size_of::<T>();
-        let base = flat.as_ptr();
-        let mut chunks = flat.chunks_exact_mut(3 * S::LANES);
-        for (i, c) in (&mut chunks).enumerate() {
-            s.prefetch(base.wrapping_add(i * 3 * S::LANES + ahead));
+        if part > 0 {
+            let mut parts = body.chunks_exact_mut(part);
+            let mut p: [&mut [T]; AOS_STREAMS] =
+                std::array::from_fn(|_| parts.next().unwrap_or_default());
+            let mut i = 0;
+            while i + block <= part {
+                for q in p.iter_mut() {
+                    let c = &mut q[i..];
+                    s.prefetch(c.as_ptr().wrapping_add(ahead));
+                    let (x, y, z) = s.load_aos3(c);
+                    let (a, b, cc) = op.apply(s, x, y, z);
+                    s.store_aos3(c, a, b, cc);
+                }
+                i += block;
+            }
+        }
+        let mut chunks = rest.chunks_exact_mut(block);
+        for c in &mut chunks {
             let (x, y, z) = s.load_aos3(c);
             let (a, b, cc) = op.apply(s, x, y, z);
             s.store_aos3(c, a, b, cc);

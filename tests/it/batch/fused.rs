@@ -111,15 +111,16 @@ fn bad_elements_at_chunk_and_task_edges_and_in_tails() {
                     let (_, (r0, o0)) = &runs[0];
                     for (ip, (r, o)) in &runs {
                         // Same bits and report whatever the threads, in place or not
-                        // (Strict: the same error, and out of place nothing written).
+                        // (Strict: the same error; in place the points unchanged, out of
+                        // place the destination unspecified).
                         match (r0, r) {
                             (Ok(a), Ok(b)) => assert_eq!(a, b, "{what} {v:?}"),
                             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
                             _ => panic!("{what} {v:?}: outcomes differ"),
                         }
-                        if v != Validation::Strict || !ip {
+                        if v != Validation::Strict {
                             assert!(bits(o) == bits(o0), "{what} {v:?} in place {ip}");
-                        } else {
+                        } else if *ip {
                             assert!(bits(o) == bits(&p), "{what}: in place, unchanged on error");
                         }
                     }
@@ -132,7 +133,6 @@ fn bad_elements_at_chunk_and_task_edges_and_in_tails() {
                                 Bad::ZeroQuat | Bad::NonUnit => ErrorKind::InvalidQuaternion,
                             };
                             assert_eq!((err.kind(), err.index()), (kind_want, Some(pos)), "{what}");
-                            assert!(o.iter().flatten().all(|&x| x == -7.0), "{what}: wrote");
                             let zeros = 1 + usize::from(kind == Bad::ZeroQuat);
                             assert!(err.to_string().contains(&format!("{zeros} zero")), "{err}");
                         }
@@ -231,8 +231,10 @@ fn fused_euler_and_deskew_with_bad_and_out_of_range_elements_mid_task() {
             let (r, od) = deskew(&tbad, Validation::Strict, threads, ip);
             let err = r.unwrap_err();
             assert_eq!((err.kind(), err.index()), (ErrorKind::NonFinite, Some(2000)));
-            let want = if ip { bits(&p) } else { vec![(-7.0f32).to_bits(); 3 * N] };
-            assert!(bits(&o) == want && bits(&od) == want, "{}: Strict wrote", e.tier());
+            if ip {
+                let want = bits(&p);
+                assert!(bits(&o) == want && bits(&od) == want, "{}: Strict wrote", e.tier());
+            }
             let (r, o) = euler(&bad, Validation::SkipAndFlag, threads, ip);
             let rep = r.unwrap();
             assert_eq!((rep.skipped.clone(), rep.nonfinite_rotations), (vec![2000], 1));

@@ -59,7 +59,7 @@ fn untouched(o: &[Vec<f32>; 3], i: usize) -> bool {
 }
 
 #[test]
-fn strict_refuses_naming_the_first_bad_index_and_writes_nothing() {
+fn strict_refuses_naming_the_first_bad_index_and_in_place_writes_nothing() {
     for (e, in_place) in engines().iter().flat_map(|e| [(e, false), (e, true)]) {
         let (r, o) = run(e, Validation::Strict, in_place);
         let e = r.unwrap_err();
@@ -70,10 +70,9 @@ fn strict_refuses_naming_the_first_bad_index_and_writes_nothing() {
             msg.contains("1 zero, 2 non-finite, 3 non-unit rotations and 1 non-finite points"),
             "{msg}"
         );
+        // Out of place the destination is unspecified on error (checked while rotating).
         if in_place {
             assert!((0..10).all(|i| untouched(&o, i)), "in place: unchanged on error");
-        } else {
-            assert!(o.iter().flatten().all(|&v| v == -7.0), "out of place: nothing written");
         }
     }
     // A non-finite point alone is a NonFinite error at its index.
