@@ -17,8 +17,10 @@ use super::drive::{
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::{MatBatch, QuatBatchRef};
 use super::validate::{BatchReport, Class, Validation, unit_tolerance};
-use super::vector::{AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp, TrafficRoof};
 use crate::dispatch::{self, Engine, SimdReal};
+use crate::kernel::per_point::{
+    AnyTier, Apply, ApplyInPlace, InRegisterOp, MatOp, QuatOp, TrafficRoof,
+};
 use crate::points::{SoaMut, SoaRef};
 use crate::{Error, ErrorKind, Real, Result};
 use rayon::prelude::*;

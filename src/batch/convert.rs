@@ -5,9 +5,10 @@ use super::EulerSeq;
 use super::algebra::same_len;
 use super::kernels::{self as k, EulerPlan};
 use super::store::{MatBatch, QuatBatch, QuatBatchMut, QuatBatchRef};
-use super::vector::{EulerOp, EulerToQuat, sin_cos, trig_limit};
 use crate::dispatch::{self, Engine, SimdReal};
 use crate::kernel::Scalar;
+use crate::kernel::per_point::{EulerOp, EulerToQuat};
+use crate::kernel::trig::{sin_cos, trig_limit};
 use crate::points::aligned::AlignedBuf;
 use crate::{Error, ErrorKind, Real, Result};
 
@@ -108,7 +109,7 @@ pub fn euler_to_quat_into<T: SimdReal>(
         return Err(nonfinite_error("Euler angle triple", i));
     }
     let plan = EulerPlan::new(seq);
-    let op = EulerOp::new(plan, unit.factor());
+    let op = EulerOp::new(plan.slot, plan.proper, plan.parity, unit.factor());
     let lim = op.limit();
     let in_range = angles.iter().all(|a| a.iter().fold(true, |acc, v| acc & (v.abs() <= lim)));
     if !in_range {

@@ -8,12 +8,13 @@
 use super::kernels::{self as k, EulerPlan, Geodesic};
 use super::store::QuatBatchRef;
 use super::validate::{BatchReport, Class, Validation, strict_error, unit_tolerance};
-use super::vector::{
-    AnyTier, Apply, ApplyInPlace, Check, CheckedApply, CheckedApplyInPlace, ChunkCheck, EulerOp,
-    QuatOp, RangeCheck, SpanCheck, TimeOp, UnitCheck, trig_limit,
-};
 use crate::dispatch::{self, SimdReal, Tier};
 use crate::kernel::Scalar;
+use crate::kernel::checked::{
+    Check, CheckedApply, CheckedApplyInPlace, ChunkCheck, RangeCheck, SpanCheck, UnitCheck,
+};
+use crate::kernel::per_point::{AnyTier, Apply, ApplyInPlace, EulerOp, QuatOp, TimeOp};
+use crate::kernel::trig::trig_limit;
 use crate::{Real, Result};
 use rayon::prelude::*;
 
@@ -119,7 +120,7 @@ impl<'a, T: Real> EulerSource<'a, T> {
     /// `to_radians` is the unit's factor to radians; `angles` in the convention's order.
     pub(crate) fn new(plan: EulerPlan, to_radians: T, angles: Src<'a, T>) -> Self {
         let a = if plan.reversed { [angles[2], angles[1], angles[0]] } else { angles };
-        let op = EulerOp::new(plan, to_radians);
+        let op = EulerOp::new(plan.slot, plan.proper, plan.parity, to_radians);
         Self { limit: op.limit(), op, a }
     }
 }

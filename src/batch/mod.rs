@@ -59,7 +59,6 @@ mod kernels;
 mod random;
 mod store;
 mod validate;
-mod vector;
 
 /// The Euler-angle convention type of the rotation layer, re-exported for batch users.
 pub use crate::rotation::EulerSeq;

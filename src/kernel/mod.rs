@@ -49,9 +49,12 @@
 //! assert!(v.iter().all(|&e| e == 3.0));
 //! ```
 
+pub(crate) mod checked;
 pub mod drive;
 pub mod ops;
+pub(crate) mod per_point;
 pub(crate) mod simd;
+pub(crate) mod trig;
 
 pub use drive::{Op2, Op3};
 pub use ops::{Affine, Affine2, Identity, Map2, Map3, Matrix, QuatSandwich, Touch};

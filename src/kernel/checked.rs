@@ -1,0 +1,353 @@
+//! The fused check-and-apply drivers of the validated per-point functions: a branch-free
+//! test per chunk (a [`Check`]) computed in the same pass as the rotation, and the
+//! read-only chunk tests of the in-place pre-pass. What a failing chunk means (refuse,
+//! rescale, skip) is the batch module's validation policy.
+
+use super::per_point::{AnyTier, RotOp, load_k, load_k_partial, store3, store3_partial};
+use super::simd::{Kernel, MAX_LANES, Simd};
+use crate::Real;
+
+/// A per-lane measure of how far an element is from what the tier op handles exactly: the
+/// chunk is clean when the measures sum to at most [`Check::budget`] (a sufficient test —
+/// each term is then within budget — written in adds and multiplies so it runs on every
+/// tier; NaN and infinity make the sum fail).
+pub(crate) trait Check<T: Real, const K: usize>: Copy {
+    fn badness<S: Simd<T>>(&self, s: S, v: [S::V; K]) -> S::V;
+    fn budget(&self) -> T;
+}
+
+/// `(|q|² − 1)²` against `tol²`.
+#[derive(Clone, Copy)]
+pub(crate) struct UnitCheck<T>(pub(crate) T);
+
+impl<T: Real> Check<T, 4> for UnitCheck<T> {
+    #[inline(always)]
+    fn badness<S: Simd<T>>(&self, s: S, q: [S::V; 4]) -> S::V {
+        let n2 =
+            s.mul_add(q[3], q[3], s.mul_add(q[2], q[2], s.mul_add(q[1], q[1], s.mul(q[0], q[0]))));
+        let d = s.sub(n2, s.splat(T::ONE));
+        s.mul(d, d)
+    }
+    fn budget(&self) -> T {
+        // 1% inside the tolerance, so an element at its very edge, where the tier's rounding
+        // of |q|² could differ from the per-element test's, is left to the exact test.
+        let t = self.0 * T::from_f64(0.99);
+        t * t
+    }
+}
+
+/// Sum of squared inputs against `limit²` (angles or times within the vector sine's range).
+#[derive(Clone, Copy)]
+pub(crate) struct RangeCheck<T>(pub(crate) T);
+
+impl<T: Real, const K: usize> Check<T, K> for RangeCheck<T> {
+    #[inline(always)]
+    fn badness<S: Simd<T>>(&self, s: S, v: [S::V; K]) -> S::V {
+        v.iter().fold(s.splat(T::ZERO), |acc, &x| s.mul_add(x, x, acc))
+    }
+    fn budget(&self) -> T {
+        let t = self.0 * T::from_f64(0.99);
+        t * t
+    }
+}
+
+/// The running per-chunk sums of [`ChunkCheck`]: the check's badness and `x − x` over the
+/// coordinates (exactly 0 while every point is finite, NaN otherwise).
+#[inline(always)]
+fn accumulate<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    acc: (S::V, S::V),
+    v: [S::V; K],
+    p: [S::V; 3],
+) -> (S::V, S::V) {
+    let [x, y, z] = p;
+    (
+        s.add(acc.0, check.badness(s, v)),
+        s.add(acc.1, s.add(s.add(s.sub(x, x), s.sub(y, y)), s.sub(z, z))),
+    )
+}
+
+/// The verdict on a chunk's sums, lanes added in order (the same on every path, so a chunk
+/// is judged alike wherever it is checked).
+#[inline(always)]
+fn verdict<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    acc: (S::V, S::V),
+) -> bool {
+    let mut b = [[T::ZERO; MAX_LANES]; 2];
+    s.store(&mut b[0], acc.0);
+    s.store(&mut b[1], acc.1);
+    let sum = |a: &[T]| a[..S::LANES].iter().fold(T::ZERO, |acc, &v| acc + v);
+    sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
+}
+
+/// The verdict on a partial vector of `r` elements (masked-off lanes, loaded as zeros, are
+/// left out of the sums): the tail is then tested and rotated like any whole vector.
+#[inline(always)]
+fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    v: [S::V; K],
+    p: [S::V; 3],
+    r: usize,
+) -> bool {
+    let zero = s.splat(T::ZERO);
+    let acc = accumulate(s, check, (zero, zero), v, p);
+    let mut b = [[T::ZERO; MAX_LANES]; 2];
+    s.store(&mut b[0], acc.0);
+    s.store(&mut b[1], acc.1);
+    let sum = |a: &[T]| a[..r].iter().fold(T::ZERO, |acc, &v| acc + v);
+    sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
+}
+
+/// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
+/// count): each vector is tested and rotated in the same pass over the inputs, so they are
+/// read once from memory; a partial last vector goes through masked loads and stores and
+/// the same code. A chunk that fails the test is still written (with whatever the tier op gives) and its index returned: the caller must
+/// redo it element by element. Streaming stores are fenced once, at the end.
+///
+/// Measured (AVX-512, f32, 10M points, 2 threads, back-to-back runs on the shared
+/// machine): `Validation::Normalize` 22.0 → 17.7 ms and `SkipAndFlag` 22.4 → 17.9 ms, the
+/// raw sandwich taking 15.5–17.9 ms; fused Euler 25.3 → 17.8 ms, deskew 15.4 → 12.8 ms.
+/// Before, each 512-point chunk was checked, then rotated from L1: two dispatches and a
+/// store fence per chunk.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn checked_drive<T: Real, S: Simd<T>, const K: usize, O, C>(
+    s: S,
+    op: O,
+    check: C,
+    ins: [&[T]; K],
+    src: [&[T]; 3],
+    dst: [&mut [T]; 3],
+    stream: bool,
+    chunk: usize,
+) -> Vec<usize>
+where
+    O: RotOp<T, S, K>,
+    C: Check<T, K>,
+{
+    let n = dst[0].len();
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let src: [&[T]; 3] = std::array::from_fn(|k| &src[k][..n]);
+    let [dx, dy, dz] = dst;
+    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
+    let mut redo = Vec::new();
+    let mut a = 0;
+    let mut c = 0;
+    while a < n {
+        let b = (a + chunk).min(n);
+        let zero = s.splat(T::ZERO);
+        let mut acc = (zero, zero);
+        let mut i = a;
+        while i + S::LANES <= b {
+            let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
+            acc = accumulate(s, &check, acc, v, p);
+            let r = op.apply(s, v, p);
+            store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
+            i += S::LANES;
+        }
+        let mut ok = true;
+        if i < b {
+            let (v, p) = (load_k_partial(s, &ins, i), load_k_partial(s, &src, i));
+            ok = tail_ok(s, &check, v, p, b - i);
+            store3_partial(s, [&mut *dx, &mut *dy, &mut *dz], i, op.apply(s, v, p));
+        }
+        if !(ok && verdict(s, &check, acc)) {
+            redo.push(c);
+        }
+        a = b;
+        c += 1;
+    }
+    if stream {
+        s.stream_fence();
+    }
+    redo
+}
+
+/// [`checked_drive`] in place: each chunk is tested first and rotated only if clean (its
+/// second read hits L1); the indices of the other chunks, left untouched, are returned.
+#[inline(always)]
+pub(crate) fn checked_drive_in_place<T: Real, S: Simd<T>, const K: usize, O, C>(
+    s: S,
+    op: O,
+    check: C,
+    ins: [&[T]; K],
+    pts: [&mut [T]; 3],
+    chunk: usize,
+) -> Vec<usize>
+where
+    O: RotOp<T, S, K>,
+    C: Check<T, K>,
+{
+    let n = pts[0].len();
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let [px, py, pz] = pts;
+    let (px, py, pz) = (&mut px[..n], &mut py[..n], &mut pz[..n]);
+    let mut redo = Vec::new();
+    let mut a = 0;
+    let mut c = 0;
+    while a < n {
+        let b = (a + chunk).min(n);
+        let zero = s.splat(T::ZERO);
+        let mut acc = (zero, zero);
+        let mut i = a;
+        while i + S::LANES <= b {
+            let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
+            acc = accumulate(s, &check, acc, load_k(s, &ins, i), p);
+            i += S::LANES;
+        }
+        let tail = |px: &[T], py: &[T], pz: &[T]| {
+            let p = [s.load_partial(&px[i..]), s.load_partial(&py[i..]), s.load_partial(&pz[i..])];
+            (load_k_partial(s, &ins, i), p)
+        };
+        let ok = i == b || {
+            let (v, p) = tail(px, py, pz);
+            tail_ok(s, &check, v, p, b - i)
+        };
+        if !(ok && verdict(s, &check, acc)) {
+            redo.push(c);
+        } else {
+            let mut j = a;
+            while j + S::LANES <= b {
+                let p = [s.load(&px[j..]), s.load(&py[j..]), s.load(&pz[j..])];
+                let r = op.apply(s, load_k(s, &ins, j), p);
+                s.store(&mut px[j..], r[0]);
+                s.store(&mut py[j..], r[1]);
+                s.store(&mut pz[j..], r[2]);
+                j += S::LANES;
+            }
+            if i < b {
+                let (v, p) = tail(px, py, pz);
+                store3_partial(s, [&mut *px, &mut *py, &mut *pz], i, op.apply(s, v, p));
+            }
+        }
+        a = b;
+        c += 1;
+    }
+    redo
+}
+
+/// [`checked_drive`] / [`checked_drive_in_place`] as a [`Kernel`]: `dst` of `None` means
+/// in place on `pts`.
+pub(crate) struct CheckedApply<'a, T, O, C, const K: usize> {
+    pub(crate) op: O,
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+    pub(crate) dst: [&'a mut [T]; 3],
+    pub(crate) stream: bool,
+    pub(crate) chunk: usize,
+}
+
+impl<T: Real, O, C, const K: usize> Kernel<T> for CheckedApply<'_, T, O, C, K>
+where
+    O: Copy + AnyTier<T, K>,
+    C: Check<T, K>,
+{
+    type Output = Vec<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Vec<usize> {
+        O::checked_out(
+            self.op,
+            s,
+            self.check,
+            self.ins,
+            self.src,
+            self.dst,
+            self.stream,
+            self.chunk,
+        )
+    }
+}
+
+/// In-place [`CheckedApply`].
+pub(crate) struct CheckedApplyInPlace<'a, T, O, C, const K: usize> {
+    pub(crate) op: O,
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) pts: [&'a mut [T]; 3],
+    pub(crate) chunk: usize,
+}
+
+impl<T: Real, O, C, const K: usize> Kernel<T> for CheckedApplyInPlace<'_, T, O, C, K>
+where
+    O: Copy + AnyTier<T, K>,
+    C: Check<T, K>,
+{
+    type Output = Vec<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Vec<usize> {
+        O::checked_in(self.op, s, self.check, self.ins, self.pts, self.chunk)
+    }
+}
+
+/// The chunk test alone over a span, `chunk` elements at a time: the indices of the chunks
+/// that fail it (a read-only pass at memory speed).
+pub(crate) struct SpanCheck<'a, T, C, const K: usize> {
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+    pub(crate) chunk: usize,
+}
+
+impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for SpanCheck<'_, T, C, K> {
+    type Output = Vec<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Vec<usize> {
+        let n = self.src[0].len();
+        let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
+        let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
+        let mut suspects = Vec::new();
+        let (mut a, mut c) = (0, 0);
+        while a < n {
+            let b = (a + self.chunk).min(n);
+            let zero = s.splat(T::ZERO);
+            let mut acc = (zero, zero);
+            let mut i = a;
+            while i + S::LANES <= b {
+                acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));
+                i += S::LANES;
+            }
+            let ok = i == b || {
+                let (v, p) = (load_k_partial(s, &ins, i), load_k_partial(s, &src, i));
+                tail_ok(s, &self.check, v, p, b - i)
+            };
+            if !(ok && verdict(s, &self.check, acc)) {
+                suspects.push(c);
+            }
+            a = b;
+            c += 1;
+        }
+        suspects
+    }
+}
+
+/// Whether the whole-vector part of a chunk (all but the last `n % LANES` elements) is
+/// clean: inputs within the check's budget and every point finite. `Some(body length)`
+/// when clean, `None` when the exact per-element check must decide.
+pub(crate) struct ChunkCheck<'a, T, C, const K: usize> {
+    pub(crate) check: C,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+}
+
+impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for ChunkCheck<'_, T, C, K> {
+    type Output = Option<usize>;
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> Option<usize> {
+        let n = self.src[0].len();
+        let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
+        let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
+        let zero = s.splat(T::ZERO);
+        let mut acc = (zero, zero);
+        let mut i = 0;
+        while i + S::LANES <= n {
+            acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));
+            i += S::LANES;
+        }
+        verdict(s, &self.check, acc).then_some(i)
+    }
+}

@@ -1,0 +1,499 @@
+//! Per-point rotation kernels: per lane, `K` input streams (a quaternion's four
+//! components, three Euler angles, one time, nine matrix coefficients) and a point in, the
+//! rotated point out — the [`RotOp`]s — and their drivers [`drive`] / [`drive_in_place`],
+//! with the engine's one tail policy: the last partial block goes through partial (masked)
+//! loads and stores and the same vector code, so results are bit-identical whatever the
+//! chunking or thread count. The batch module builds the ops and owns the validation
+//! policy; the checked drivers are in [`super::checked`].
+//!
+//! Arithmetic order is part of the specification: the FMA tiers differ from Scalar only by
+//! fusing `mul_add`/`neg_mul_add`.
+
+use super::checked::{Check, checked_drive, checked_drive_in_place};
+use super::simd::{Kernel, Simd};
+use super::trig::{sin_cos, trig_limit};
+use crate::Real;
+
+/// A per-lane rotation: `K` input vectors and a point in, the rotated point out.
+pub(crate) trait RotOp<T: Real, S: Simd<T>, const K: usize>: Copy {
+    fn apply(&self, s: S, ins: [S::V; K], p: [S::V; 3]) -> [S::V; 3];
+}
+
+/// `p + w·t + u × t` with `t = sc·(u × p)`: the sandwich `q p q̄ / |q|²` for
+/// `sc = 2/|q|²` (and the plain sandwich for `sc = 2`), in the engine's arithmetic order.
+#[inline(always)]
+fn sandwich<T: Real, S: Simd<T>>(s: S, q: [S::V; 4], sc: S::V, p: [S::V; 3]) -> [S::V; 3] {
+    let [w, ux, uy, uz] = q;
+    let (ax, ay, az) = (s.mul(sc, ux), s.mul(sc, uy), s.mul(sc, uz));
+    let [x, y, z] = p;
+    let tx = s.neg_mul_add(az, y, s.mul(ay, z));
+    let ty = s.neg_mul_add(ax, z, s.mul(az, x));
+    let tz = s.neg_mul_add(ay, x, s.mul(ax, y));
+    [
+        s.neg_mul_add(uz, ty, s.mul_add(uy, tz, s.mul_add(w, tx, x))),
+        s.neg_mul_add(ux, tz, s.mul_add(uz, tx, s.mul_add(w, ty, y))),
+        s.neg_mul_add(uy, tx, s.mul_add(ux, ty, s.mul_add(w, tz, z))),
+    ]
+}
+
+/// Per-point quaternions. With `renorm`, rotates by `q/|q|` using two Newton steps for
+/// `1/|q|²` from 1 (error `(1 − |q|²)⁴`: below one ulp for the `|q|² − 1` the validated
+/// paths accept), so no division is needed.
+#[derive(Clone, Copy)]
+pub(crate) struct QuatOp {
+    pub(crate) renorm: bool,
+}
+
+impl<T: Real, S: Simd<T>> RotOp<T, S, 4> for QuatOp {
+    #[inline(always)]
+    fn apply(&self, s: S, q: [S::V; 4], p: [S::V; 3]) -> [S::V; 3] {
+        let two = s.splat(T::TWO);
+        let sc = if self.renorm {
+            let n2 = s.mul_add(
+                q[3],
+                q[3],
+                s.mul_add(q[2], q[2], s.mul_add(q[1], q[1], s.mul(q[0], q[0]))),
+            );
+            let r1 = s.sub(two, n2);
+            let r2 = s.mul(r1, s.neg_mul_add(n2, r1, two));
+            s.mul(two, r2)
+        } else {
+            two
+        };
+        sandwich(s, q, sc, p)
+    }
+}
+
+/// The memory roof of per-point work: reads the `K` per-point values and the point, and
+/// writes `p + 0·Σ values`, the point itself (−0 becomes +0). `0·v` cannot be folded away
+/// (it is NaN for an infinite `v`), so every input is really loaded.
+#[derive(Clone, Copy)]
+pub(crate) struct TrafficRoof;
+
+impl<T: Real, S: Simd<T>, const K: usize> RotOp<T, S, K> for TrafficRoof {
+    #[inline(always)]
+    fn apply(&self, s: S, ins: [S::V; K], p: [S::V; 3]) -> [S::V; 3] {
+        let sum = ins.into_iter().fold(s.splat(T::ZERO), |a, v| s.add(a, v));
+        let zero = s.mul(sum, s.splat(T::ZERO));
+        [s.add(p[0], zero), s.add(p[1], zero), s.add(p[2], zero)]
+    }
+}
+
+/// Per-point quaternions turned into their matrices inside the loop, then applied.
+#[derive(Clone, Copy)]
+pub(crate) struct InRegisterOp;
+
+impl<T: Real, S: Simd<T>> RotOp<T, S, 4> for InRegisterOp {
+    #[inline(always)]
+    fn apply(&self, s: S, q: [S::V; 4], p: [S::V; 3]) -> [S::V; 3] {
+        let [w, x, y, z] = q;
+        let two = s.splat(T::TWO);
+        let one = s.splat(T::ONE);
+        let (x2, y2, z2) = (s.mul(two, x), s.mul(two, y), s.mul(two, z));
+        let (xx, yy, zz) = (s.mul(x2, x), s.mul(y2, y), s.mul(z2, z));
+        let (xy, xz, yz) = (s.mul(x2, y), s.mul(x2, z), s.mul(y2, z));
+        let (wx, wy, wz) = (s.mul(x2, w), s.mul(y2, w), s.mul(z2, w));
+        let m = [
+            s.sub(one, s.add(yy, zz)),
+            s.sub(xy, wz),
+            s.add(xz, wy),
+            s.add(xy, wz),
+            s.sub(one, s.add(xx, zz)),
+            s.sub(yz, wx),
+            s.sub(xz, wy),
+            s.add(yz, wx),
+            s.sub(one, s.add(xx, yy)),
+        ];
+        mat_apply(s, &m, p)
+    }
+}
+
+#[inline(always)]
+fn mat_apply<T: Real, S: Simd<T>>(s: S, m: &[S::V; 9], p: [S::V; 3]) -> [S::V; 3] {
+    let [x, y, z] = p;
+    [
+        s.mul_add(m[2], z, s.mul_add(m[1], y, s.mul(m[0], x))),
+        s.mul_add(m[5], z, s.mul_add(m[4], y, s.mul(m[3], x))),
+        s.mul_add(m[8], z, s.mul_add(m[7], y, s.mul(m[6], x))),
+    ]
+}
+
+/// Per-point materialized matrices (nine coefficient streams).
+#[derive(Clone, Copy)]
+pub(crate) struct MatOp;
+
+impl<T: Real, S: Simd<T>> RotOp<T, S, 9> for MatOp {
+    #[inline(always)]
+    fn apply(&self, s: S, m: [S::V; 9], p: [S::V; 3]) -> [S::V; 3] {
+        mat_apply(s, &m, p)
+    }
+}
+
+/// Per-point Euler angles: half-angle sines and cosines, the canonical three-factor product,
+/// its components moved to their axes by a 0/1 matrix (loop-invariant, so no selects), then
+/// the sandwich.
+#[derive(Clone, Copy)]
+pub(crate) struct EulerOp<T> {
+    pub(crate) proper: bool,
+    pub(crate) sigma: T,
+    pub(crate) half: T,
+    /// `perm[c][s]` = 1 when canonical component `s` (qi, qj, qk) goes to axis `c`.
+    pub(crate) perm: [[T; 3]; 3],
+}
+
+impl<T: Real> EulerOp<T> {
+    /// `slot[s]` is the component (1 = x, 2 = y, 3 = z) that receives canonical component
+    /// `s` (qi, qj, qk); `proper` for conventions whose first and last axes agree; `parity`
+    /// ±1 for an even or odd axis permutation; `to_radians` the factor from the angle unit.
+    /// The angle streams are expected in composition order (reversed by the caller for
+    /// extrinsic conventions).
+    pub(crate) fn new(slot: [usize; 3], proper: bool, parity: f64, to_radians: T) -> Self {
+        let mut perm = [[T::ZERO; 3]; 3];
+        for (s, &slot) in slot.iter().enumerate() {
+            perm[slot - 1][s] = T::ONE;
+        }
+        Self { proper, sigma: T::from_f64(parity), half: to_radians * T::from_f64(0.5), perm }
+    }
+
+    /// Largest `|angle|` (in the caller's unit) [`sin_cos`] serves.
+    pub(crate) fn limit(&self) -> T {
+        trig_limit::<T>() / self.half.abs()
+    }
+
+    /// The unit quaternion `[w, x, y, z]` of one vector of angle triples.
+    #[inline(always)]
+    pub(crate) fn quat<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> [S::V; 4] {
+        let h = s.splat(self.half);
+        let (sa, ca) = sin_cos(s, s.mul(a[0], h));
+        let (sb, cb) = sin_cos(s, s.mul(a[1], h));
+        let (sc, cc) = sin_cos(s, s.mul(a[2], h));
+        let sg = s.splat(self.sigma);
+        let w0 = s.mul(ca, cb);
+        let qa = s.mul(sa, cb);
+        let qb = s.mul(ca, sb);
+        let qc = s.mul(sa, sb);
+        // Expanded products of q_i(a)·q_j(b)·q_{i|k}(c) with e_i × e_j = σ e_k.
+        let c = if self.proper {
+            [
+                s.neg_mul_add(qa, sc, s.mul(w0, cc)),
+                s.mul_add(w0, sc, s.mul(qa, cc)),
+                s.mul_add(qc, sc, s.mul(qb, cc)),
+                s.mul(sg, s.neg_mul_add(qb, sc, s.mul(qc, cc))),
+            ]
+        } else {
+            [
+                s.neg_mul_add(s.mul(sg, qc), sc, s.mul(w0, cc)),
+                s.mul_add(s.mul(sg, qb), sc, s.mul(qa, cc)),
+                s.neg_mul_add(s.mul(sg, qa), sc, s.mul(qb, cc)),
+                s.mul_add(w0, sc, s.mul(s.mul(sg, qc), cc)),
+            ]
+        };
+        let pm = |row: [T; 3]| {
+            let [r0, r1, r2] = row.map(|v| s.splat(v));
+            s.mul_add(r2, c[3], s.mul_add(r1, c[2], s.mul(r0, c[1])))
+        };
+        [c[0], pm(self.perm[0]), pm(self.perm[1]), pm(self.perm[2])]
+    }
+}
+
+impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
+    #[inline(always)]
+    fn apply(&self, s: S, a: [S::V; 3], p: [S::V; 3]) -> [S::V; 3] {
+        let q = self.quat(s, a);
+        sandwich(s, q, s.splat(T::TWO), p)
+    }
+}
+
+/// Per-point times on the geodesic `q(t) = cos(tφ/2)·q0 + sin(tφ/2)·p` (see
+/// the batch module's geodesic), then the sandwich.
+#[derive(Clone, Copy)]
+pub(crate) struct TimeOp<T> {
+    pub(crate) q0: [T; 4],
+    pub(crate) p: [T; 4],
+    pub(crate) half_phi: T,
+}
+
+impl<T: Real> TimeOp<T> {
+    #[inline(always)]
+    pub(crate) fn quat<S: Simd<T>>(&self, s: S, t: S::V) -> [S::V; 4] {
+        let (sn, cs) = sin_cos(s, s.mul(t, s.splat(self.half_phi)));
+        std::array::from_fn(|k| s.mul_add(sn, s.splat(self.p[k]), s.mul(cs, s.splat(self.q0[k]))))
+    }
+}
+
+impl<T: Real, S: Simd<T>> RotOp<T, S, 1> for TimeOp<T> {
+    #[inline(always)]
+    fn apply(&self, s: S, t: [S::V; 1], p: [S::V; 3]) -> [S::V; 3] {
+        let q = self.quat(s, t[0]);
+        sandwich(s, q, s.splat(T::TWO), p)
+    }
+}
+
+#[inline(always)]
+pub(crate) fn load_k<T: Real, S: Simd<T>, const K: usize>(
+    s: S,
+    a: &[&[T]; K],
+    i: usize,
+) -> [S::V; K] {
+    std::array::from_fn(|k| s.load(&a[k][i..]))
+}
+
+/// The tail: the elements from `i` on (fewer than `LANES`) through partial loads — masked
+/// on the AVX tiers — so the same vector code runs on them.
+#[inline(always)]
+pub(crate) fn load_k_partial<T: Real, S: Simd<T>, const K: usize>(
+    s: S,
+    a: &[&[T]; K],
+    i: usize,
+) -> [S::V; K] {
+    std::array::from_fn(|k| s.load_partial(&a[k][i..]))
+}
+
+#[inline(always)]
+pub(crate) fn store3_partial<T: Real, S: Simd<T>>(s: S, d: [&mut [T]; 3], i: usize, r: [S::V; 3]) {
+    let [dx, dy, dz] = d;
+    s.store_partial(&mut dx[i..], r[0]);
+    s.store_partial(&mut dy[i..], r[1]);
+    s.store_partial(&mut dz[i..], r[2]);
+}
+
+/// Stores one block of rotated points at `i`: streaming stores (bypassing the caches where
+/// the address is aligned for them, else plain stores) or ordinary ones.
+#[inline(always)]
+pub(crate) fn store3<T: Real, S: Simd<T>>(
+    s: S,
+    d: [&mut [T]; 3],
+    i: usize,
+    r: [S::V; 3],
+    stream: bool,
+) {
+    let [dx, dy, dz] = d;
+    if stream {
+        s.store_stream(&mut dx[i..], r[0]);
+        s.store_stream(&mut dy[i..], r[1]);
+        s.store_stream(&mut dz[i..], r[2]);
+    } else {
+        s.store(&mut dx[i..], r[0]);
+        s.store(&mut dy[i..], r[1]);
+        s.store(&mut dz[i..], r[2]);
+    }
+}
+
+/// Runs `op` over `src` into `dst` (all arrays already of one length).
+#[inline(always)]
+pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
+    s: S,
+    op: O,
+    ins: [&[T]; K],
+    src: [&[T]; 3],
+    dst: [&mut [T]; 3],
+    stream: bool,
+) {
+    // Everything cut to one length and the loop bound written as `i + LANES <= n`: the
+    // compiler then proves every load and store in bounds and drops the checks.
+    let n = dst[0].len();
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let src: [&[T]; 3] = std::array::from_fn(|k| &src[k][..n]);
+    let [dx, dy, dz] = dst;
+    let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
+    let mut i = 0;
+    while i + S::LANES <= n {
+        let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
+        store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
+        i += S::LANES;
+    }
+    if stream {
+        s.stream_fence();
+    }
+    if i < n {
+        let r = op.apply(s, load_k_partial(s, &ins, i), load_k_partial(s, &src, i));
+        store3_partial(s, [dx, dy, dz], i, r);
+    }
+}
+
+/// Runs `op` over `pts` in place (all arrays already of one length).
+#[inline(always)]
+pub(crate) fn drive_in_place<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
+    s: S,
+    op: O,
+    ins: [&[T]; K],
+    pts: [&mut [T]; 3],
+) {
+    let n = pts[0].len();
+    let ins: [&[T]; K] = std::array::from_fn(|k| &ins[k][..n]);
+    let [px, py, pz] = pts;
+    let (px, py, pz) = (&mut px[..n], &mut py[..n], &mut pz[..n]);
+    let mut i = 0;
+    while i + S::LANES <= n {
+        let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
+        let r = op.apply(s, load_k(s, &ins, i), p);
+        s.store(&mut px[i..], r[0]);
+        s.store(&mut py[i..], r[1]);
+        s.store(&mut pz[i..], r[2]);
+        i += S::LANES;
+    }
+    if i < n {
+        let p = [s.load_partial(&px[i..]), s.load_partial(&py[i..]), s.load_partial(&pz[i..])];
+        let r = op.apply(s, load_k_partial(s, &ins, i), p);
+        store3_partial(s, [px, py, pz], i, r);
+    }
+}
+
+/// [`drive`] as a [`Kernel`] for [`crate::dispatch::run`].
+pub(crate) struct Apply<'a, T, O, const K: usize> {
+    pub(crate) op: O,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) src: [&'a [T]; 3],
+    pub(crate) dst: [&'a mut [T]; 3],
+    /// Streaming (cache-bypassing) stores, for outputs larger than the caches.
+    pub(crate) stream: bool,
+}
+
+impl<T: Real, O, const K: usize> Kernel<T> for Apply<'_, T, O, K>
+where
+    O: Copy + AnyTier<T, K>,
+{
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) {
+        O::drive_out(self.op, s, self.ins, self.src, self.dst, self.stream);
+    }
+}
+
+/// [`drive_in_place`] as a [`Kernel`] for [`crate::dispatch::run`].
+pub(crate) struct ApplyInPlace<'a, T, O, const K: usize> {
+    pub(crate) op: O,
+    pub(crate) ins: [&'a [T]; K],
+    pub(crate) pts: [&'a mut [T]; 3],
+}
+
+impl<T: Real, O, const K: usize> Kernel<T> for ApplyInPlace<'_, T, O, K>
+where
+    O: Copy + AnyTier<T, K>,
+{
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) {
+        O::drive_in(self.op, s, self.ins, self.pts);
+    }
+}
+
+/// An op usable on every tier: Rust cannot express "`RotOp<T, S, K>` for all `S`" as a bound,
+/// so each op states it through this trait.
+pub(crate) trait AnyTier<T: Real, const K: usize>: Sized {
+    fn drive_out<S: Simd<T>>(
+        self,
+        s: S,
+        ins: [&[T]; K],
+        src: [&[T]; 3],
+        dst: [&mut [T]; 3],
+        stream: bool,
+    );
+    fn drive_in<S: Simd<T>>(self, s: S, ins: [&[T]; K], pts: [&mut [T]; 3]);
+    #[allow(clippy::too_many_arguments)]
+    fn checked_out<S: Simd<T>, C: Check<T, K>>(
+        self,
+        s: S,
+        check: C,
+        ins: [&[T]; K],
+        src: [&[T]; 3],
+        dst: [&mut [T]; 3],
+        stream: bool,
+        chunk: usize,
+    ) -> Vec<usize>;
+    fn checked_in<S: Simd<T>, C: Check<T, K>>(
+        self,
+        s: S,
+        check: C,
+        ins: [&[T]; K],
+        pts: [&mut [T]; 3],
+        chunk: usize,
+    ) -> Vec<usize>;
+}
+
+macro_rules! any_tier {
+    ($op:ty, $k:literal) => {
+        impl<T: Real> AnyTier<T, $k> for $op {
+            #[inline(always)]
+            fn drive_out<S: Simd<T>>(
+                self,
+                s: S,
+                ins: [&[T]; $k],
+                src: [&[T]; 3],
+                dst: [&mut [T]; 3],
+                stream: bool,
+            ) {
+                drive(s, self, ins, src, dst, stream)
+            }
+            #[inline(always)]
+            fn drive_in<S: Simd<T>>(self, s: S, ins: [&[T]; $k], pts: [&mut [T]; 3]) {
+                drive_in_place(s, self, ins, pts)
+            }
+            #[inline(always)]
+            fn checked_out<S: Simd<T>, C: Check<T, $k>>(
+                self,
+                s: S,
+                check: C,
+                ins: [&[T]; $k],
+                src: [&[T]; 3],
+                dst: [&mut [T]; 3],
+                stream: bool,
+                chunk: usize,
+            ) -> Vec<usize> {
+                checked_drive(s, self, check, ins, src, dst, stream, chunk)
+            }
+            #[inline(always)]
+            fn checked_in<S: Simd<T>, C: Check<T, $k>>(
+                self,
+                s: S,
+                check: C,
+                ins: [&[T]; $k],
+                pts: [&mut [T]; 3],
+                chunk: usize,
+            ) -> Vec<usize> {
+                checked_drive_in_place(s, self, check, ins, pts, chunk)
+            }
+        }
+    };
+}
+any_tier!(QuatOp, 4);
+any_tier!(InRegisterOp, 4);
+any_tier!(MatOp, 9);
+any_tier!(EulerOp<T>, 3);
+any_tier!(TimeOp<T>, 1);
+any_tier!(TrafficRoof, 4);
+any_tier!(TrafficRoof, 3);
+any_tier!(TrafficRoof, 1);
+
+/// Per-element Euler angles to quaternions on one tier: three angle streams in
+/// (composition order), four component streams out.
+pub(crate) struct EulerToQuat<'a, T> {
+    pub(crate) op: EulerOp<T>,
+    pub(crate) angles: [&'a [T]; 3],
+    pub(crate) out: [&'a mut [T]; 4],
+}
+
+impl<T: Real> Kernel<T> for EulerToQuat<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) {
+        let n = self.out[0].len();
+        let a: [&[T]; 3] = std::array::from_fn(|k| &self.angles[k][..n]);
+        let [ow, ox, oy, oz] = self.out;
+        let mut out = [&mut ow[..n], &mut ox[..n], &mut oy[..n], &mut oz[..n]];
+        let mut i = 0;
+        while i + S::LANES <= n {
+            let q = self.op.quat(s, load_k(s, &a, i));
+            for (o, v) in out.iter_mut().zip(q) {
+                s.store(&mut o[i..], v);
+            }
+            i += S::LANES;
+        }
+        if i < n {
+            let q = self.op.quat(s, load_k_partial(s, &a, i));
+            for (o, v) in out.iter_mut().zip(q) {
+                s.store_partial(&mut o[i..], v);
+            }
+        }
+    }
+}
