@@ -33,8 +33,9 @@ use common::{
 };
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rotbatch::batch::{
-    QuatBatch, apply_matrices, matrix_in_register_per_point, par_apply_matrices,
-    par_matrix_in_register_per_point, par_quat_roof, par_sandwich_per_point, sandwich_per_point,
+    QuatBatch, Validation, apply_matrices, matrix_in_register_per_point, par_apply_matrices,
+    par_matrix_in_register_per_point, par_quat_roof, par_sandwich_per_point, rotate_points,
+    sandwich_per_point,
 };
 use rotbatch::kernel::{Kernel, Simd};
 use rotbatch::rotation::matrix::{rot_x, rot_y, rot_z};
@@ -265,6 +266,19 @@ fn bench_per_point(c: &mut Criterion) {
         timing_for(&mut g, Tier::best());
         let e = engine(Tier::best());
         let t = Tier::best().name();
+        // What users get: the validated function under the default policy (`Strict`), beside
+        // the raw sandwich above (it splits across the pool by itself from the threshold on).
+        let policy = Validation::default();
+        g.bench_function(BenchmarkId::new(format!("validated_default/{t}"), n), |b| {
+            one.install(|| {
+                b.iter(|| rotate_points(&e, q.as_ref(), &src, &mut dst, policy).unwrap())
+            })
+        });
+        g.bench_function(BenchmarkId::new(format!("validated_default/{t}/2t"), n), |b| {
+            two.install(|| {
+                b.iter(|| rotate_points(&e, q.as_ref(), &src, &mut dst, policy).unwrap())
+            })
+        });
         // The nine matrix arrays are built inside the timing: that is the method's cost. At
         // 10M that is 360 MB a call, so only the widest tier runs it.
         g.bench_function(BenchmarkId::new(format!("materialized_matrices/{t}"), n), |b| {

@@ -743,32 +743,43 @@ fn per_point_note(o: &mut String, m: &Measurements) {
          loop and thread split), not of the copy roof."
     );
     let Some(&large) = m.sizes("per_point").last() else { return };
-    let parts: Vec<String> = m
-        .group("per_point")
-        .filter(|r| r.method == "sandwich" && r.n == large)
-        .filter(|r| {
-            r.tier.as_deref()
-                == super::data::TIERS.iter().rev().copied().find(|t| {
-                    m.group("per_point").any(|x| x.n == large && x.tier.as_deref() == Some(*t))
-                })
-        })
-        .filter_map(|r| {
-            Some(format!(
-                "{:.2} on {} {}",
-                r.mega_per_s()? / roof(m, r)?,
-                r.threads,
-                if r.threads == 1 { "thread" } else { "threads" }
-            ))
-        })
-        .collect();
-    if !parts.is_empty() {
+    let widest = super::data::TIERS
+        .iter()
+        .rev()
+        .copied()
+        .find(|t| m.group("per_point").any(|x| x.n == large && x.tier.as_deref() == Some(*t)));
+    let fractions = |method: &str| -> Vec<String> {
+        m.group("per_point")
+            .filter(|r| r.method == method && r.n == large && r.tier.as_deref() == widest)
+            .filter_map(|r| {
+                Some(format!(
+                    "{:.2} on {} {}",
+                    r.mega_per_s()? / roof(m, r)?,
+                    r.threads,
+                    if r.threads == 1 { "thread" } else { "threads" }
+                ))
+            })
+            .collect()
+    };
+    let (raw, default) = (fractions("sandwich"), fractions("validated_default"));
+    if !raw.is_empty() {
         let _ = write!(
             o,
             " At N = {}, the sandwich on the widest tier runs at this fraction of it: {} (the \
-             goal is 0.9 on two threads).",
+             goal is 0.9 on two threads)",
             size(large),
-            parts.join(" and ")
+            raw.join(" and ")
         );
+        if default.is_empty() {
+            o.push('.');
+        } else {
+            let _ = write!(
+                o,
+                "; `rotate_points` under the default policy (`Validation::Strict`, checking \
+                 while it rotates): {}.",
+                default.join(" and ")
+            );
+        }
     }
     o.push_str("\n\n");
 }

@@ -102,6 +102,15 @@ fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
 }
 
+/// How far ahead of every input stream [`checked_drive`] prefetches, in bytes: the fused
+/// per-point kernels read five to seven streams and compute much more per byte than a copy,
+/// so fewer of their loads are in flight than the hardware prefetcher needs. Measured
+/// (AVX-512, f32, 10M points, 2 threads, `Strict`, fraction of the traffic roof, two rounds
+/// each on the loaded shared machine): deskew 0.61–0.71 without, 0.82–1.06 at 4 KiB,
+/// 0.97–1.04 at 8 KiB; per-point quaternions 0.77–0.88 without, 0.95–1.09 at 4 KiB; Euler
+/// 0.7–0.79 whatever the distance (it is bound by its three sines and cosines).
+pub(crate) const CHECKED_PREFETCH_BYTES: usize = 4096;
+
 /// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
 /// count): each vector is tested and rotated in the same pass over the inputs, so they are
 /// read once from memory; a partial last vector goes through masked loads and stores and
@@ -135,6 +144,7 @@ where
     let [dx, dy, dz] = dst;
     let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
     let mut redo = Vec::new();
+    let pf = CHECKED_PREFETCH_BYTES / std::mem::size_of::<T>();
     let mut a = 0;
     let mut c = 0;
     while a < n {
@@ -143,6 +153,9 @@ where
         let mut acc = (zero, zero);
         let mut i = a;
         while i + S::LANES <= b {
+            for a in ins.iter().chain(src.iter()) {
+                s.prefetch(a.as_ptr().wrapping_add(i + pf));
+            }
             let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
             acc = accumulate(s, &check, acc, v, p);
             let r = op.apply(s, v, p);

@@ -262,3 +262,41 @@ fn fused_euler_and_deskew_with_bad_and_out_of_range_elements_mid_task() {
         }
     }
 }
+
+/// A bad element only in the last partial vector (the masked tail): the tail's chunk test
+/// must see it — and only the live lanes — on every tier, in place and out of place.
+#[test]
+fn bad_element_in_the_masked_tail_is_seen() {
+    const M: usize = 512 + 16 + 3;
+    for e in engines() {
+        for (bad, ip) in [(M - 1, false), (M - 1, true), (M - 3, true)] {
+            let mut q = quats_f32(&sample_quats(M, 5)).to_wxyz();
+            let p = sample_points(M, 6);
+            let p: Cloud = std::array::from_fn(|k| to_f32(&p[k]));
+            q[bad] = [0.0; 4];
+            let q = QuatBatch::from_wxyz(&q);
+            let mut o: Cloud = if ip { p.clone() } else { std::array::from_fn(|_| vec![0.0; M]) };
+            let [a, b, c] = &mut o;
+            let r = if ip {
+                w::rotate_points_in_place(&e, q.as_ref(), [a, b, c], Validation::Strict)
+            } else {
+                w::rotate_points(
+                    &e,
+                    q.as_ref(),
+                    [&p[0], &p[1], &p[2]],
+                    [a, b, c],
+                    Validation::Strict,
+                )
+            };
+            let err = r.unwrap_err();
+            assert_eq!((err.kind(), err.index()), (ErrorKind::InvalidQuaternion, Some(bad)));
+            if ip {
+                assert!(bits(&o) == bits(&p), "{}: in place, unchanged on error", e.tier());
+            }
+            let [a, b, c] = &mut o;
+            let v = Validation::SkipAndFlag;
+            let rep = w::rotate_points(&e, q.as_ref(), [&p[0], &p[1], &p[2]], [a, b, c], v);
+            assert_eq!(rep.unwrap().skipped, vec![bad], "{}", e.tier());
+        }
+    }
+}
