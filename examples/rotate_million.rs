@@ -514,6 +514,14 @@ fn main() -> ExitCode {
     ExitCode::SUCCESS
 }
 
+fn validation_name(v: Validation) -> &'static str {
+    match v {
+        Validation::Strict => "strict",
+        Validation::Normalize => "normalize",
+        Validation::SkipAndFlag => "skip",
+    }
+}
+
 fn human_time(s: f64) -> String {
     if s >= 1.0 {
         format!("{s:.3} s")
@@ -530,7 +538,7 @@ fn report(o: &Options, rows: &[Row]) {
             println!(
                 "{{\"method\":\"{}\",\"points\":{},\"precision\":\"{}\",\"threads\":{},\
                  \"tier\":\"{}\",\"median_s\":{:e},\"mpoints_per_s\":{:.3},\
-                 \"roof_fraction\":{:.4},\"max_abs_err\":{:e}}}",
+                 \"roof_fraction\":{:.4},\"max_abs_err\":{:e},\"validation\":\"{}\"}}",
                 r.method,
                 o.points,
                 o.precision,
@@ -539,7 +547,8 @@ fn report(o: &Options, rows: &[Row]) {
                 r.median_s,
                 o.points as f64 / r.median_s / 1e6,
                 r.roof_s / r.median_s,
-                r.max_abs_err
+                r.max_abs_err,
+                validation_name(o.validation)
             );
         }
         return;

@@ -13,6 +13,7 @@
 pub(crate) mod accuracy;
 mod claims;
 pub(crate) mod data;
+mod main_job;
 mod markdown;
 mod plots;
 pub(crate) mod system;
@@ -146,7 +147,6 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             x_label: "N points",
             y_label: "Mpoints/s",
             log_y: true,
-            legend_left: false,
         },
         throughput_series(&m, &["peers", "roof"], |r| {
             one_thread(r) && (r.group == "peers" || r.method == "copy")
@@ -173,29 +173,10 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
         figure(
             &format!("throughput_{group}.svg"),
             &format!("Throughput against N, group `{group}`"),
-            Chart {
-                title,
-                x_label: "N points",
-                y_label: "Mpoints/s",
-                log_y: true,
-                legend_left: false,
-            },
+            Chart { title, x_label: "N points", y_label: "Mpoints/s", log_y: true },
             throughput_series(&m, &[group], keep),
         );
     }
-    figure(
-        "ratio.svg",
-        "Matrix time ÷ quaternion time against N, every point scenario (widest tier, one thread)",
-        Chart {
-            title: "Matrix ÷ quaternion time (below 1: matrix cheaper)",
-            x_label: "N points",
-            y_label: "time ratio",
-            // Ratios from ~0.4 to ~20: a log axis keeps the ones near 1 readable.
-            log_y: true,
-            legend_left: false,
-        },
-        ratio_series(&m),
-    );
     figure(
         "drift.svg",
         "Drift against the number of compositions",
@@ -204,10 +185,28 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
             x_label: "compositions",
             y_label: "error",
             log_y: true,
-            legend_left: true,
         },
         drift_series(&drift),
     );
+    // Matrix ÷ quaternion as bars at the smallest and the largest N: one row a scenario,
+    // read at a glance (a line per scenario drew nineteen lines in one frame).
+    let (kinds, rows) = ratio_bars(&m);
+    if !rows.is_empty() {
+        let path = opts.out_dir.join("ratio.svg");
+        let title = "Matrix ÷ quaternion time (left of 1: matrix cheaper), widest tier, 1 thread";
+        match plots::draw_bars(&path, title, "time ratio (log scale)", &kinds, &rows) {
+            Ok(()) => {
+                figures.push((
+                    "ratio.svg".to_owned(),
+                    "Matrix time ÷ quaternion time at the smallest and largest N, every point \
+                     scenario (widest tier, one thread)"
+                        .to_owned(),
+                ));
+                written.push(path);
+            }
+            Err(e) => warnings.push(format!("figure not drawn: {e}")),
+        }
+    }
 
     let inputs = Inputs {
         m: &m,
@@ -223,6 +222,9 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
     let text = markdown::render(&inputs);
     let report = opts.out_dir.join("benchmarks.md");
     write_whole(&report, &text)?;
+    if let Err(e) = main_job::refresh(&opts.out_dir, &report) {
+        warnings.push(e);
+    }
     if let Some(readme) = &opts.readme
         && let Err(e) = refresh_readme(readme, &m)
     {
@@ -395,32 +397,38 @@ fn throughput_series(
     out
 }
 
-fn ratio_series(m: &data::Measurements) -> Vec<Series> {
-    let mut out: Vec<Series> = Vec::new();
-    // One line per scenario: the widest tier (or no tier) on one thread; the tables have the
+fn ratio_bars(m: &data::Measurements) -> (Vec<String>, Vec<plots::BarRow>) {
+    // One row per scenario: the widest tier (or no tier) on one thread; the tables have the
     // other tiers and two threads.
     let widest = format!("[{}]", rotbatch::Tier::best().name());
     let plotted =
         |name: &str| !name.contains("threads") && (!name.contains('[') || name.contains(&widest));
-    for (name, n, r) in markdown::point_ratios(m).into_iter().filter(|r| plotted(&r.0)) {
-        match out.iter_mut().find(|s| s.name == name) {
-            Some(s) => s.points.push((n as f64, r)),
-            None => out.push(Series { name, points: vec![(n as f64, r)], dashed: false }),
+    let ratios: Vec<(String, u64, f64)> =
+        markdown::point_ratios(m).into_iter().filter(|r| plotted(&r.0)).collect();
+    let (Some(lo), Some(hi)) = (ratios.iter().map(|r| r.1).min(), ratios.iter().map(|r| r.1).max())
+    else {
+        return (Vec::new(), Vec::new());
+    };
+    let mut names: Vec<String> = Vec::new();
+    for (name, _, _) in &ratios {
+        if !names.contains(name) {
+            names.push(name.clone());
         }
     }
-    let xs: Vec<f64> = out.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
-    let (lo, hi) = xs.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
-    for s in &mut out {
-        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
-    }
-    if lo <= hi {
-        out.push(Series {
-            name: "equal cost".into(),
-            points: vec![(lo, 1.0), (hi, 1.0)],
-            dashed: true,
-        });
-    }
-    out
+    let at = |name: &str, n: u64| ratios.iter().find(|r| r.0 == name && r.1 == n).map(|r| r.2);
+    let rows = names
+        .iter()
+        .map(|name| plots::BarRow {
+            name: name.replace(&format!(" {widest}"), ""),
+            values: if lo == hi { vec![at(name, lo)] } else { vec![at(name, lo), at(name, hi)] },
+        })
+        .collect();
+    let kinds = if lo == hi {
+        vec![format!("N = {}", markdown::size(lo))]
+    } else {
+        vec![format!("N = {}", markdown::size(lo)), format!("N = {}", markdown::size(hi))]
+    };
+    (kinds, rows)
 }
 
 fn drift_series(d: &[accuracy::DriftPoint]) -> Vec<Series> {
@@ -451,13 +459,35 @@ fn main() -> ExitCode {
             "--criterion" => value("--criterion").map(|p| opts.criterion_dir = p),
             "--out" => value("--out").map(|p| opts.out_dir = p),
             "--readme" => value("--readme").map(|p| opts.readme = Some(p)),
+            "--main-job-only" => {
+                let report = opts.out_dir.join("benchmarks.md");
+                return match main_job::refresh(&opts.out_dir, &report) {
+                    Ok(true) => {
+                        println!("bench_report: main-job section -> {}", report.display());
+                        ExitCode::SUCCESS
+                    }
+                    Ok(false) => {
+                        eprintln!(
+                            "bench_report: no {} in {}",
+                            main_job::FILE,
+                            opts.out_dir.display()
+                        );
+                        ExitCode::FAILURE
+                    }
+                    Err(e) => {
+                        eprintln!("bench_report: {e}");
+                        ExitCode::FAILURE
+                    }
+                };
+            }
             "--no-readme" => {
                 opts.readme = None;
                 Ok(())
             }
             "-h" | "--help" => {
                 println!(
-                    "usage: bench_report [--criterion DIR] [--out DIR] [--readme FILE | --no-readme]"
+                    "usage: bench_report [--criterion DIR] [--out DIR] [--readme FILE | --no-readme] \
+                     [--main-job-only]"
                 );
                 return ExitCode::SUCCESS;
             }

@@ -51,8 +51,9 @@ impl<T: Real, const K: usize> Check<T, K> for RangeCheck<T> {
     }
 }
 
-/// The running per-chunk sums of [`ChunkCheck`]: the check's badness and `x − x` over the
-/// coordinates (exactly 0 while every point is finite, NaN otherwise).
+/// The running per-chunk sums of [`ChunkCheck`]: the check's badness and `x·0` over the
+/// coordinates (exactly ±0 while every point is finite, NaN otherwise), one multiply-add a
+/// coordinate on the FMA tiers (`x − x` summed took two operations).
 #[inline(always)]
 fn accumulate<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     s: S,
@@ -62,9 +63,10 @@ fn accumulate<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     p: [S::V; 3],
 ) -> (S::V, S::V) {
     let [x, y, z] = p;
+    let zero = s.splat(T::ZERO);
     (
         s.add(acc.0, check.badness(s, v)),
-        s.add(acc.1, s.add(s.add(s.sub(x, x), s.sub(y, y)), s.sub(z, z))),
+        s.mul_add(z, zero, s.mul_add(y, zero, s.mul_add(x, zero, acc.1))),
     )
 }
 
