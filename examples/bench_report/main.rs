@@ -13,7 +13,7 @@
 pub(crate) mod accuracy;
 mod claims;
 pub(crate) mod data;
-mod main_job;
+pub(crate) mod main_job;
 mod markdown;
 mod plots;
 pub(crate) mod system;

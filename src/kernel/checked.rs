@@ -113,6 +113,19 @@ fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
 /// 0.7–0.79 whatever the distance (it is bound by its three sines and cosines).
 pub(crate) const CHECKED_PREFETCH_BYTES: usize = 4096;
 
+/// Spans whose streams total less than this are in the caches, where the prefetches are
+/// pure overhead (N = 1k raw sandwich, one thread: 0.27 µs without, 0.45 µs with them).
+const PREFETCH_MIN_BYTES: usize = 1 << 20;
+
+/// The prefetch distance in elements for a span of `n` elements over `streams` arrays, or
+/// `None` when the span is small enough to sit in the caches.
+#[inline(always)]
+pub(crate) fn prefetch_distance<T>(n: usize, streams: usize) -> Option<usize> {
+    let size = std::mem::size_of::<T>();
+    (n.saturating_mul(streams * size) >= PREFETCH_MIN_BYTES)
+        .then_some(CHECKED_PREFETCH_BYTES / size)
+}
+
 /// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
 /// count): each vector is tested and rotated in the same pass over the inputs, so they are
 /// read once from memory; a partial last vector goes through masked loads and stores and
@@ -146,7 +159,7 @@ where
     let [dx, dy, dz] = dst;
     let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
     let mut redo = Vec::new();
-    let pf = CHECKED_PREFETCH_BYTES / std::mem::size_of::<T>();
+    let pf = prefetch_distance::<T>(n, K + 3);
     let mut a = 0;
     let mut c = 0;
     while a < n {
@@ -155,8 +168,10 @@ where
         let mut acc = (zero, zero);
         let mut i = a;
         while i + S::LANES <= b {
-            for a in ins.iter().chain(src.iter()) {
-                s.prefetch(a.as_ptr().wrapping_add(i + pf));
+            if let Some(pf) = pf {
+                for a in ins.iter().chain(src.iter()) {
+                    s.prefetch(a.as_ptr().wrapping_add(i + pf));
+                }
             }
             let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
             acc = accumulate(s, &check, acc, v, p);

@@ -9,7 +9,7 @@
 //! Arithmetic order is part of the specification: the FMA tiers differ from Scalar only by
 //! fusing `mul_add`/`neg_mul_add`.
 
-use super::checked::{CHECKED_PREFETCH_BYTES, Check, checked_drive, checked_drive_in_place};
+use super::checked::{Check, checked_drive, checked_drive_in_place, prefetch_distance};
 use super::simd::{Kernel, Simd};
 use super::trig::{sin_cos, trig_limit};
 use crate::Real;
@@ -296,13 +296,15 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
     let src: [&[T]; 3] = std::array::from_fn(|k| &src[k][..n]);
     let [dx, dy, dz] = dst;
     let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
-    let pf = CHECKED_PREFETCH_BYTES / std::mem::size_of::<T>();
+    let pf = prefetch_distance::<T>(n, K + 3);
     let mut i = 0;
     while i + S::LANES <= n {
         // The same prefetch as the checked driver, so the raw kernels and the traffic roofs
         // (which run this loop) are timed like the validated path.
-        for a in ins.iter().chain(src.iter()) {
-            s.prefetch(a.as_ptr().wrapping_add(i + pf));
+        if let Some(pf) = pf {
+            for a in ins.iter().chain(src.iter()) {
+                s.prefetch(a.as_ptr().wrapping_add(i + pf));
+            }
         }
         let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
         store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
