@@ -139,6 +139,8 @@ pub(crate) struct EulerOp<T> {
     pub(crate) half: T,
     /// `perm[c][s]` = 1 when canonical component `s` (qi, qj, qk) goes to axis `c`.
     pub(crate) perm: [[T; 3]; 3],
+    /// `from[c]`: the canonical component that goes to axis `c`.
+    pub(crate) from: [usize; 3],
 }
 
 impl<T: Real> EulerOp<T> {
@@ -149,10 +151,13 @@ impl<T: Real> EulerOp<T> {
     /// extrinsic conventions).
     pub(crate) fn new(slot: [usize; 3], proper: bool, parity: f64, to_radians: T) -> Self {
         let mut perm = [[T::ZERO; 3]; 3];
+        let mut from = [0; 3];
         for (s, &slot) in slot.iter().enumerate() {
             perm[slot - 1][s] = T::ONE;
+            from[slot - 1] = s;
         }
-        Self { proper, sigma: T::from_f64(parity), half: to_radians * T::from_f64(0.5), perm }
+        let half = to_radians * T::from_f64(0.5);
+        Self { proper, sigma: T::from_f64(parity), half, perm, from }
     }
 
     /// Largest `|angle|` (in the caller's unit) [`sin_cos`] serves.
@@ -188,11 +193,10 @@ impl<T: Real> EulerOp<T> {
                 s.mul_add(w0, sc, s.mul(s.mul(sg, qc), cc)),
             ]
         };
-        let pm = |row: [T; 3]| {
-            let [r0, r1, r2] = row.map(|v| s.splat(v));
-            s.mul_add(r2, c[3], s.mul_add(r1, c[2], s.mul(r0, c[1])))
-        };
-        [c[0], pm(self.perm[0]), pm(self.perm[1]), pm(self.perm[2])]
+        // Each axis takes one canonical component: a pick by loop-invariant index (it was a
+        // 0/1 matrix product, nine multiply-adds a vector).
+        let v = [c[1], c[2], c[3]];
+        [c[0], v[self.from[0]], v[self.from[1]], v[self.from[2]]]
     }
 }
 
