@@ -99,10 +99,13 @@ fn render(rows: &[Row]) -> String {
         }
         let find = |m: &str| g.iter().find(|r| r.method == m);
         if let (Some(d), Some(raw)) = (find("per-point"), find("per-point-raw")) {
+            // Both are divided by the same roof, each timed beside its own samples: the
+            // quotient of the fractions holds across load changes between the two methods,
+            // which a quotient of throughputs does not.
             let _ = writeln!(
                 o,
-                "\n`per-point` ÷ `per-point-raw` throughput: {:.2}.",
-                d.mpoints / raw.mpoints
+                "\n`per-point` ÷ `per-point-raw`, from their fractions of the same roof: {:.2}.",
+                d.roof / raw.roof
             );
         }
         o.push('\n');

@@ -222,14 +222,14 @@ fn main_job_section_is_spliced_between_its_markers() {
     fs::write(&report, "# Report\n\nbody\n").unwrap();
     // No data file: nothing to do.
     assert!(!main_job::refresh(tmp.path(), &report).unwrap());
-    let line = |m: &str, mp: f64| {
+    let line = |m: &str, mp: f64, roof: f64| {
         format!(
             "{{\"method\":\"{m}\",\"points\":10000000,\"precision\":\"f32\",\"threads\":2,\
              \"tier\":\"avx512\",\"median_s\":1e-2,\"mpoints_per_s\":{mp},\
-             \"roof_fraction\":0.9,\"max_abs_err\":1e-5,\"validation\":\"strict\"}}\n"
+             \"roof_fraction\":{roof},\"max_abs_err\":1e-5,\"validation\":\"strict\"}}\n"
         )
     };
-    let data = line("per-point", 450.0) + &line("per-point-raw", 500.0);
+    let data = line("per-point", 450.0, 0.9) + &line("per-point-raw", 500.0, 1.0);
     fs::write(tmp.path().join(main_job::FILE), data).unwrap();
     for _ in 0..2 {
         assert!(main_job::refresh(tmp.path(), &report).unwrap());
@@ -238,5 +238,5 @@ fn main_job_section_is_spliced_between_its_markers() {
     assert!(md.starts_with("# Report\n\nbody\n"), "{md}");
     assert_eq!(md.matches(main_job::BEGIN).count(), 1, "refreshed, not appended twice: {md}");
     assert!(md.contains("| per-point | 450 | 0.90 |"), "{md}");
-    assert!(md.contains("throughput: 0.90."), "{md}");
+    assert!(md.contains("same roof: 0.90."), "{md}");
 }
