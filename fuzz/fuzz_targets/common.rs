@@ -40,9 +40,10 @@ pub fn transform(ext: &str, data: &[u8]) {
     ])
     .unwrap();
     let pick = data.last().copied().unwrap_or(0) as usize;
-    // Small chunks cross chunk edges on tiny inputs; one-point chunks are left out because a
-    // COPC reader pays a seek per call, which under AddressSanitizer passes the timeout.
-    let chunk_points = [2, 3, 7, 61, 1000][(pick / 5) % 5];
+    // Small chunks cross chunk edges on tiny inputs. Chunks under 7 points are left out: the
+    // sequential LAZ reader pays a seek per call, and a 1065-point COPC file read 2 points at a
+    // time took 3.5 s under AddressSanitizer (0.05 s in a release build).
+    let chunk_points = [7, 13, 61, 1000, 4096][(pick / 5) % 5];
     // Text output lossless or rounded to a few decimals.
     let precision = [None, Some(0), Some(3), Some(17)][(pick / 25) % 4];
     let opts = TransformOptions { force: true, chunk_points, precision, ..Default::default() };
