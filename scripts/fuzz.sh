@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-20}
 shift || true
-all=(ply xyz csv las laz info cli_values)
+all=(ply xyz csv las laz info cli_values trajectory)
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] || targets=("${all[@]}")
 
@@ -28,6 +28,7 @@ dict_of() {
         xyz | csv) echo fuzz/dict/text.dict ;;
         las | laz | info) echo fuzz/dict/las.dict ;;
         cli_values) echo fuzz/dict/cli.dict ;;
+        trajectory) echo fuzz/dict/trajectory.dict ;;
     esac
 }
 
