@@ -396,28 +396,28 @@ impl rewrite::LineParser for CsvParser {
 /// unterminated quote. Fields come in increasing order, so the replacements are sorted.
 fn csv_scan(line: &str, delim: u8, mut f: impl FnMut(usize, usize, usize)) -> Option<usize> {
     let b = line.as_bytes();
-    let (mut start, mut col, mut i, mut quoted) = (0, 0, 0, false);
-    while i < b.len() {
-        let c = b[i];
-        if quoted {
-            if c == b'"' {
-                if b.get(i + 1) == Some(&b'"') {
-                    i += 1;
+    let (mut start, mut col, mut i) = (0, 0, 0);
+    // Jump from delimiter to delimiter (and quote) with memchr instead of byte by byte.
+    while let Some(p) = memchr::memchr2(delim, b'"', &b[i..]) {
+        let p = i + p;
+        if b[p] == b'"' {
+            // A quoted run ends at a lone quote; `""` inside it is a quote.
+            let mut j = p + 1;
+            loop {
+                let q = j + memchr::memchr(b'"', &b[j..])?;
+                if b.get(q + 1) == Some(&b'"') {
+                    j = q + 2;
                 } else {
-                    quoted = false;
+                    i = q + 1;
+                    break;
                 }
             }
-        } else if c == b'"' {
-            quoted = true;
-        } else if c == delim {
-            f(col, start, i);
+        } else {
+            f(col, start, p);
             col += 1;
-            start = i + 1;
+            start = p + 1;
+            i = p + 1;
         }
-        i += 1;
-    }
-    if quoted {
-        return None;
     }
     f(col, start, b.len());
     Some(col + 1)
@@ -712,5 +712,35 @@ impl Sink for TextSink {
     }
     fn finish(self: Box<Self>) -> Result<()> {
         output::finish(self.w, &self.temp)
+    }
+}
+
+#[cfg(test)]
+mod csv_tests {
+    use super::{csv_fields, csv_scan};
+
+    #[test]
+    fn csv_scan_splits_like_csv_fields() {
+        for line in [
+            "a,b,c",
+            "",
+            ",",
+            "1,\"2,3\",4",
+            "\"a\"\"b\",c",
+            "x,\"\"\"\",y",
+            "\"unterminated,1",
+            "a;b;c",
+            "\"\"",
+            "1,2,\"",
+        ] {
+            let mut got = Vec::new();
+            let n = csv_scan(line, b',', |c, a, e| got.push((c, a, e)));
+            let want = csv_fields(line, b',');
+            assert_eq!(n, want.as_ref().map(Vec::len), "{line:?}");
+            if let Some(w) = want {
+                let w: Vec<_> = w.into_iter().enumerate().map(|(c, (a, e))| (c, a, e)).collect();
+                assert_eq!(got, w, "{line:?}");
+            }
+        }
     }
 }

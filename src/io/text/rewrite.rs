@@ -115,7 +115,7 @@ fn put(out: &mut Vec<u8>, v: f64, precision: Option<u8>, buf: &mut zmij::Buffer)
     let a = v.abs();
     if a == 0.0 || (1e-5..1e16).contains(&a) {
         let s = buf.format_finite(v);
-        if !s.contains('e') {
+        if !s.as_bytes().contains(&b'e') {
             // zmij writes "11.0" where std writes "11".
             out.extend_from_slice(s.strip_suffix(".0").unwrap_or(s).as_bytes());
             return;
