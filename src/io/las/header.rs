@@ -50,8 +50,6 @@ fn user_is(user: &[u8; 16], name: &[u8]) -> bool {
 }
 
 /// A LAS/LAZ file's layout, every count and offset checked against the file's length.
-// The record-buffer path reads the rest of the layout.
-#[allow(dead_code)]
 #[derive(Debug, Clone)]
 pub(crate) struct Layout {
     /// The public header block as stored (`header_size` bytes).
@@ -321,7 +319,6 @@ impl Layout {
 
 /// Where a LAZ file's chunk table is and how many chunks it declares, checked against the
 /// bytes the file has (the `laz` crate allocates the table by the declared count).
-#[allow(dead_code)]
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct ChunkTableAt {
     /// Byte offset of the table (its version and count fields).

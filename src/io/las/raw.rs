@@ -117,7 +117,8 @@ fn read_chunk_table(
         })?;
     let mut pos = l.offset_to_points + 8;
     let mut left = l.points;
-    let mut out = Vec::with_capacity(table.len());
+    // The count was checked against the file before the table was read.
+    let mut out = Vec::with_capacity(at.chunks as usize);
     for (i, e) in table.as_ref().iter().enumerate() {
         let mut e = *e;
         if !variable {
