@@ -8,6 +8,7 @@ use std::process::Output;
 mod real_data;
 #[cfg(unix)]
 mod signals;
+mod threads;
 
 pub(crate) fn run(args: &[&str]) -> Output {
     assert_cmd::Command::new(env!("CARGO_BIN_EXE_rotbatch")).args(args).output().unwrap()
