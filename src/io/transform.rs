@@ -219,6 +219,26 @@ pub(crate) fn apply_checked<T: Coord>(
     })
 }
 
+/// [`apply_checked`] for input already known to be finite (the caller tested it while
+/// decoding): only the output is scanned.
+pub(crate) fn apply_finite_input<T: Coord>(
+    t: &dyn ChunkTransform,
+    normals: bool,
+    base: u64,
+    x: &mut [T],
+    y: &mut [T],
+    z: &mut [T],
+) -> Result<()> {
+    let what = if normals { "normal" } else { "coordinate" };
+    T::apply(t, normals, x, y, z)?;
+    check_finite(x, y, z, base).map_err(|i| {
+        Error::new(
+            ErrorKind::OutOfRange,
+            format!("point {i}: transformed {what} overflows the {} type of the file", T::NAME),
+        )
+    })
+}
+
 fn check_finite<T: Coord>(x: &[T], y: &[T], z: &[T], base: u64) -> Result<(), u64> {
     // Branch-free passes; the search for the culprit only runs on failure.
     let ok = T::all_finite(x) & T::all_finite(y) & T::all_finite(z);

@@ -143,3 +143,32 @@ fn every_format_streams_in_bounded_chunks() {
         assert!((p[1234].x - want_x(1234)).abs() < 1e-3, "{}", p[1234].x);
     }
 }
+
+#[test]
+fn non_finite_values_in_split_binary_ply_name_the_point_and_byte() {
+    let d = dir();
+    let n = 50_000usize;
+    let head = format!(
+        "ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float x\n\
+         property float y\nproperty float z\nproperty float nx\nproperty float ny\n\
+         property float nz\nend_header\n"
+    );
+    let mut b = head.clone().into_bytes();
+    for i in 0..n {
+        for v in [i as f32, 1.0, 2.0, 0.0, 0.0, 1.0] {
+            b.extend(v.to_le_bytes());
+        }
+    }
+    let at = head.len() + 40_000 * 24 + 4;
+    for (what, bad) in [("coordinate", f32::NAN), ("normal", f32::INFINITY)] {
+        let mut m = b.clone();
+        let off = if what == "normal" { at + 12 } else { at };
+        m[off..off + 4].copy_from_slice(&bad.to_le_bytes());
+        let (i, o) = (d.path().join("i.ply"), d.path().join("o.ply"));
+        std::fs::write(&i, &m).unwrap();
+        let e = transform_file(&i, &o, &tf(), &opts()).unwrap_err().to_string();
+        assert!(e.contains("point 40000") && e.contains(what), "{e}");
+        assert!(e.contains(&format!("byte {}", head.len() + 40_000 * 24)), "{e}");
+        assert!(!o.exists());
+    }
+}

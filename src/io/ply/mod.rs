@@ -15,7 +15,7 @@ pub(crate) use source::{PlySink, PlySource};
 
 use super::job::Job;
 use super::output;
-use super::transform::{ChunkTransform, Coord, apply_checked};
+use super::transform::{ChunkTransform, Coord, apply_checked, apply_finite_input};
 use crate::{Error, ErrorKind, Result};
 use body::{Body, Records};
 use header::{Element, Encoding, Header, Scalar};
@@ -94,6 +94,11 @@ pub(crate) trait PlyCoord: Coord + Display {
     fn put(self, buf: &mut [u8], big: bool);
     /// Decodes the value at the start of `b` (at least the type's size long).
     fn read(b: &[u8], big: bool) -> Self;
+    /// The magnitude bits, compared against [`Self::INF_BITS`]: a max-reduction of these
+    /// while decoding says whether every value was finite.
+    fn mag_bits(self) -> u64;
+    /// The magnitude bits of infinity; anything at or above is inf or NaN.
+    const INF_BITS: u64;
 }
 
 macro_rules! ply_coord {
@@ -120,6 +125,11 @@ macro_rules! ply_coord {
                 let a = b[..size_of::<$t>()].try_into().unwrap_or_default();
                 if big { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }
             }
+            #[inline(always)]
+            fn mag_bits(self) -> u64 {
+                u64::from(self.to_bits()) & (u64::MAX >> (65 - 8 * size_of::<$t>()))
+            }
+            const INF_BITS: u64 = <$t>::INFINITY.to_bits() as u64;
             #[inline(always)]
             fn put(self, buf: &mut [u8], big: bool) {
                 let b = if big { self.to_be_bytes() } else { self.to_le_bytes() };
@@ -381,12 +391,21 @@ fn fixed_part<T: PlyCoord, U: PlyCoord>(
         for v in [&mut *x, &mut *y, &mut *z] {
             v.resize(n, V::ZERO);
         }
+        let mut mag = 0u64;
         for (((r, x), y), z) in buf.chunks_exact(stride).zip(&mut *x).zip(&mut *y).zip(&mut *z) {
             *x = V::read(&r[o[0]..], big);
             *y = V::read(&r[o[1]..], big);
             *z = V::read(&r[o[2]..], big);
+            mag = mag.max(x.mag_bits()).max(y.mag_bits()).max(z.mag_bits());
         }
-        apply_checked(t, normals, base, &mut x[..n], &mut y[..n], &mut z[..n])?;
+        let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
+        if mag < V::INF_BITS {
+            // Checked while decoding: only the output needs scanning.
+            apply_finite_input(t, normals, base, x, y, z)?;
+        } else {
+            // The full check names the first non-finite point.
+            apply_checked(t, normals, base, x, y, z)?;
+        }
         for (((r, x), y), z) in buf.chunks_exact_mut(stride).zip(&*x).zip(&*y).zip(&*z) {
             x.put(&mut r[o[0]..], big);
             y.put(&mut r[o[1]..], big);
