@@ -17,7 +17,9 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
             let (mut x, mut y, mut z) = (vec![1.0; 7], vec![-2.0; 7], vec![0.5; 7]);
             let opts = Deskew { inverse: clamp, clamp };
             if tr.apply(&Engine::best(), &times, &mut x, &mut y, &mut z, &opts).is_ok() {
-                assert!(clamp, "points outside the range were accepted without clamp");
+                // Far from zero, t ± 1 rounds back onto the range: only then may it pass.
+                let outside = t1 + 1.0 > t1 || t0 - 1.0 < t0;
+                assert!(clamp || !outside, "points outside the range were accepted without clamp");
                 let all = x.iter().chain(&y).chain(&z);
                 assert!(all.clone().all(|v| v.is_finite()), "{x:?} {y:?} {z:?}");
             }
