@@ -284,6 +284,37 @@ impl Trajectory {
         z: &mut [f64],
         opts: &Deskew,
     ) -> Result<()> {
+        self.apply_impl(engine, times, x, y, z, opts, true)
+    }
+
+    /// Rotates each vector `i` (a normal, a direction) by the orientation at `times[i]`
+    /// alone, without the translation (or by its transpose with [`Deskew::inverse`]).
+    ///
+    /// # Errors
+    /// As [`Trajectory::apply`].
+    pub fn rotate_vectors(
+        &self,
+        engine: &Engine,
+        times: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+        opts: &Deskew,
+    ) -> Result<()> {
+        self.apply_impl(engine, times, x, y, z, opts, false)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn apply_impl(
+        &self,
+        engine: &Engine,
+        times: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+        opts: &Deskew,
+        translate: bool,
+    ) -> Result<()> {
         let n = times.len();
         if x.len() != n || y.len() != n || z.len() != n {
             return Err(bad(
@@ -309,7 +340,8 @@ impl Trajectory {
                 }
                 j += 1;
             }
-            self.apply_run(engine, k, &u, &mut x[i..j], &mut y[i..j], &mut z[i..j], opts.inverse)
+            let (xs, ys, zs) = (&mut x[i..j], &mut y[i..j], &mut z[i..j]);
+            self.apply_run(engine, k, &u, xs, ys, zs, opts.inverse, translate)
                 .map_err(|e| e.context(format_args!("deskew, points {i}..{j}")))?;
             i = j;
         }
@@ -338,6 +370,7 @@ impl Trajectory {
         y: &mut [f64],
         z: &mut [f64],
         inverse: bool,
+        shift: bool,
     ) -> Result<()> {
         let (q0, q1, p0, p1) = if self.t.len() == 1 {
             (self.q[0], self.q[0], self.p[0], self.p[0])
@@ -346,6 +379,9 @@ impl Trajectory {
         };
         let d = [0, 1, 2].map(|i| p1[i] - p0[i]);
         let translate = |x: &mut [f64], y: &mut [f64], z: &mut [f64], s: f64| {
+            if !shift {
+                return;
+            }
             for (i, &f) in u.iter().enumerate() {
                 x[i] += s * (p0[0] + f * d[0]);
                 y[i] += s * (p0[1] + f * d[1]);

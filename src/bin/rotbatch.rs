@@ -7,7 +7,11 @@
 mod spec;
 
 use clap::{ArgGroup, Args, Parser, Subcommand};
-use rotbatch::io::{AffineTransform, TransformOptions, read_info, transform_file};
+use rotbatch::Validation;
+use rotbatch::io::{
+    AffineTransform, ChunkTransform, DeskewTransform, TransformOptions, read_info, transform_file,
+};
+use rotbatch::trajectory::{Deskew, Trajectory};
 use spec::{Center, RotationSpec, TransformSpec};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -31,6 +35,8 @@ struct Cli {
 enum Cmd {
     /// Transform every point of INPUT and write OUTPUT (format by extension).
     Rotate(Box<RotateArgs>),
+    /// Motion-compensate INPUT: move every point by the trajectory's pose at its own time.
+    Deskew(Box<DeskewArgs>),
     /// Print the format, point count, properties, bounds and centroid of INPUT.
     Info {
         /// The point-cloud file.
@@ -107,6 +113,58 @@ struct RotateArgs {
     force: bool,
 }
 
+#[derive(Args, Debug)]
+#[command(after_help = "Each point p, measured in the sensor frame at its time t, becomes \
+                  R(t)·p + T(t) in the world frame: R(t) the slerp and T(t) the linear \
+                  interpolation between the two poses around t (--inverse maps world points \
+                  back: R(t)ᵀ·(p − T(t))). Normals are rotated only.\n\
+                  TRAJ is a CSV with a header naming a time column (t, time, timestamp or \
+                  gps_time), x, y, z and qw, qx, qy, qz in any order; times strictly \
+                  increasing.\n\
+                  Exit status: 0 done, 1 bad input (nothing written), 2 usage error.")]
+struct DeskewArgs {
+    /// The point cloud to read (LAS/LAZ with gps_time, PLY or CSV with a time field).
+    input: PathBuf,
+    /// Where to write the result (written to a temporary file, renamed on success).
+    output: PathBuf,
+    /// The trajectory CSV (timed poses, sensor to world).
+    #[arg(long, value_name = "TRAJ")]
+    trajectory: PathBuf,
+    /// The point field holding each point's time (matched case-insensitively).
+    #[arg(long, value_name = "NAME", default_value = rotbatch::io::DEFAULT_TIME_FIELD)]
+    time_field: String,
+    /// Map world points back into the sensor frame.
+    #[arg(long)]
+    inverse: bool,
+    /// Points outside the trajectory's time range take the first or last pose (otherwise
+    /// they are an error).
+    #[arg(long)]
+    clamp: bool,
+    /// What to do with non-unit or zero quaternions in TRAJ: strict refuses them, normalize
+    /// rescales non-unit ones, skip leaves their poses out.
+    #[arg(long, value_name = "strict|normalize|skip", default_value = "strict", value_parser = parse_validation)]
+    validation: Validation,
+    /// Decimal places of x y z in text output (.csv); the default writes the shortest digits
+    /// that read back to the same number.
+    #[arg(long, value_name = "DIGITS", value_parser = clap::value_parser!(u8).range(0..=17))]
+    precision: Option<u8>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+    /// Replace OUTPUT if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+fn parse_validation(s: &str) -> Result<Validation, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "strict" => Ok(Validation::Strict),
+        "normalize" => Ok(Validation::Normalize),
+        "skip" => Ok(Validation::SkipAndFlag),
+        _ => Err(format!("{s:?}: expected strict, normalize or skip")),
+    }
+}
+
 /// A failure with its exit status.
 struct Fail(u8, String);
 
@@ -120,6 +178,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.cmd {
         Cmd::Rotate(a) => rotate(*a),
+        Cmd::Deskew(a) => deskew(*a),
         Cmd::Info { input } => {
             read_info(&input).map_err(Fail::from).and_then(|i| stdout(&i.to_string()))
         }
@@ -172,14 +231,7 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
         .flatten()
         .next()
         .ok_or_else(|| usage("exactly one rotation option is required".into()))?;
-    let pool = {
-        let mut b = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = a.threads {
-            b = b.num_threads(n.into());
-        }
-        b.build().map_err(|e| Fail(1, format!("starting worker threads: {e}")))?
-    };
-    pool.install(|| {
+    pool(a.threads)?.install(|| {
         let center = match a.center {
             Center::Origin => [0.0; 3],
             Center::At(c) => c,
@@ -205,6 +257,67 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
             stdout(&format!("{}\n", spec::pdal_string(&m)))?;
         }
         let t = AffineTransform::try_from_affine(m)?;
+        let files =
+            Files { input: &a.input, output: &a.output, force: a.force, precision: a.precision };
+        run(&files, &t, &stop, &which)
+    })
+}
+
+/// Input, output and output options of one run.
+struct Files<'a> {
+    input: &'a std::path::Path,
+    output: &'a std::path::Path,
+    force: bool,
+    precision: Option<u8>,
+}
+
+fn pool(threads: Option<u16>) -> Result<rayon::ThreadPool, Fail> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n.into());
+    }
+    b.build().map_err(|e| Fail(1, format!("starting worker threads: {e}")))
+}
+
+fn deskew(a: DeskewArgs) -> Result<(), Fail> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let which = Arc::new(AtomicUsize::new(0));
+    on_signals(&stop, &which)?;
+    let traj = Trajectory::from_csv_path(&a.trajectory, a.validation)?;
+    let r = traj.report();
+    if r.normalized > 0 {
+        eprintln!(
+            "rotbatch: note: {}: {} non-unit quaternion(s) normalized",
+            a.trajectory.display(),
+            r.normalized
+        );
+    }
+    if !r.skipped_lines.is_empty() {
+        let lines: Vec<String> = r.skipped_lines.iter().map(u64::to_string).collect();
+        eprintln!(
+            "rotbatch: note: {}: {} pose(s) left out (zero, non-finite or non-unit quaternion) \
+             on line(s) {}",
+            a.trajectory.display(),
+            lines.len(),
+            lines.join(", ")
+        );
+    }
+    let opts = Deskew { inverse: a.inverse, clamp: a.clamp };
+    let t = DeskewTransform::new(traj, opts)?.with_time_field(a.time_field.clone());
+    let files =
+        Files { input: &a.input, output: &a.output, force: a.force, precision: a.precision };
+    pool(a.threads)?.install(|| run(&files, &t, &stop, &which))
+}
+
+/// Runs one file transform with a progress spinner on a terminal, the interrupt flag and
+/// the warnings printed.
+fn run(
+    f: &Files<'_>,
+    t: &dyn ChunkTransform,
+    stop: &AtomicBool,
+    which: &AtomicUsize,
+) -> Result<(), Fail> {
+    {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = indicatif::ProgressBar::new_spinner();
             b.set_style(
@@ -219,13 +332,13 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
             }
         };
         let opts = TransformOptions {
-            force: a.force,
+            force: f.force,
             progress: Some(&progress),
-            interrupt: Some(&stop),
-            precision: a.precision,
+            interrupt: Some(stop),
+            precision: f.precision,
             ..Default::default()
         };
-        let report = transform_file(&a.input, &a.output, &t, &opts);
+        let report = transform_file(f.input, f.output, t, &opts);
         if let Some(b) = &bar {
             b.finish_and_clear();
         }
@@ -237,7 +350,7 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
             };
             return Err(Fail(
                 code,
-                format!("interrupted by {name}; {} left as it was", a.output.display()),
+                format!("interrupted by {name}; {} left as it was", f.output.display()),
             ));
         }
         let report = report?;
@@ -245,5 +358,5 @@ fn rotate(a: RotateArgs) -> Result<(), Fail> {
             eprintln!("rotbatch: warning: {w}");
         }
         Ok(())
-    })
+    }
 }

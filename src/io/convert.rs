@@ -5,7 +5,7 @@
 //! `.ply → .las` and friends, and for `info` and the centroid pass, which only read.
 
 use super::job::Job;
-use super::model::{Chunk, Sink, Source, Stats, normal_columns, transform_chunk};
+use super::model::{Chunk, Sink, Source, Stats, normal_columns, time_column, transform_chunk};
 use super::{Format, Report, text};
 use crate::{Error, ErrorKind, Result};
 use std::fs::File;
@@ -33,6 +33,12 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
     let mut src = open_source(input, fin).map_err(ctx)?;
     let fields = src.fields().to_vec();
     let normals = normal_columns(&fields);
+    // A timed transform (deskew) reads each point's time from a named column.
+    let times = match t.time_field() {
+        Some(n) if fin == Format::Xyz => return Err(ctx(xyz_has_no_names(n))),
+        Some(n) => Some(time_column(&fields, n).map_err(ctx)?),
+        None => None,
+    };
     let mut c = Chunk::for_fields(&fields);
     // Writers whose header states counts or bounds get them from a first, read-only pass
     // (which also validates the whole input before anything is written).
@@ -44,7 +50,7 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
             if n == 0 {
                 break;
             }
-            transform_chunk(t, &mut c, normals, s.count).map_err(ctx)?;
+            transform_chunk(t, &mut c, normals, times, s.count).map_err(ctx)?;
             s.add(&c);
         }
         src = open_source(input, fin).map_err(ctx)?;
@@ -83,7 +89,7 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
         if n == 0 {
             break;
         }
-        transform_chunk(t, &mut c, normals, done).map_err(ctx)?;
+        transform_chunk(t, &mut c, normals, times, done).map_err(ctx)?;
         sink.write(&c).map_err(ctx)?;
         done += n as u64;
         progress(done);
@@ -98,4 +104,15 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
     let mut lost = src.not_carried();
     lost.append(&mut warnings);
     Ok(Report { points: done, warnings: lost })
+}
+
+/// XYZ columns have no names, so no time field can be found in them.
+pub(crate) fn xyz_has_no_names(field: &str) -> Error {
+    Error::new(
+        ErrorKind::Unsupported,
+        format!(
+            "XYZ columns have no names, so the time field `{field}` cannot be found; use CSV \
+             (a header naming the columns) or PLY"
+        ),
+    )
 }

@@ -70,4 +70,27 @@ impl ChunkTransform for Interruptible<'_> {
     fn affine(&self) -> [f64; 12] {
         self.inner.affine()
     }
+    fn time_field(&self) -> Option<&str> {
+        self.inner.time_field()
+    }
+    fn apply_timed_f64(
+        &self,
+        t: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
+        self.check()?;
+        self.inner.apply_timed_f64(t, x, y, z)
+    }
+    fn apply_timed_normals_f64(
+        &self,
+        t: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
+        self.check()?;
+        self.inner.apply_timed_normals_f64(t, x, y, z)
+    }
 }

@@ -44,6 +44,7 @@
 
 mod cloud;
 mod convert;
+mod deskew;
 mod info;
 mod job;
 #[cfg(feature = "las")]
@@ -55,6 +56,7 @@ mod text;
 mod transform;
 
 pub use cloud::{Cloud, CloudColumn, ColumnValues, ValueType, read_cloud, write_cloud};
+pub use deskew::{DEFAULT_TIME_FIELD, DeskewTransform};
 pub use info::{CloudInfo, PropertyInfo, read_info};
 pub use transform::{AffineTransform, ChunkTransform, ORTHONORMAL_TOLERANCE};
 
@@ -191,6 +193,13 @@ pub fn transform_file(
     opts: &TransformOptions<'_>,
 ) -> Result<Report> {
     let (fin, fout) = (Format::from_path(input)?, Format::from_path(output)?);
+    let timed = t.time_field();
+    if let (Some(f), Format::Xyz) = (timed, fin) {
+        return Err(convert::xyz_has_no_names(f).context(input.display()));
+    }
+    // Timed transforms (deskew) take PLY and CSV through the neutral model, which finds the
+    // time column by name; the LAS record path reads gps_time from the records itself.
+    let fast = timed.is_none();
     let (out, file) = output::AtomicOutput::create(input, output, opts.force)?;
     let chunk = opts.chunk_points.max(1);
     let progress = opts.progress.unwrap_or(&|_| {});
@@ -213,16 +222,16 @@ pub fn transform_file(
         precision: opts.precision,
     };
     let report = match (fin, fout) {
-        (Format::Ply, Format::Ply) => Report {
+        (Format::Ply, Format::Ply) if fast => Report {
             points: ply::transform(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
-        (Format::Xyz, Format::Xyz) => {
+        (Format::Xyz, Format::Xyz) if fast => {
             let (points, warnings) =
                 text::transform_xyz(&job, file).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
-        (Format::Csv, Format::Csv) => Report {
+        (Format::Csv, Format::Csv) if fast => Report {
             points: text::transform_csv(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },

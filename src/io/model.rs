@@ -6,7 +6,7 @@
 //! one way: formats → model ← convert.
 
 use super::ply::header::Scalar;
-use super::transform::{ChunkTransform, apply_checked};
+use super::transform::{ChunkTransform, apply_checked, apply_checked_timed};
 use crate::{Error, Result};
 
 /// The type of a carried column.
@@ -110,11 +110,33 @@ pub(crate) fn normal_columns(fields: &[Field]) -> Option<[usize; 3]> {
     Some([find("nx")?, find("ny")?, find("nz")?])
 }
 
-/// Transforms a chunk in place (positions, and normals when present).
+/// The column a timed transform takes its times from (matched case-insensitively; text
+/// columns of CSV files are parsed as numbers);
+/// an error listing the columns there are when there is none.
+pub(crate) fn time_column(fields: &[Field], name: &str) -> Result<usize> {
+    if let Some(i) = fields.iter().position(|f| f.name.eq_ignore_ascii_case(name)) {
+        return Ok(i);
+    }
+    let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+    Err(Error::new(
+        crate::ErrorKind::InvalidArgument,
+        format!(
+            "no point field `{name}` to take times from; the points have x, y, z{}{} \
+             (choose one with --time-field)",
+            if names.is_empty() { "" } else { ", " },
+            names.join(", ")
+        ),
+    ))
+}
+
+/// Transforms a chunk in place (positions, and normals when present). With `times` (the
+/// index of the time column, for a timed transform), each point goes through the transform
+/// at its own time and normals through its rotation alone.
 pub(crate) fn transform_chunk(
     t: &dyn ChunkTransform,
     c: &mut Chunk,
     normals: Option<[usize; 3]>,
+    times: Option<usize>,
     base: u64,
 ) -> Result<()> {
     let line_of = |e: Error, c: &Chunk| -> Error {
@@ -128,21 +150,58 @@ pub(crate) fn transform_chunk(
             None => e,
         }
     };
-    let Chunk { x, y, z, .. } = c;
-    apply_checked(t, false, base, x, y, z).map_err(|e| line_of(e, c))?;
-    if let Some([a, b, d]) = normals {
-        let mut take = |k: usize| match &mut c.cols[k] {
-            Column::Num(v) => std::mem::take(v),
-            Column::Text(_) => Vec::new(),
-        };
-        let (mut nx, mut ny, mut nz) = (take(a), take(b), take(d));
-        let r = apply_checked(t, true, base, &mut nx, &mut ny, &mut nz);
-        c.cols[a] = Column::Num(nx);
-        c.cols[b] = Column::Num(ny);
-        c.cols[d] = Column::Num(nz);
-        r.map_err(|e| line_of(e, c))?;
+    // Taken out for the call and put back after, so the coordinates can be borrowed
+    // mutably beside it.
+    let tcol = match times.map(|k| (k, &mut c.cols[k])) {
+        None => None,
+        Some((k, Column::Num(v))) => Some((k, std::mem::take(v), true)),
+        Some((k, Column::Text(v))) => {
+            let parsed: std::result::Result<Vec<f64>, usize> =
+                v.iter().enumerate().map(|(i, s)| s.trim().parse::<f64>().map_err(|_| i)).collect();
+            match parsed {
+                Ok(tv) => Some((k, tv, false)),
+                Err(i) => {
+                    let e = Error::new(
+                        crate::ErrorKind::Parse,
+                        format!("point {}: time {:?} is not a number", base + i as u64, v[i]),
+                    );
+                    return Err(line_of(e, c));
+                }
+            }
+        }
+    };
+    let r = {
+        let Chunk { x, y, z, .. } = c;
+        match &tcol {
+            None => apply_checked(t, false, base, x, y, z),
+            Some((_, tv, _)) => apply_checked_timed(t, false, base, tv, x, y, z),
+        }
+    };
+    let r = r.and_then(|()| match (normals, &tcol) {
+        (Some([a, b, d]), _) => {
+            let mut take = |k: usize| match &mut c.cols[k] {
+                Column::Num(v) => std::mem::take(v),
+                Column::Text(_) => Vec::new(),
+            };
+            let (mut nx, mut ny, mut nz) = (take(a), take(b), take(d));
+            let r = match &tcol {
+                None => apply_checked(t, true, base, &mut nx, &mut ny, &mut nz),
+                Some((_, tv, _)) => {
+                    apply_checked_timed(t, true, base, tv, &mut nx, &mut ny, &mut nz)
+                }
+            };
+            c.cols[a] = Column::Num(nx);
+            c.cols[b] = Column::Num(ny);
+            c.cols[d] = Column::Num(nz);
+            r
+        }
+        (None, _) => Ok(()),
+    });
+    // Numeric times go back where they came from; text ones were only copied.
+    if let Some((k, tv, true)) = tcol {
+        c.cols[k] = Column::Num(tv);
     }
-    Ok(())
+    r.map_err(|e| line_of(e, c))
 }
 
 /// Positions' count and bounds after the transform: what writers with a header need first.

@@ -20,7 +20,50 @@ pub trait ChunkTransform: Sync {
     /// Transforms normal vectors in place, in double precision.
     fn apply_normals_f64(&self, x: &mut [f64], y: &mut [f64], z: &mut [f64]) -> Result<()>;
     /// The transform as a row-major 3×4 affine matrix (used for LAS bounds and reports).
+    /// For a timed transform ([`Self::time_field`] is `Some`) it is only an estimate, and
+    /// nothing that must contain every point (LAS offsets) may be derived from it.
     fn affine(&self) -> [f64; 12];
+    /// The name of the per-point time field this transform needs, or `None` for a transform
+    /// that is the same for every point. When `Some`, the formats hand each chunk's times
+    /// beside its coordinates to [`Self::apply_timed_f64`] instead of calling
+    /// [`Self::apply_f64`], and measure bounds instead of predicting them from
+    /// [`Self::affine`].
+    fn time_field(&self) -> Option<&str> {
+        None
+    }
+    /// Transforms positions in place, point `i` by the transform at time `t[i]`.
+    ///
+    /// # Errors
+    /// The default: [`ErrorKind::Unsupported`] (the transform takes no times).
+    fn apply_timed_f64(
+        &self,
+        t: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
+        let _ = (t, x, y, z);
+        Err(untimed())
+    }
+    /// Transforms normal vectors in place by the rotation part at time `t[i]` (no
+    /// translation).
+    ///
+    /// # Errors
+    /// The default: [`ErrorKind::Unsupported`] (the transform takes no times).
+    fn apply_timed_normals_f64(
+        &self,
+        t: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
+        let _ = (t, x, y, z);
+        Err(untimed())
+    }
+}
+
+fn untimed() -> Error {
+    Error::new(ErrorKind::Unsupported, "this transform does not take per-point times")
 }
 
 /// A [`ChunkTransform`] from a row-major 3×4 affine matrix, run by the crate's
@@ -237,6 +280,68 @@ pub(crate) fn apply_finite_input<T: Coord>(
             format!("point {i}: transformed {what} overflows the {} type of the file", T::NAME),
         )
     })
+}
+
+/// [`apply_checked`] for a timed transform (f64 only: times and the neutral model are f64):
+/// point `i` goes through the transform at `times[i]`. Point numbers in the transform's
+/// errors are made file-wide (`base` added).
+pub(crate) fn apply_checked_timed(
+    t: &dyn ChunkTransform,
+    normals: bool,
+    base: u64,
+    times: &[f64],
+    x: &mut [f64],
+    y: &mut [f64],
+    z: &mut [f64],
+) -> Result<()> {
+    let what = if normals { "normal" } else { "coordinate" };
+    check_finite(x, y, z, base).map_err(|i| {
+        Error::new(ErrorKind::NonFinite, format!("point {i}: {what} is NaN or infinite"))
+    })?;
+    apply_timed_finite_input(t, normals, base, times, x, y, z)
+}
+
+/// [`apply_checked_timed`] for input already known to be finite.
+pub(crate) fn apply_timed_finite_input(
+    t: &dyn ChunkTransform,
+    normals: bool,
+    base: u64,
+    times: &[f64],
+    x: &mut [f64],
+    y: &mut [f64],
+    z: &mut [f64],
+) -> Result<()> {
+    let what = if normals { "normal" } else { "coordinate" };
+    let r = if normals {
+        t.apply_timed_normals_f64(times, x, y, z)
+    } else {
+        t.apply_timed_f64(times, x, y, z)
+    };
+    r.map_err(|e| renumber(e, base))?;
+    check_finite(x, y, z, base).map_err(|i| {
+        Error::new(
+            ErrorKind::OutOfRange,
+            format!("point {i}: transformed {what} overflows the f64 type of the file"),
+        )
+    })
+}
+
+/// An error about "point i" of a chunk, renumbered as point `base + i` of the file: the
+/// seam sees chunks, the user sees the file.
+pub(crate) fn renumber(e: Error, base: u64) -> Error {
+    let Some(i) = e.index() else { return e };
+    let prefix = format!("point {i}:");
+    match e.message().strip_prefix(&prefix) {
+        Some(rest) if base > 0 => {
+            let at = base + i as u64;
+            let n = Error::new(e.kind(), format!("point {at}:{rest}"));
+            match usize::try_from(at) {
+                Ok(at) => n.at_index(at),
+                Err(_) => n,
+            }
+        }
+        _ => e,
+    }
 }
 
 fn check_finite<T: Coord>(x: &[T], y: &[T], z: &[T], base: u64) -> Result<(), u64> {

@@ -157,6 +157,9 @@ pub(crate) fn transform(
     mut file: File,
     compress: bool,
 ) -> Result<(u64, Vec<String>)> {
+    if let Some(name) = job.t.time_field() {
+        return transform_timed(job, file, compress, name);
+    }
     let Some(input) = raw::Input::open(job)? else {
         // LAZ without a chunk table: only the sequential decoder can walk it.
         return transform_sequential(job, file, compress);
@@ -177,6 +180,42 @@ pub(crate) fn transform(
         }
         r => r.map(|n| (n, Vec::new())),
     }
+}
+
+/// [`transform`] for a timed transform (deskew): the times are the records' gps_time. Where
+/// the points go depends on each one's time, so the header bounds predict nothing: the
+/// points are measured in a read-only pass first (which also finds any bad time before
+/// anything is written), then rewritten on offsets from the exact bounds.
+fn transform_timed(
+    job: &Job<'_>,
+    file: File,
+    compress: bool,
+    name: &str,
+) -> Result<(u64, Vec<String>)> {
+    if !name.eq_ignore_ascii_case("gps_time") {
+        let src = LasSource::open(job.input)?;
+        let names: Vec<&str> = src.fields().iter().map(|f| f.name.as_str()).collect();
+        return Err(Error::new(
+            ErrorKind::InvalidArgument,
+            format!(
+                "no point field `{name}` to take times from; LAS points have x, y, z, {} \
+                 (their time is gps_time)",
+                names.join(", ")
+            ),
+        ));
+    }
+    let open = || {
+        raw::Input::open(job)?.ok_or_else(|| {
+            Error::new(
+                ErrorKind::Unsupported,
+                "deskew of LAZ without a chunk table is not supported; rewrite it first \
+                 (`rotbatch rotate IN.laz OUT.laz --quat 1,0,0,0` writes one)",
+            )
+        })
+    };
+    let bounds = raw::measure(job, open()?)?;
+    let n = raw::rewrite(job, open()?, file, compress, Some(bounds))?;
+    Ok((n, Vec::new()))
 }
 
 fn stale_warning(e: &Error) -> String {

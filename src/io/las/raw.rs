@@ -13,7 +13,7 @@
 use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, read_at};
 use super::{NO_FIT, guarded, offset_for, transformed_box};
 use crate::io::job::Job;
-use crate::io::transform::apply_checked;
+use crate::io::transform::{apply_checked, apply_checked_timed, apply_timed_finite_input};
 use crate::{Error, ErrorKind, Result};
 use laz::LazVlr;
 use laz::laszip::{ChunkTable, ChunkTableEntry};
@@ -21,6 +21,43 @@ use rayon::prelude::*;
 use std::fs::File;
 use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::sync::mpsc::sync_channel;
+
+/// Where gps_time (f64 LE) sits in a point record of `format`, or `None` for the formats
+/// without it (0 and 2).
+fn time_offset(format: u8) -> Option<usize> {
+    match format {
+        1 | 3 | 4 | 5 => Some(20),
+        6..=10 => Some(22),
+        _ => None,
+    }
+}
+
+/// For a timed transform, the gps_time offset of the input's point format; an error when
+/// the format has no times. `None` for untimed transforms.
+fn time_at(job: &Job<'_>, format: u8) -> Result<Option<usize>> {
+    if job.t.time_field().is_none() {
+        return Ok(None);
+    }
+    time_offset(format).map(Some).ok_or_else(|| {
+        Error::new(
+            ErrorKind::Unsupported,
+            format!(
+                "LAS point format {format} has no gps_time, so points have no time to deskew by \
+                 (point formats 1 and 3–10 have one)"
+            ),
+        )
+    })
+}
+
+/// Decodes the gps_time of every record into `t`.
+fn decode_times(rec: &[u8], rl: usize, at: usize, t: &mut Vec<f64>) {
+    t.clear();
+    t.extend(rec.chunks_exact(rl).map(|r| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&r[at..at + 8]);
+        f64::from_le_bytes(b)
+    }));
+}
 
 /// Points per chunk of LAZ written from uncompressed input (laszip's default).
 const LAZ_CHUNK: u64 = 50_000;
@@ -184,6 +221,7 @@ pub(crate) fn rewrite(
     bounds: Option<([f64; 3], [f64; 3])>,
 ) -> Result<u64> {
     let Input { layout: l, file: mut fin, points } = input;
+    let time_at = time_at(job, l.format)?;
     let m = job.t.affine();
     let (lo, hi) = bounds.unwrap_or_else(|| transformed_box(&m, l.min, l.max));
     let old = [0, 1, 2].map(|k| Axis { scale: l.scale[k], offset: l.offset[k] });
@@ -338,7 +376,8 @@ pub(crate) fn rewrite(
                         Points::Las => b,
                         Points::Laz { vlr, .. } => decompress(&b, n, vlr, rl, first)?,
                     };
-                    let bb = transform_records(job, &mut rec, rl as usize, first, old, new)?;
+                    let bb =
+                        transform_records(job, &mut rec, rl as usize, first, old, new, time_at)?;
                     let bytes = match &out_vlr {
                         None => rec,
                         Some(vlr) => compress_chunk(&rec, n, vlr, first)?,
@@ -472,17 +511,22 @@ fn transform_records(
     first: u64,
     old: [Axis; 3],
     new: [Axis; 3],
+    time_at: Option<usize>,
 ) -> Result<Bounds> {
     // The worker's own arrays, kept across chunks: fresh ones would fault in new pages
     // on every chunk (a tenth of the whole run).
     thread_local! {
-        static SCRATCH: std::cell::RefCell<[Vec<f64>; 4]> = const {
-            std::cell::RefCell::new([Vec::new(), Vec::new(), Vec::new(), Vec::new()])
+        static SCRATCH: std::cell::RefCell<[Vec<f64>; 5]> = const {
+            std::cell::RefCell::new([Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()])
         };
     }
     SCRATCH.with(|s| {
-        let [x, y, z, q] = &mut *s.borrow_mut();
-        encode_records(job, rec, rl, first, old, new, [x, y, z], q)
+        let [x, y, z, q, t] = &mut *s.borrow_mut();
+        let times = time_at.map(|at| {
+            decode_times(rec, rl, at, t);
+            &t[..]
+        });
+        encode_records(job, rec, rl, first, old, new, [x, y, z], q, times)
     })
 }
 
@@ -496,6 +540,7 @@ fn encode_records(
     new: [Axis; 3],
     xyz: [&mut Vec<f64>; 3],
     q: &mut Vec<f64>,
+    times: Option<&[f64]>,
 ) -> Result<Bounds> {
     let n = rec.len() / rl;
     let [x, y, z] = xyz;
@@ -516,7 +561,11 @@ fn encode_records(
     let [x, y, z] = &mut xyz;
     // Decoded integers are finite by construction, and the encoder below rejects whatever
     // is not (inf/NaN fail its range test), so the seam is called without the finite scans.
-    job.t.apply_f64(x, y, z)?;
+    // A timed transform gets each record's gps_time beside its coordinates.
+    match times {
+        None => job.t.apply_f64(x, y, z)?,
+        Some(t) => apply_timed_finite_input(job.t, false, first, t, x, y, z)?,
+    }
     let mut b = Bounds::empty();
     let q = &mut q[..n];
     for (k, axis) in xyz.iter().enumerate() {
@@ -575,9 +624,11 @@ fn round_half_away(s: f64) -> f64 {
 /// a read-only pass over the records.
 pub(crate) fn measure(job: &Job<'_>, input: Input) -> Result<([f64; 3], [f64; 3])> {
     let Input { layout: l, file: mut fin, points } = input;
+    let time_at = time_at(job, l.format)?;
     let rl = u64::from(l.record_len);
     let old = [0, 1, 2].map(|k| Axis { scale: l.scale[k], offset: l.offset[k] });
     let mut b = Bounds::empty();
+    let mut t = Vec::new();
     let mut part = |rec: Vec<u8>, first: u64| -> Result<()> {
         let n = rec.len() / rl as usize;
         let mut xyz: [Vec<f64>; 3] = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
@@ -588,7 +639,13 @@ pub(crate) fn measure(job: &Job<'_>, input: Input) -> Result<([f64; 3], [f64; 3]
             }
         }
         let [x, y, z] = &mut xyz;
-        apply_checked(job.t, false, first, x, y, z)?;
+        match time_at {
+            None => apply_checked(job.t, false, first, x, y, z)?,
+            Some(at) => {
+                decode_times(&rec, rl as usize, at, &mut t);
+                apply_checked_timed(job.t, false, first, &t, x, y, z)?;
+            }
+        }
         for (k, axis) in xyz.iter().enumerate() {
             for &v in axis {
                 b.min[k] = b.min[k].min(v);

@@ -1,0 +1,146 @@
+//! Motion compensation of files: [`DeskewTransform`] moves every point by the pose of a
+//! [`Trajectory`] at the point's own time, through the same [`ChunkTransform`] seam as the
+//! rigid transforms, with the times handed over beside the coordinates.
+
+use super::transform::ChunkTransform;
+use crate::trajectory::{Deskew, Trajectory};
+use crate::{Engine, Error, ErrorKind, Result};
+
+/// The point field deskew reads times from unless told otherwise: LAS's.
+pub const DEFAULT_TIME_FIELD: &str = "gps_time";
+
+/// A [`ChunkTransform`] that takes each point from the sensor frame at its time into the
+/// world frame (or back, with [`Deskew::inverse`]), by [`Trajectory::apply`].
+///
+/// It needs every point's time: [`ChunkTransform::time_field`] names the field (LAS
+/// `gps_time`, a PLY property or a CSV column, found case-insensitively), and the plain
+/// `apply_*` methods, which get no times, are an error.
+///
+/// ```
+/// use rotbatch::io::{DeskewTransform, TransformOptions, read_cloud, transform_file};
+/// use rotbatch::trajectory::{Deskew, Trajectory};
+/// use rotbatch::Validation;
+/// # fn main() -> rotbatch::Result<()> {
+/// let dir = std::env::temp_dir().join(format!("rotbatch-deskew-doc-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let (input, output) = (dir.join("in.csv"), dir.join("out.csv"));
+/// std::fs::write(&input, "x,y,z,time\n1,0,0,0\n1,0,0,1\n").unwrap();
+/// // The sensor moves 2 m along y in one second without turning.
+/// let csv = "t,x,y,z,qw,qx,qy,qz\n0,0,0,0,1,0,0,0\n1,0,2,0,1,0,0,0\n";
+/// let traj = Trajectory::from_csv(csv.as_bytes(), "poses.csv", Validation::Strict)?;
+/// let t = DeskewTransform::new(traj, Deskew::default())?.with_time_field("time");
+/// transform_file(&input, &output, &t, &TransformOptions::default())?;
+/// assert_eq!(read_cloud(&output)?.y, vec![0.0, 2.0]);
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// # Ok(())
+/// # }
+/// ```
+#[derive(Debug, Clone)]
+pub struct DeskewTransform {
+    trajectory: Trajectory,
+    engine: Engine,
+    opts: Deskew,
+    time_field: String,
+}
+
+impl DeskewTransform {
+    /// Deskew by `trajectory` on [`Engine::new`] (the best tier, or the one `ROTBATCH_TIER`
+    /// names), reading times from [`DEFAULT_TIME_FIELD`].
+    ///
+    /// # Errors
+    /// [`ErrorKind::Tier`] for a bad `ROTBATCH_TIER`.
+    pub fn new(trajectory: Trajectory, opts: Deskew) -> Result<Self> {
+        Ok(Self::on(Engine::new()?, trajectory, opts))
+    }
+
+    /// [`Self::new`] on a given engine.
+    pub fn on(engine: Engine, trajectory: Trajectory, opts: Deskew) -> Self {
+        Self { trajectory, engine, opts, time_field: DEFAULT_TIME_FIELD.into() }
+    }
+
+    /// Reads the times from the field `name` instead.
+    #[must_use]
+    pub fn with_time_field(mut self, name: impl Into<String>) -> Self {
+        self.time_field = name.into();
+        self
+    }
+
+    /// The trajectory.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.trajectory
+    }
+
+    fn no_times(&self) -> Error {
+        Error::new(
+            ErrorKind::Unsupported,
+            format!(
+                "deskew needs each point's time (field `{}`), and this path hands none",
+                self.time_field
+            ),
+        )
+    }
+}
+
+impl ChunkTransform for DeskewTransform {
+    fn apply_f32(&self, _: &mut [f32], _: &mut [f32], _: &mut [f32]) -> Result<()> {
+        Err(self.no_times())
+    }
+    fn apply_f64(&self, _: &mut [f64], _: &mut [f64], _: &mut [f64]) -> Result<()> {
+        Err(self.no_times())
+    }
+    fn apply_normals_f32(&self, _: &mut [f32], _: &mut [f32], _: &mut [f32]) -> Result<()> {
+        Err(self.no_times())
+    }
+    fn apply_normals_f64(&self, _: &mut [f64], _: &mut [f64], _: &mut [f64]) -> Result<()> {
+        Err(self.no_times())
+    }
+    /// The pose at the middle of the time range: an estimate for reports, not a bound.
+    fn affine(&self) -> [f64; 12] {
+        let (t0, t1) = self.trajectory.time_range();
+        let (q, p) = self
+            .trajectory
+            .pose_at(t0 + (t1 - t0) / 2.0)
+            .unwrap_or(([1.0, 0.0, 0.0, 0.0], [0.0; 3]));
+        let [w, x, y, z] = q;
+        let r = [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ];
+        if self.opts.inverse {
+            // Rᵀ·(p − T): the transpose, and −Rᵀ·T in the last column.
+            let rt = [r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]];
+            let c = |i: usize| -(rt[3 * i] * p[0] + rt[3 * i + 1] * p[1] + rt[3 * i + 2] * p[2]);
+            [rt[0], rt[1], rt[2], c(0), rt[3], rt[4], rt[5], c(1), rt[6], rt[7], rt[8], c(2)]
+        } else {
+            [r[0], r[1], r[2], p[0], r[3], r[4], r[5], p[1], r[6], r[7], r[8], p[2]]
+        }
+    }
+    fn time_field(&self) -> Option<&str> {
+        Some(&self.time_field)
+    }
+    fn apply_timed_f64(
+        &self,
+        t: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
+        self.trajectory.apply(&self.engine, t, x, y, z, &self.opts)
+    }
+    fn apply_timed_normals_f64(
+        &self,
+        t: &[f64],
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+    ) -> Result<()> {
+        self.trajectory.rotate_vectors(&self.engine, t, x, y, z, &self.opts)
+    }
+}
