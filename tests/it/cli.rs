@@ -5,6 +5,8 @@ use nalgebra::{Matrix3, Quaternion, Rotation3, Unit, UnitQuaternion, Vector3};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
+#[cfg(feature = "las")]
+mod deskew;
 mod real_data;
 #[cfg(unix)]
 mod signals;
