@@ -169,6 +169,20 @@ fn las_deskew_matches_an_f64_reference_keeps_every_field_and_inverse_undoes_it()
     let max_x = got.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
     assert!((h.max.x - max_x).abs() < 1e-6, "{} vs {max_x}", h.max.x);
 
+    // LAZ (compressed chunk by chunk) and a conversion to CSV (the neutral model, which
+    // finds gps_time by name) give the same points.
+    let laz = d.path().join("out.laz");
+    ok(&["deskew", s(&input), s(&laz), "--trajectory", s(&traj)]);
+    assert_eq!(read_las(&laz), got);
+    let csv = d.path().join("out.csv");
+    ok(&["deskew", s(&input), s(&csv), "--trajectory", s(&traj)]);
+    let c = rotbatch::io::read_cloud(&csv).unwrap();
+    for (i, a) in src.iter().enumerate() {
+        let w = reference(&poses, a.gps_time.unwrap(), [a.x, a.y, a.z], false);
+        let g = [c.x[i], c.y[i], c.z[i]];
+        assert!((0..3).all(|k| (g[k] - w[k]).abs() < 1e-6), "point {i}: {g:?} vs {w:?}");
+    }
+
     ok(&["deskew", s(&out), s(&back), "--trajectory", s(&traj), "--inverse"]);
     let back_pts = read_las(&back);
     for (i, (a, b)) in src.iter().zip(&back_pts).enumerate() {
@@ -225,7 +239,26 @@ fn las_deskew_refuses_bad_trajectories_and_points_and_writes_nothing() {
     let mid = (t0 + t1) / 2.0;
     let short = traj_text(&[id(a), [mid, 5.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]);
     let e = refused(&input, &short, &[]);
-    assert!(e.contains("outside the trajectory's time range") && e.contains("point "), "{e}");
+    assert!(e.contains("outside the trajectory's time range"), "{e}");
+    // The point named is the file's first one past the end, numbered in the file (not in
+    // its chunk), with its time.
+    let first_late = read_las(&input).iter().position(|p| p.gps_time.unwrap() > mid).unwrap();
+    let t_late = read_las(&input)[first_late].gps_time.unwrap();
+    assert!(e.contains(&format!("point {first_late}: time {t_late}")), "{e}");
+    // The same in chunks of 100 points (the library takes a chunk size).
+    let tr = rotbatch::trajectory::Trajectory::from_csv(
+        short.as_bytes(),
+        "short",
+        rotbatch::Validation::Strict,
+    )
+    .unwrap();
+    let t = rotbatch::io::DeskewTransform::new(tr, Default::default()).unwrap();
+    let opts = rotbatch::io::TransformOptions { chunk_points: 100, ..Default::default() };
+    let d = dir();
+    let out = d.path().join("o.las");
+    let e = rotbatch::io::transform_file(&input, &out, &t, &opts).unwrap_err().to_string();
+    assert!(first_late >= 100 && e.contains(&format!("point {first_late}: time {t_late}")), "{e}");
+    assert!(!out.exists());
     assert!(e.contains("--clamp"), "{e}");
     // With --clamp, the late points take the last pose: moved by (5, 0, 0).
     let d = dir();
@@ -330,6 +363,18 @@ fn csv_and_ply_deskew_find_the_named_time_and_rotate_normals_only() {
         }
     };
     let out = d.path().join("out.csv");
+    // Small chunks are not exposed by the command; the library call takes them, so the
+    // chunk seams (times sliced beside the coordinates) are crossed many times.
+    let traj_v =
+        rotbatch::trajectory::Trajectory::from_csv_path(&traj, rotbatch::Validation::Strict)
+            .unwrap();
+    let t = rotbatch::io::DeskewTransform::new(traj_v, Default::default())
+        .unwrap()
+        .with_time_field("STAMP");
+    let opts = rotbatch::io::TransformOptions { chunk_points: 7, ..Default::default() };
+    rotbatch::io::transform_file(&input, &out, &t, &opts).unwrap();
+    check(&out, 1e-9);
+    std::fs::remove_file(&out).unwrap();
     ok(&["deskew", s(&input), s(&out), "--trajectory", s(&traj), "--time-field", "stamp"]);
     check(&out, 1e-9);
     // To PLY (doubles), and PLY → PLY back to the sensor frame.
@@ -357,4 +402,33 @@ fn csv_and_ply_deskew_find_the_named_time_and_rotate_normals_only() {
     assert_eq!(o.status.code(), Some(1), "{e}");
     assert!(e.contains("`gps_time`") && e.contains("Stamp, nx, ny, nz"), "{e}");
     assert!(!d.path().join("x.csv").exists());
+    // A time that is not a number, and one outside the trajectory: the file's line is named.
+    for (bad, want) in [("oops", "\"oops\" is not a number"), ("99", "time 99 is outside")] {
+        let text = std::fs::read_to_string(&input).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        let mut f: Vec<String> = lines[30].split(',').map(String::from).collect();
+        f[3] = bad.into();
+        lines[30] = f.join(",");
+        let bad_in = d.path().join("bad.csv");
+        std::fs::write(&bad_in, lines.join("\n") + "\n").unwrap();
+        let o = run(&[
+            "deskew",
+            s(&bad_in),
+            s(&d.path().join("x.csv")),
+            "--trajectory",
+            s(&traj),
+            "--time-field",
+            "Stamp",
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{e}");
+        assert!(e.contains("line 31") && e.contains(want), "{e}");
+        assert!(!d.path().join("x.csv").exists());
+        // In chunks of 7 the point is in the fifth chunk: still named as the file's.
+        let e = rotbatch::io::transform_file(&bad_in, &d.path().join("x.csv"), &t, &opts)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 31") && e.contains("point 29") && e.contains(want), "{e}");
+        assert!(!d.path().join("x.csv").exists());
+    }
 }
