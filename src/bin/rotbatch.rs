@@ -1,4 +1,5 @@
-//! The `rotbatch` command: rotate point-cloud files, or describe them.
+//! The `rotbatch` command: rotate point-cloud files, motion-compensate them by a trajectory
+//! (deskew), or describe them.
 //!
 //! Exit status: 0 on success, 1 for bad input (unreadable or malformed files, points that
 //! cannot be stored), 2 for usage errors (missing, conflicting or malformed options).
@@ -141,7 +142,8 @@ struct DeskewArgs {
     #[arg(long)]
     clamp: bool,
     /// What to do with non-unit or zero quaternions in TRAJ: strict refuses them, normalize
-    /// rescales non-unit ones, skip leaves their poses out.
+    /// rescales non-unit ones, skip leaves their poses out (both leave zero and non-finite
+    /// ones out); what was done is reported on stderr.
     #[arg(long, value_name = "strict|normalize|skip", default_value = "strict", value_parser = parse_validation)]
     validation: Validation,
     /// Decimal places of x y z in text output (.csv); the default writes the shortest digits

@@ -20,7 +20,11 @@
 //! header naming `nx, ny, nz`, or PLY, gets them rotated.
 //!
 //! Coordinates go through a [`ChunkTransform`]; [`AffineTransform`] runs the crate's SIMD
-//! engine (`float` PLY properties in f32, everything else in f64).
+//! engine (`float` PLY properties in f32, everything else in f64). [`DeskewTransform`]
+//! moves each point by a [`Trajectory`](crate::trajectory::Trajectory)'s pose at the point's
+//! own time: LAS/LAZ records give their `gps_time` (point formats 1 and 3–10; the rest of
+//! each record is carried byte for byte), PLY and CSV a named property or column (through
+//! the neutral model, as conversions); XYZ has no column names and is refused.
 //!
 //! The output is written to a temporary file beside the target and renamed over it only on
 //! success: an error never leaves a partial file.

@@ -286,6 +286,24 @@ fn las_deskew_refuses_bad_trajectories_and_points_and_writes_nothing() {
     let o =
         ok(&["deskew", s(&input), s(&out), "--trajectory", s(&traj), "--validation", "normalize"]);
     assert!(stderr(&o).contains("1 non-unit quaternion(s) normalized"), "{}", stderr(&o));
+    let o = run(&[
+        "deskew",
+        s(&input),
+        s(&out),
+        "--trajectory",
+        s(&traj),
+        "--force",
+        "--validation",
+        "skip",
+    ]);
+    // Under skip the pose is left out: one pose is left, and no point is at its time.
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 pose(s) left out") && stderr(&o).contains("line(s) 3"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stderr(&o).contains("outside the trajectory's time range"), "{}", stderr(&o));
     // Normalized to the identity: the points stay where they were.
     for (p, q) in read_las(&input).iter().zip(read_las(&out).iter()) {
         assert!((q.x - p.x).abs() < 0.006 && (q.z - p.z).abs() < 0.006);
