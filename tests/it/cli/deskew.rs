@@ -97,12 +97,16 @@ fn poses(t0: f64, t1: f64) -> Vec<Pose> {
     ]
 }
 
-fn simple_las() -> Option<PathBuf> {
-    let f = testdata().map(|d| d.join("laspy/simple.las")).filter(|f| f.is_file());
+fn laspy(name: &str) -> Option<PathBuf> {
+    let f = testdata().map(|d| d.join("laspy").join(name)).filter(|f| f.is_file());
     if f.is_none() {
-        println!("SKIPPED: no .cache/testdata/laspy/simple.las; run scripts/fetch-test-data.sh");
+        println!("SKIPPED: no .cache/testdata/laspy/{name}; run scripts/fetch-test-data.sh");
     }
     f
+}
+
+fn simple_las() -> Option<PathBuf> {
+    laspy("simple.las")
 }
 
 fn read_las(p: &Path) -> Vec<las::Point> {
@@ -120,7 +124,11 @@ fn records_without_xyz(p: &Path) -> Vec<Vec<u8>> {
     let b = std::fs::read(p).unwrap();
     let at = u32::from_le_bytes(b[96..100].try_into().unwrap()) as usize;
     let rl = u16::from_le_bytes(b[105..107].try_into().unwrap()) as usize;
-    let n = u32::from_le_bytes(b[107..111].try_into().unwrap()) as usize;
+    let mut n = u32::from_le_bytes(b[107..111].try_into().unwrap()) as usize;
+    if n == 0 && b[25] >= 4 {
+        // LAS 1.4 files may leave the legacy count 0 and give the 64-bit one.
+        n = u64::from_le_bytes(b[247..255].try_into().unwrap()) as usize;
+    }
     b[at..at + n * rl]
         .chunks_exact(rl)
         .map(|r| {
@@ -133,7 +141,54 @@ fn records_without_xyz(p: &Path) -> Vec<Vec<u8>> {
 
 #[test]
 fn las_deskew_matches_an_f64_reference_keeps_every_field_and_inverse_undoes_it() {
-    let Some(input) = simple_las() else { return };
+    // gps_time at byte 20 (formats 3 and 4, one with extra bytes). laspy's LAS 1.4 files
+    // have zero times (simple1_4.las) or a scale of about 1e-6 that these turns take past 32
+    // bits (test1_4.las), so simple.las's points are written as LAS 1.4 formats 6 and 8 here
+    // for byte 22.
+    let mut checked = 0;
+    for name in ["simple.las", "extrabytes.las", "simple1_3.las"] {
+        let Some(input) = laspy(name) else { continue };
+        deskew_matches_the_reference(&input);
+        checked += 1;
+    }
+    let Some(simple) = simple_las() else { return };
+    let d = dir();
+    for format in [6, 8] {
+        let p = d.path().join(format!("f{format}.las"));
+        write_las14(&simple, &p, format);
+        deskew_matches_the_reference(&p);
+        checked += 1;
+    }
+    println!("checked {checked} files");
+}
+
+/// `from`'s points as LAS 1.4 in `format`, through the las crate.
+fn write_las14(from: &Path, to: &Path, format: u8) {
+    let r = las::Reader::from_path(from).unwrap();
+    let mut b = las::Builder::from((1, 4));
+    b.point_format = las::point::Format::new(format).unwrap();
+    b.transforms = *r.header().transforms();
+    let mut w = las::Writer::from_path(to, b.into_header().unwrap()).unwrap();
+    for mut p in read_las(from) {
+        if format >= 8 {
+            p.nir = Some(p.intensity ^ 0x5a5a);
+        } else {
+            p.color = None;
+        }
+        w.write_point(p).unwrap();
+    }
+    w.close().unwrap();
+    let f = las::Reader::from_path(to).unwrap().header().point_format().to_u8().unwrap();
+    assert_eq!(f, format);
+}
+
+fn deskew_matches_the_reference(input: &Path) {
+    let input = input.to_path_buf();
+    let name = input.file_name().unwrap().to_str().unwrap().to_string();
+    let scale = {
+        let t = *las::Reader::from_path(&input).unwrap().header().transforms();
+        t.x.scale.max(t.y.scale).max(t.z.scale)
+    };
     let d = dir();
     let src = read_las(&input);
     let (t0, t1) = time_range(&src);
@@ -152,11 +207,14 @@ fn las_deskew_matches_an_f64_reference_keeps_every_field_and_inverse_undoes_it()
         let g = [b.x, b.y, b.z];
         for k in 0..3 {
             // The input is exact on the 0.01 grid; the output is rounded to it once.
-            assert!((g[k] - want[k]).abs() <= 0.006, "point {i} (t {t}): {g:?}, expected {want:?}");
+            assert!(
+                (g[k] - want[k]).abs() <= 0.6 * scale,
+                "{name} point {i} (t {t}): {g:?}, expected {want:?}"
+            );
         }
         moved = moved.max((g[0] - a.x).abs());
     }
-    assert!(moved > 1000.0, "the rotations moved the points ({moved})");
+    assert!(moved > 10.0, "{name}: the poses moved the points ({moved})");
     // Every byte of every record besides X Y Z is carried.
     assert_eq!(records_without_xyz(&input), records_without_xyz(&out));
     for (a, b) in src.iter().zip(&got) {
@@ -189,12 +247,12 @@ fn las_deskew_matches_an_f64_reference_keeps_every_field_and_inverse_undoes_it()
         // Two roundings: the first's error turned onto any axis, plus half a step.
         let (u, v) = ([a.x, a.y, a.z], [b.x, b.y, b.z]);
         for k in 0..3 {
-            assert!((u[k] - v[k]).abs() <= 0.014, "point {i}: {v:?}, expected {u:?}");
+            assert!((u[k] - v[k]).abs() <= 1.4 * scale, "{name} point {i}: {v:?}, expected {u:?}");
         }
         // And --inverse is the reference's inverse of the deskewed points.
         let w = reference(&poses, a.gps_time.unwrap(), [got[i].x, got[i].y, got[i].z], true);
         for k in 0..3 {
-            assert!((w[k] - v[k]).abs() <= 0.006, "point {i}: {v:?}, expected {w:?}");
+            assert!((w[k] - v[k]).abs() <= 0.6 * scale, "{name} point {i}: {v:?}, expected {w:?}");
         }
     }
 }
