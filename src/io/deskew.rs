@@ -144,3 +144,57 @@ impl ChunkTransform for DeskewTransform {
         self.trajectory.rotate_vectors(&self.engine, t, x, y, z, &self.opts)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Validation;
+
+    fn two_poses() -> Trajectory {
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        Trajectory::new(
+            &[0.0, 1.0],
+            &[[0.0; 3], [2.0, 0.0, 0.0]],
+            &[[1.0, 0.0, 0.0, 0.0], [h, 0.0, 0.0, h]],
+            Validation::Strict,
+        )
+        .unwrap()
+    }
+
+    fn affine_of(m: &[f64; 12], p: [f64; 3]) -> [f64; 3] {
+        [0, 1, 2]
+            .map(|r| m[4 * r] * p[0] + m[4 * r + 1] * p[1] + m[4 * r + 2] * p[2] + m[4 * r + 3])
+    }
+
+    #[test]
+    fn untimed_calls_are_errors_naming_the_field() {
+        let t = DeskewTransform::new(two_poses(), Deskew::default()).unwrap();
+        assert_eq!(t.time_field(), Some(DEFAULT_TIME_FIELD));
+        let t = t.with_time_field("stamp");
+        let e = t.apply_f64(&mut [0.0], &mut [0.0], &mut [0.0]).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::Unsupported);
+        assert!(e.to_string().contains("`stamp`"), "{e}");
+        assert!(t.apply_normals_f32(&mut [0.0], &mut [0.0], &mut [0.0]).is_err());
+    }
+
+    #[test]
+    fn timed_calls_move_points_and_turn_normals_only_and_affine_is_the_middle_pose() {
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let t = DeskewTransform::new(two_poses(), Deskew::default()).unwrap();
+        let (mut x, mut y, mut z) = (vec![1.0, 1.0], vec![0.0, 0.0], vec![0.0, 0.0]);
+        t.apply_timed_f64(&[0.5, 1.0], &mut x, &mut y, &mut z).unwrap();
+        assert!((x[0] - (1.0 + h)).abs() < 1e-12 && (y[0] - h).abs() < 1e-12);
+        assert!((x[1] - 2.0).abs() < 1e-12 && (y[1] - 1.0).abs() < 1e-12);
+        let (mut x, mut y, mut z) = (vec![1.0], vec![0.0], vec![0.0]);
+        t.apply_timed_normals_f64(&[1.0], &mut x, &mut y, &mut z).unwrap();
+        assert!(x[0].abs() < 1e-12 && (y[0] - 1.0).abs() < 1e-12 && z[0] == 0.0);
+        // The estimate: the pose at t = 0.5, and its inverse under `inverse`.
+        let m = t.affine();
+        let p = affine_of(&m, [1.0, 0.0, 0.0]);
+        assert!((p[0] - (1.0 + h)).abs() < 1e-12 && (p[1] - h).abs() < 1e-12, "{p:?}");
+        let inv =
+            DeskewTransform::new(two_poses(), Deskew { inverse: true, clamp: false }).unwrap();
+        let b = affine_of(&inv.affine(), p);
+        assert!((b[0] - 1.0).abs() < 1e-12 && b[1].abs() < 1e-12 && b[2].abs() < 1e-12, "{b:?}");
+    }
+}
