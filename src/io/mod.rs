@@ -22,9 +22,10 @@
 //! Coordinates go through a [`ChunkTransform`]; [`AffineTransform`] runs the crate's SIMD
 //! engine (`float` PLY properties in f32, everything else in f64). [`DeskewTransform`]
 //! moves each point by a [`Trajectory`](crate::trajectory::Trajectory)'s pose at the point's
-//! own time: LAS/LAZ records give their `gps_time` (point formats 1 and 3–10; the rest of
-//! each record is carried byte for byte), PLY and CSV a named property or column (through
-//! the neutral model, as conversions); XYZ has no column names and is refused.
+//! own time: LAS/LAZ records give their `gps_time` (point formats 1 and 3–10) and PLY
+//! vertices a named property, read from the records, whose other bytes are carried as for
+//! any rewrite; CSV gives a named column (through the neutral model, as conversions do);
+//! XYZ has no column names and is refused.
 //!
 //! The output is written to a temporary file beside the target and renamed over it only on
 //! success: an error never leaves a partial file.
@@ -201,8 +202,8 @@ pub fn transform_file(
     if let (Some(f), Format::Xyz) = (timed, fin) {
         return Err(convert::xyz_has_no_names(f).context(input.display()));
     }
-    // Timed transforms (deskew) take PLY and CSV through the neutral model, which finds the
-    // time column by name; the LAS record path reads gps_time from the records itself.
+    // Timed transforms (deskew) take text through the neutral model, which finds the time
+    // column by name; the PLY and LAS record paths read the times from the records.
     let fast = timed.is_none();
     let (out, file) = output::AtomicOutput::create(input, output, opts.force)?;
     let chunk = opts.chunk_points.max(1);
@@ -226,7 +227,7 @@ pub fn transform_file(
         precision: opts.precision,
     };
     let report = match (fin, fout) {
-        (Format::Ply, Format::Ply) if fast => Report {
+        (Format::Ply, Format::Ply) => Report {
             points: ply::transform(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },

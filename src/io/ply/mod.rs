@@ -15,7 +15,9 @@ pub(crate) use source::{PlySink, PlySource};
 
 use super::job::Job;
 use super::output;
-use super::transform::{ChunkTransform, Coord, apply_checked, apply_finite_input};
+use super::transform::{
+    ChunkTransform, Coord, apply_checked, apply_checked_timed, apply_finite_input,
+};
 use crate::{Error, ErrorKind, Result};
 use body::{Body, Records};
 use header::{Element, Encoding, Header, Scalar};
@@ -181,6 +183,44 @@ impl<T: PlyCoord> Soa<T> {
         apply_checked(t, normals, base, x, y, z)
     }
 
+    /// [`Self::apply`] for a timed transform: the seam takes times in f64 only, so f32
+    /// values are widened for the call (through `wide`) and narrowed after, where a value
+    /// that overflows f32 is an error naming the point.
+    fn apply_timed(
+        &mut self,
+        t: &dyn ChunkTransform,
+        normals: bool,
+        base: u64,
+        times: &[f64],
+        wide: &mut [Vec<f64>; 3],
+    ) -> Result<()> {
+        for (w, v) in wide.iter_mut().zip(&self.0) {
+            w.clear();
+            w.extend(v.iter().map(|c| c.to_f64()));
+        }
+        let [x, y, z] = wide;
+        apply_checked_timed(t, normals, base, times, x, y, z)?;
+        for (v, w) in self.0.iter_mut().zip(wide.iter()) {
+            v.clear();
+            v.extend(w.iter().map(|&c| T::from_f64(c)));
+        }
+        let [x, y, z] = &self.0;
+        if let Some(i) =
+            (0..x.len()).find(|&i| !(x[i].is_finite() && y[i].is_finite() && z[i].is_finite()))
+        {
+            let what = if normals { "normal" } else { "coordinate" };
+            return Err(Error::new(
+                ErrorKind::OutOfRange,
+                format!(
+                    "point {}: transformed {what} overflows the {} type of the file",
+                    base + i as u64,
+                    T::NAME
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     fn scatter(&self, recs: &mut Records, big: bool, idx: [usize; 3]) {
         if let Some((stride, rel)) = recs.fixed() {
             let o = idx.map(|j| rel[j]);
@@ -210,6 +250,10 @@ pub(crate) fn transform(job: &Job<'_>, file: File) -> Result<u64> {
     let h = Header::read(&mut r)?;
     let vertex = vertex_element(&h)?;
     let plan = plan(vertex)?;
+    let time = match t.time_field() {
+        None => None,
+        Some(name) => Some(time_property(vertex, name)?),
+    };
     let mut w = output::buffered(file);
     let werr = |e| Error::io(format!("writing {}", temp.display()), e);
     w.write_all(&h.raw).map_err(werr)?;
@@ -223,20 +267,38 @@ pub(crate) fn transform(job: &Job<'_>, file: File) -> Result<u64> {
         let normal_ty = plan.normals.map(|n| n.1);
         match (plan.ty, normal_ty) {
             (Scalar::F32, None | Some(Scalar::F32)) => {
-                vertices::<f32, f32>(&mut body, el, &plan, &mut w, t, chunk, progress)
+                vertices::<f32, f32>(&mut body, el, &plan, time, &mut w, t, chunk, progress)
             }
             (Scalar::F32, _) => {
-                vertices::<f32, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
+                vertices::<f32, f64>(&mut body, el, &plan, time, &mut w, t, chunk, progress)
             }
             (_, None | Some(Scalar::F64)) => {
-                vertices::<f64, f64>(&mut body, el, &plan, &mut w, t, chunk, progress)
+                vertices::<f64, f64>(&mut body, el, &plan, time, &mut w, t, chunk, progress)
             }
-            _ => vertices::<f64, f32>(&mut body, el, &plan, &mut w, t, chunk, progress),
+            _ => vertices::<f64, f32>(&mut body, el, &plan, time, &mut w, t, chunk, progress),
         }?;
     }
     body.expect_end()?;
     output::finish(w, temp)?;
     Ok(vertex.count)
+}
+
+/// The vertex property a timed transform takes its times from (any scalar type, matched
+/// case-insensitively): its index and type.
+fn time_property(vertex: &Element, name: &str) -> Result<(usize, Scalar)> {
+    let found =
+        vertex.props.iter().position(|p| p.count.is_none() && p.name.eq_ignore_ascii_case(name));
+    found.map(|j| (j, vertex.props[j].ty)).ok_or_else(|| {
+        let names: Vec<&str> = vertex.props.iter().map(|p| p.name.as_str()).collect();
+        Error::new(
+            ErrorKind::InvalidArgument,
+            format!(
+                "no vertex property `{name}` to take times from; the vertex properties are {} \
+                 (choose one with --time-field)",
+                names.join(", ")
+            ),
+        )
+    })
 }
 
 /// Rewrites the vertex element in a three-stage pipeline, so reading the next chunk and
@@ -248,6 +310,7 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
     body: &mut Body<BufReader<File>>,
     el: &Element,
     plan: &VertexPlan,
+    time: Option<(usize, Scalar)>,
     w: &mut (impl Write + Send),
     t: &dyn ChunkTransform,
     chunk: usize,
@@ -259,6 +322,8 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
     let (mut pos, mut nrm) = (Soa::<T>::new(), Soa::<U>::new());
     // Per-worker arrays of the split path, kept across chunks (no fresh pages per chunk).
     let mut scratch: Vec<(Soa<T>, Soa<U>)> = Vec::new();
+    // A timed transform's times and the f64 arrays it is called with.
+    let (mut times, mut wide) = (Vec::new(), [Vec::new(), Vec::new(), Vec::new()]);
     let lost = || Error::new(ErrorKind::Io, "a reader or writer thread stopped unexpectedly");
     std::thread::scope(|sc| {
         let (full_tx, full_rx) = sync_channel::<Result<(u64, Records)>>(1);
@@ -297,8 +362,10 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
                 }
             };
             let threads = rayon::current_num_threads();
-            let split =
-                recs.fixed().filter(|_| enc != Encoding::Ascii && threads > 1 && recs.n >= 1 << 14);
+            // Timed transforms take the serial path, which gathers the times too.
+            let split = recs.fixed().filter(|_| {
+                time.is_none() && enc != Encoding::Ascii && threads > 1 && recs.n >= 1 << 14
+            });
             if let Some((stride, rel)) = split {
                 // Fixed-size binary records, split between the workers: each gathers,
                 // transforms and scatters its own slice of the buffer in place.
@@ -327,10 +394,22 @@ fn vertices<T: PlyCoord, U: PlyCoord>(
             }
             let mut step = || -> Result<()> {
                 pos.gather(&recs, enc, plan.pos);
-                pos.apply(t, false, done).map_err(|e| locate(e, &recs, done))?;
+                if let Some((j, ty)) = time {
+                    times.clear();
+                    times.extend((0..recs.n).map(|i| body::value(&recs, enc, ty, i, j)));
+                }
+                let r = match time {
+                    None => pos.apply(t, false, done),
+                    Some(_) => pos.apply_timed(t, false, done, &times, &mut wide),
+                };
+                r.map_err(|e| locate(e, &recs, done))?;
                 if let Some((idx, _)) = plan.normals {
                     nrm.gather(&recs, enc, idx);
-                    nrm.apply(t, true, done).map_err(|e| locate(e, &recs, done))?;
+                    let r = match time {
+                        None => nrm.apply(t, true, done),
+                        Some(_) => nrm.apply_timed(t, true, done, &times, &mut wide),
+                    };
+                    r.map_err(|e| locate(e, &recs, done))?;
                 }
                 Ok(())
             };

@@ -508,3 +508,80 @@ fn csv_and_ply_deskew_find_the_named_time_and_rotate_normals_only() {
         assert!(!d.path().join("x.csv").exists());
     }
 }
+
+#[test]
+fn binary_ply_deskew_stays_on_the_record_path_and_carries_every_other_byte() {
+    let d = dir();
+    let poses = poses(0.0, 4.0);
+    let traj = d.path().join("traj.csv");
+    write_traj(&traj, &poses);
+    // Enough vertices that an untimed rewrite would split them between the workers.
+    let n = 20_000usize;
+    let head = format!(
+        "ply\nformat binary_little_endian 1.0\ncomment scanned\nelement vertex {n}\n\
+         property float x\nproperty float y\nproperty float z\nproperty uchar red\n\
+         property float nx\nproperty float ny\nproperty float nz\nproperty double Time\n\
+         element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+    );
+    let mut b = head.clone().into_bytes();
+    let stride = 12 + 1 + 12 + 8;
+    let mut pts = Vec::new();
+    for i in 0..n {
+        let f = i as f32;
+        let p = [f * 1e-3 - 3.0, 2.0 - f * 2e-4, (f * 0.01).sin()];
+        let nrm = [0.6f32, 0.0, 0.8];
+        let t = 4.0 * i as f64 / (n - 1) as f64;
+        for v in p {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.push((i % 251) as u8);
+        for v in nrm {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&t.to_le_bytes());
+        pts.push((p, nrm, t));
+    }
+    let faces = [3u8, 0, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0];
+    b.extend_from_slice(&faces);
+    let (input, out) = (d.path().join("in.ply"), d.path().join("out.ply"));
+    std::fs::write(&input, &b).unwrap();
+    let o = ok(&[
+        "deskew",
+        s(&input),
+        s(&out),
+        "--trajectory",
+        s(&traj),
+        "--time-field",
+        "time",
+        "--threads",
+        "2",
+    ]);
+    assert_eq!(stderr(&o), "", "nothing dropped");
+    let g = std::fs::read(&out).unwrap();
+    assert_eq!(g.len(), b.len());
+    let h = head.len();
+    assert_eq!(g[..h], b[..h], "header carried");
+    assert_eq!(g[h + n * stride..], b[h + n * stride..], "faces carried");
+    let f32_at = |r: &[u8], k: usize| f32::from_le_bytes(r[k..k + 4].try_into().unwrap());
+    for (i, (r, (p, nrm, t))) in g[h..h + n * stride].chunks(stride).zip(&pts).enumerate() {
+        let src = &b[h + i * stride..h + (i + 1) * stride];
+        assert_eq!(r[12], src[12], "vertex {i}: red carried");
+        assert_eq!(r[25..], src[25..], "vertex {i}: time carried");
+        let want = reference(&poses, *t, p.map(f64::from), false);
+        let k = poses.iter().rposition(|q| q.t <= *t).unwrap().min(poses.len() - 2);
+        let u = (t - poses[k].t) / (poses[k + 1].t - poses[k].t);
+        let wn = rotate(slerp(poses[k].q, poses[k + 1].q, u), nrm.map(f64::from));
+        for c in 0..3 {
+            let (gp, gn) = (f32_at(r, 4 * c), f32_at(r, 13 + 4 * c));
+            // f32 output: rounding at the magnitude of the result (up to ~45).
+            assert!((f64::from(gp) - want[c]).abs() < 1e-5, "vertex {i}: {gp} vs {}", want[c]);
+            assert!((f64::from(gn) - wn[c]).abs() < 1e-6, "normal {i}: {gn} vs {}", wn[c]);
+        }
+    }
+    // A missing property: the error lists the vertex properties; nothing is written.
+    let o = run(&["deskew", s(&input), s(&d.path().join("x.ply")), "--trajectory", s(&traj)]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("`gps_time`") && e.contains("x, y, z, red, nx, ny, nz, Time"), "{e}");
+    assert!(!d.path().join("x.ply").exists());
+}
