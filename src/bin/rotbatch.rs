@@ -319,46 +319,44 @@ fn run(
     stop: &AtomicBool,
     which: &AtomicUsize,
 ) -> Result<(), Fail> {
-    {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let b = indicatif::ProgressBar::new_spinner();
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{spinner} {human_pos} points, {elapsed}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-            );
-            b
-        });
-        let progress = |done: u64| {
-            if let Some(b) = &bar {
-                b.set_position(done);
-            }
-        };
-        let opts = TransformOptions {
-            force: f.force,
-            progress: Some(&progress),
-            interrupt: Some(stop),
-            precision: f.precision,
-            ..Default::default()
-        };
-        let report = transform_file(f.input, f.output, t, &opts);
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {human_pos} points, {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        b
+    });
+    let progress = |done: u64| {
         if let Some(b) = &bar {
-            b.finish_and_clear();
+            b.set_position(done);
         }
-        if stop.load(Ordering::Relaxed) {
-            // The temporary is gone (dropped with the failed run); OUTPUT was never touched.
-            let (code, name) = match which.load(Ordering::Relaxed) {
-                s if s == signal_hook::consts::SIGTERM as usize => (143, "SIGTERM"),
-                _ => (130, "SIGINT"),
-            };
-            return Err(Fail(
-                code,
-                format!("interrupted by {name}; {} left as it was", f.output.display()),
-            ));
-        }
-        let report = report?;
-        for w in &report.warnings {
-            eprintln!("rotbatch: warning: {w}");
-        }
-        Ok(())
+    };
+    let opts = TransformOptions {
+        force: f.force,
+        progress: Some(&progress),
+        interrupt: Some(stop),
+        precision: f.precision,
+        ..Default::default()
+    };
+    let report = transform_file(f.input, f.output, t, &opts);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
     }
+    if stop.load(Ordering::Relaxed) {
+        // The temporary is gone (dropped with the failed run); OUTPUT was never touched.
+        let (code, name) = match which.load(Ordering::Relaxed) {
+            s if s == signal_hook::consts::SIGTERM as usize => (143, "SIGTERM"),
+            _ => (130, "SIGINT"),
+        };
+        return Err(Fail(
+            code,
+            format!("interrupted by {name}; {} left as it was", f.output.display()),
+        ));
+    }
+    let report = report?;
+    for w in &report.warnings {
+        eprintln!("rotbatch: warning: {w}");
+    }
+    Ok(())
 }
