@@ -20,7 +20,12 @@
 //! header naming `nx, ny, nz`, or PLY, gets them rotated.
 //!
 //! Coordinates go through a [`ChunkTransform`]; [`AffineTransform`] runs the crate's SIMD
-//! engine (`float` PLY properties in f32, everything else in f64).
+//! engine (`float` PLY properties in f32, everything else in f64). [`DeskewTransform`]
+//! moves each point by a [`Trajectory`](crate::trajectory::Trajectory)'s pose at the point's
+//! own time: LAS/LAZ records give their `gps_time` (point formats 1 and 3–10) and PLY
+//! vertices a named property, read from the records, whose other bytes are carried as for
+//! any rewrite; CSV gives a named column (through the neutral model, as conversions do);
+//! XYZ has no column names and is refused.
 //!
 //! The output is written to a temporary file beside the target and renamed over it only on
 //! success: an error never leaves a partial file.
@@ -44,6 +49,7 @@
 
 mod cloud;
 mod convert;
+mod deskew;
 mod info;
 mod job;
 #[cfg(feature = "las")]
@@ -55,6 +61,7 @@ mod text;
 mod transform;
 
 pub use cloud::{Cloud, CloudColumn, ColumnValues, ValueType, read_cloud, write_cloud};
+pub use deskew::{DEFAULT_TIME_FIELD, DeskewTransform};
 pub use info::{CloudInfo, PropertyInfo, read_info};
 pub use transform::{AffineTransform, ChunkTransform, ORTHONORMAL_TOLERANCE};
 
@@ -191,6 +198,13 @@ pub fn transform_file(
     opts: &TransformOptions<'_>,
 ) -> Result<Report> {
     let (fin, fout) = (Format::from_path(input)?, Format::from_path(output)?);
+    let timed = t.time_field();
+    if let (Some(f), Format::Xyz) = (timed, fin) {
+        return Err(convert::xyz_has_no_names(f).context(input.display()));
+    }
+    // Timed transforms (deskew) take text through the neutral model, which finds the time
+    // column by name; the PLY and LAS record paths read the times from the records.
+    let fast = timed.is_none();
     let (out, file) = output::AtomicOutput::create(input, output, opts.force)?;
     let chunk = opts.chunk_points.max(1);
     let progress = opts.progress.unwrap_or(&|_| {});
@@ -217,12 +231,12 @@ pub fn transform_file(
             points: ply::transform(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
-        (Format::Xyz, Format::Xyz) => {
+        (Format::Xyz, Format::Xyz) if fast => {
             let (points, warnings) =
                 text::transform_xyz(&job, file).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
-        (Format::Csv, Format::Csv) => Report {
+        (Format::Csv, Format::Csv) if fast => Report {
             points: text::transform_csv(&job, file).map_err(|e| e.context(&name))?,
             warnings: Vec::new(),
         },
