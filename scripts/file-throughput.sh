@@ -192,6 +192,25 @@ echo "peak RSS, LAZ rewrite: $((peak / 1024)) MiB"
 t1=$(time_best "$bin" rotate "$w/big.laz" "$w/out.laz" --euler ZYX:30,20,10 --threads 1 --force)
 echo "LAZ with --threads 1: $t1 s (--threads $threads: $rb_laz s)"
 printf '\nLAZ on one thread: %.2f s; on %s: %.2f s (%.2f×).\n' "$t1" "$threads" "$rb_laz" "$(echo "$t1 / $rb_laz" | bc -l)" >>"$md"
+# Motion compensation on the same LAS: every point moved by the pose at its gps_time, from a
+# 1000-pose trajectory spanning the file's times (turning and moving), against rotate.
+"$py" - "$w/big.las" "$w/traj.csv" <<'PY'
+import sys, numpy as np, laspy
+with laspy.open(sys.argv[1]) as f:
+    lo, hi = np.inf, -np.inf
+    for c in f.chunk_iterator(1_000_000):
+        t = np.asarray(c.gps_time); lo, hi = min(lo, t.min()), max(hi, t.max())
+k = np.linspace(lo, hi, 1000); a = np.linspace(0, np.pi, 1000) / 2
+with open(sys.argv[2], "w") as out:
+    out.write("t,x,y,z,qw,qx,qy,qz\n")
+    for i in range(1000):
+        c, s = float(np.cos(a[i])), float(np.sin(a[i]))
+        out.write(f"{float(k[i])!r},{i * 0.5},{i * 0.1},0,{c!r},0,{0.1 * s!r},{0.99 ** 0.5 * s!r}\n")
+PY
+dk=$(time_best "$bin" deskew "$w/big.las" "$w/out.las" --trajectory "$w/traj.csv" --threads "$threads" --force)
+echo "LAS deskew (1000-pose trajectory): $dk s; rotate: $rb_las s"
+printf '\nLAS deskew, every point moved by the pose at its `gps_time` (1000-pose trajectory): %.2f s, %.1f Mpoints/s; rotate on the same file: %.2f s (deskew takes %.2f× as long: a measuring pass, then the rewrite).\n' \
+    "$dk" "$(echo "$n / $dk / 1000000" | bc -l)" "$rb_las" "$(echo "$dk / $rb_las" | bc -l)" >>"$md"
 if [[ ${ROTBATCH_WRITE_DOCS:-0} == 1 ]]; then
     python3 - docs/benchmarks.md "$md" <<'PY'
 import sys
@@ -208,4 +227,4 @@ PY
     echo "wrote the files section of docs/benchmarks.md"
 fi
 cat "$md"
-rm -f "$w"/py.* "$w"/o3d.ply "$w"/out.*
+rm -f "$w"/py.* "$w"/o3d.ply "$w"/out.* "$w"/traj.csv
