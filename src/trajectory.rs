@@ -343,6 +343,22 @@ impl Trajectory {
             let (xs, ys, zs) = (&mut x[i..j], &mut y[i..j], &mut z[i..j]);
             self.apply_run(engine, k, &u, xs, ys, zs, opts.inverse, translate)
                 .map_err(|e| e.context(format_args!("deskew, points {i}..{j}")))?;
+            // Finite points and poses can still overflow (a pose position near f64::MAX):
+            // a moved point that is not finite is an error, never a silent infinity.
+            if let Some(m) =
+                (0..j - i).find(|&m| !(xs[m].is_finite() && ys[m].is_finite() && zs[m].is_finite()))
+            {
+                let p = i + m;
+                return Err(bad(
+                    ErrorKind::NonFinite,
+                    format!(
+                        "point {p}: moved by the pose at time {}, it is not finite ({}, {}, {}): \
+                         the coordinates or the pose positions are too large",
+                        times[p], xs[m], ys[m], zs[m]
+                    ),
+                )
+                .at_index(p));
+            }
             i = j;
         }
         Ok(())
@@ -588,6 +604,23 @@ mod tests {
         for i in 0..n {
             assert!((x[i] - p0[i][0]).abs() < 1e-9 && (y[i] - p0[i][1]).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_move_that_overflows_is_an_error_naming_the_point() {
+        let tr = Trajectory::new(
+            &[0.0],
+            &[[1e308, 5.0, 0.0]],
+            &[[0.5, 0.5, 0.5, 0.5]],
+            Validation::Strict,
+        )
+        .unwrap();
+        let (mut x, mut y, mut z) = (vec![1.0, 1.0], vec![0.0, 0.0], vec![0.0, 1e308]);
+        let e = tr
+            .apply(&Engine::best(), &[0.0, 0.0], &mut x, &mut y, &mut z, &Deskew::default())
+            .unwrap_err();
+        assert_eq!((e.kind(), e.index()), (ErrorKind::NonFinite, Some(1)));
+        assert!(e.to_string().contains("point 1: moved by the pose at time 0"), "{e}");
     }
 
     #[test]

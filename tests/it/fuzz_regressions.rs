@@ -5,11 +5,14 @@
 
 use super::io_formats::{dir, leftovers, opts, tf};
 use rotbatch::io::{read_info, transform_file};
+use rotbatch::trajectory::{Deskew, Trajectory};
+use rotbatch::{Engine, Validation};
 use std::path::PathBuf;
 
 fn regressions() -> Vec<PathBuf> {
     let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut v: Vec<PathBuf> =
+        std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_file()).collect();
     v.sort();
     v
 }
@@ -41,4 +44,36 @@ fn every_fuzz_finding_is_an_error_or_a_result_and_leaves_nothing_behind() {
             }
         }
     }
+}
+
+/// Trajectory CSVs the `trajectory` target failed on (fuzz/regressions/trajectory/): read under
+/// every policy and applied to points across the range; the result is finite or an error.
+#[test]
+fn every_trajectory_finding_gives_finite_points_or_an_error() {
+    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/regressions/trajectory");
+    let mut found = 0;
+    for f in std::fs::read_dir(&d).unwrap() {
+        let path = f.unwrap().path();
+        let data = std::fs::read(&path).unwrap();
+        found += 1;
+        for policy in [Validation::Strict, Validation::Normalize, Validation::SkipAndFlag] {
+            let Ok(tr) = Trajectory::from_csv(&data[..], "regression.csv", policy) else {
+                continue;
+            };
+            let (t0, t1) = tr.time_range();
+            let times = [t0, t0 + (t1 - t0) / 2.0, t1];
+            for opts in [Deskew::default(), Deskew { inverse: true, clamp: true }] {
+                let (mut x, mut y, mut z) = (vec![1.0; 3], vec![-2.0; 3], vec![0.5; 3]);
+                if tr.apply(&Engine::best(), &times, &mut x, &mut y, &mut z, &opts).is_ok() {
+                    let all = x.iter().chain(&y).chain(&z);
+                    assert!(
+                        all.clone().all(|v| v.is_finite()),
+                        "{}: {x:?} {y:?} {z:?}",
+                        path.display()
+                    );
+                }
+            }
+        }
+    }
+    assert!(found > 0, "no trajectory regressions in {}", d.display());
 }
