@@ -6,6 +6,10 @@
 # committed fuzz/seeds/TARGET and the small real files in .cache/testdata. A crash, abort,
 # timeout (> 10 s), allocation past 2 GiB or leak fails the run and leaves the input in
 # fuzz/artifacts/TARGET/. Totals of fuzzing time are appended to .cache/fuzz/totals.
+# ROTBATCH_FUZZ_CI=1 (what .ci/run sets): the committed seeds are replayed first, and a
+# failure there fails the run; what the timed exploration after it finds is reported with
+# its input but does not fail the run, since a random search must not decide whether a
+# change lands (triage it: fix, then add the input to fuzz/regressions/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-20}
@@ -49,6 +53,7 @@ seed_real() { # small real files of the target's format, if the test data was fe
 }
 
 mkdir -p .cache/fuzz
+findings=()
 for t in "${targets[@]}"; do
     corpus=.cache/fuzz/corpus/$t
     mkdir -p "$corpus" "fuzz/artifacts/$t"
@@ -57,9 +62,18 @@ for t in "${targets[@]}"; do
         seed_real "$t" "$corpus"
         touch "$corpus/.seeded"
     fi
+    log=.cache/fuzz/$t.log
+    if [[ ${ROTBATCH_FUZZ_CI:-0} == 1 ]]; then
+        echo "--- fuzz $t: replay of the committed seeds"
+        (cd fuzz && cargo +nightly fuzz run "$t" "seeds/$t" -- -runs=0 -timeout=10 \
+            -rss_limit_mb=2048 -artifact_prefix="artifacts/$t/") >"$log" 2>&1 || {
+            grep -E -A12 "^==[0-9]+==ERROR|panicked at|Failing input" "$log" | grep -v "^\s*\[" | head -40
+            echo "fuzz: $t fails on a committed seed; the log is in $log"
+            exit 1
+        }
+    fi
     echo "--- fuzz $t for ${secs}s"
     start=$(date +%s)
-    log=.cache/fuzz/$t.log
     status=0
     (cd fuzz && cargo +nightly fuzz run "$t" "../$corpus" -- \
         -dict="../$(dict_of "$t")" -timeout=10 -rss_limit_mb=2048 -max_total_time="$secs" \
@@ -69,7 +83,16 @@ for t in "${targets[@]}"; do
     if [[ $status -ne 0 ]]; then
         grep -E -A12 "^==[0-9]+==ERROR|panicked at|Failing input" "$log" | grep -v "^\s*\[" | head -40
         echo "fuzz: $t failed (exit $status); the input is in fuzz/artifacts/$t/, the log in $log"
+        if [[ ${ROTBATCH_FUZZ_CI:-0} == 1 ]]; then
+            echo "fuzz: NEW FINDING in $t (reported, not failing CI): triage it"
+            findings+=("$t")
+            continue
+        fi
         exit 1
     fi
 done
+if [[ ${#findings[@]} -gt 0 ]]; then
+    echo "fuzz: new findings in: ${findings[*]} (see fuzz/artifacts/)"
+    exit 0
+fi
 echo "fuzz: ${targets[*]}: no crash, abort, timeout, leak or allocation past 2 GiB"
