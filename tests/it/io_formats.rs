@@ -769,3 +769,31 @@ fn empty_clouds_are_fine_and_text_byte_flips_never_panic() {
         }
     }
 }
+
+#[test]
+fn a_cloud_with_part_of_a_normal_is_refused_as_ply_and_nothing_is_left() {
+    use rotbatch::io::{Cloud, CloudColumn, ColumnValues, ValueType, read_cloud, write_cloud};
+    let d = dir();
+    let output = d.path().join("out.ply");
+    let col = |name: &str, v: f64| CloudColumn {
+        name: name.into(),
+        values: ColumnValues::Numbers { ty: ValueType::F64, values: vec![v] },
+    };
+    let mut cloud = Cloud {
+        x: vec![1.0],
+        y: vec![2.0],
+        z: vec![3.0],
+        coord_type: ValueType::F64,
+        columns: vec![col("nx", 1.0), col("label", 7.0)],
+    };
+    // A PLY with nx alone would not read back (the reader takes a normal only whole).
+    let e = write_cloud(&output, &cloud, false).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Unsupported);
+    assert!(e.to_string().contains("have nx but not all of nx, ny, nz"), "{e}");
+    assert!(leftovers(d.path(), &[]).is_empty());
+    cloud.columns.insert(1, col("ny", 0.0));
+    cloud.columns.insert(2, col("nz", 0.0));
+    write_cloud(&output, &cloud, false).unwrap();
+    let back = read_cloud(&output).unwrap();
+    assert_eq!((back.x, back.columns.len()), (vec![1.0], 4));
+}

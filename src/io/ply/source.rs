@@ -183,6 +183,20 @@ impl PlySink {
             types.push(ty);
             names.push(name);
         }
+        // A PLY reader (this one included) takes nx ny nz as a normal only all together: a
+        // file with some of them would not read back.
+        let normal: Vec<&str> =
+            ["nx", "ny", "nz"].into_iter().filter(|n| names.iter().any(|m| m == n)).collect();
+        if !normal.is_empty() && normal.len() < 3 {
+            return Err(Error::new(
+                ErrorKind::Unsupported,
+                format!(
+                    "PLY output: the columns have {} but not all of nx, ny, nz; a PLY normal \
+                     needs all three (rename the column or add the others)",
+                    normal.join(", ")
+                ),
+            ));
+        }
         let mut w = output::buffered(file);
         let mut head = Vec::new();
         let el = Element { name: "vertex".into(), count, props };
