@@ -64,6 +64,10 @@ for t in "${targets[@]}"; do
     fi
     log=.cache/fuzz/$t.log
     if [[ ${ROTBATCH_FUZZ_CI:-0} == 1 ]]; then
+        if ! ls fuzz/seeds/"$t"/* >/dev/null 2>&1; then
+            echo "fuzz: $t has no committed seeds in fuzz/seeds/$t"
+            exit 1
+        fi
         echo "--- fuzz $t: replay of the committed seeds"
         (cd fuzz && cargo +nightly fuzz run "$t" "seeds/$t" -- -runs=0 -timeout=10 \
             -rss_limit_mb=2048 -artifact_prefix="artifacts/$t/") >"$log" 2>&1 || {
