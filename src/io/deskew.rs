@@ -4,7 +4,8 @@
 
 use super::transform::ChunkTransform;
 use crate::trajectory::{Deskew, Trajectory};
-use crate::{Engine, Error, ErrorKind, Result};
+use crate::{DRotation, DTransform, Engine, Error, ErrorKind, Result};
+use glam::DVec3;
 
 /// The point field deskew reads times from unless told otherwise: LAS's.
 pub const DEFAULT_TIME_FIELD: &str = "gps_time";
@@ -101,26 +102,13 @@ impl ChunkTransform for DeskewTransform {
             .trajectory
             .pose_at(t0 + (t1 - t0) / 2.0)
             .unwrap_or(([1.0, 0.0, 0.0, 0.0], [0.0; 3]));
-        let [w, x, y, z] = q;
-        let r = [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - w * z),
-            2.0 * (x * z + w * y),
-            2.0 * (x * y + w * z),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - w * x),
-            2.0 * (x * z - w * y),
-            2.0 * (y * z + w * x),
-            1.0 - 2.0 * (x * x + y * y),
-        ];
-        if self.opts.inverse {
-            // Rᵀ·(p − T): the transpose, and −Rᵀ·T in the last column.
-            let rt = [r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]];
-            let c = |i: usize| -(rt[3 * i] * p[0] + rt[3 * i + 1] * p[1] + rt[3 * i + 2] * p[2]);
-            [rt[0], rt[1], rt[2], c(0), rt[3], rt[4], rt[5], c(1), rt[6], rt[7], rt[8], c(2)]
-        } else {
-            [r[0], r[1], r[2], p[0], r[3], r[4], r[5], p[1], r[6], r[7], r[8], p[2]]
-        }
+        let Ok(r) = DRotation::try_from_quat_coeffs(q) else {
+            return [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        };
+        let t = DTransform::from_rotation(r).then_translate(DVec3::from_array(p));
+        // A rigid transform always has an inverse; the fallback is never taken.
+        let t = if self.opts.inverse { t.inverse().unwrap_or(t) } else { t };
+        t.to_affine_coeffs()
     }
     fn time_field(&self) -> Option<&str> {
         Some(&self.time_field)
