@@ -224,7 +224,8 @@ else:
     text = text.rstrip("\n") + "\n\n## Files\n\n" + block + "\n"
 open(doc, "w").write(text)
 PY
-    echo "wrote the files section of docs/benchmarks.md"
+    cargo run --release --quiet --example bench_report -- --files-plot
+    echo "wrote the files section of docs/benchmarks.md and docs/files.svg"
 fi
 cat "$md"
 rm -f "$w"/py.* "$w"/o3d.ply "$w"/out.* "$w"/traj.csv

@@ -13,6 +13,7 @@
 pub(crate) mod accuracy;
 mod claims;
 pub(crate) mod data;
+pub(crate) mod files;
 pub(crate) mod main_job;
 mod markdown;
 mod plots;
@@ -497,6 +498,19 @@ fn main() -> ExitCode {
                     }
                 };
             }
+            "--files-plot" => {
+                let report = opts.out_dir.join("benchmarks.md");
+                return match files::plot(&report, &opts.out_dir) {
+                    Ok(p) => {
+                        println!("bench_report: files plot -> {}", p.display());
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("bench_report: {e}");
+                        ExitCode::FAILURE
+                    }
+                };
+            }
             "--no-readme" => {
                 opts.readme = None;
                 Ok(())
@@ -504,7 +518,7 @@ fn main() -> ExitCode {
             "-h" | "--help" => {
                 println!(
                     "usage: bench_report [--criterion DIR] [--out DIR] [--readme FILE | --no-readme] \
-                     [--main-job-only]"
+                     [--main-job-only] [--files-plot]"
                 );
                 return ExitCode::SUCCESS;
             }

@@ -240,3 +240,37 @@ fn main_job_section_is_spliced_between_its_markers() {
     assert!(md.contains("| per-point | 450 | 0.90 |"), "{md}");
     assert!(md.contains("same roof: 0.90."), "{md}");
 }
+
+#[test]
+fn files_block_gives_one_bar_pair_per_format() {
+    use generator::files;
+    let block = format!(
+        "intro\n{}\nsome words\n\n| format | size | `cat IN > OUT` | rotbatch rotate | Mpoints/s | of cat |\n\
+         |---|---:|---:|---:|---:|---:|\n| PLY | 240 MB | 0.12 s | 0.18 s | 56.6 | 0.70 |\n\
+         | LAS | 340 MB | 0.15 s | 0.27 s | 37.2 | 0.57 |\n| XYZ | 653 MB | 0.31 s | 1.65 s | 6.1 | 0.19 |\n\n\
+         | the same job in Python | time | rotbatch is |\n|---|---:|---:|\n\
+         | laspy + numpy, LAS | 1.51 s | 5.6× faster |\n| plyfile + numpy, PLY | 0.81 s | 4.6× faster |\n\
+         | Open3D, PLY | 2.94 s | 16.6× faster |\n{}\n",
+        files::BEGIN,
+        files::END
+    );
+    let rows = files::parse(&block).unwrap();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(rows[0].format, "PLY");
+    assert_eq!(rows[0].of_cat, 0.70);
+    // The first pipeline listed for a format is the one compared.
+    assert_eq!(rows[0].vs_python, Some(("plyfile + numpy, PLY".to_string(), 4.6)));
+    assert_eq!(rows[1].vs_python.as_ref().map(|p| p.1), Some(5.6));
+    assert_eq!(rows[2].vs_python, None, "no Python pipeline for XYZ");
+
+    let tmp = tempfile::tempdir().unwrap();
+    let report = tmp.path().join("benchmarks.md");
+    fs::write(&report, &block).unwrap();
+    let svg = files::plot(&report, tmp.path()).unwrap();
+    let text = fs::read_to_string(svg).unwrap();
+    assert!(text.contains("<svg") && text.contains("XYZ"), "{text}");
+
+    fs::write(&report, "no block here").unwrap();
+    let e = files::plot(&report, tmp.path()).unwrap_err();
+    assert!(e.contains("file-throughput.sh"), "{e}");
+}
