@@ -172,3 +172,30 @@ fn non_finite_values_in_split_binary_ply_name_the_point_and_byte() {
         assert!(!o.exists());
     }
 }
+
+/// A COPC input's octree records are dropped (the moved points leave their cubes and the
+/// recompressed chunks move): the output is a plain LAZ with every point, and says so.
+#[test]
+fn copc_input_gives_plain_laz_without_stale_octree_records() {
+    let Some(data) = crate::cli::testdata() else { return };
+    let src = data.join("laspy/simple.copc.laz");
+    let d = dir();
+    let out = d.path().join("out.laz");
+    let r = transform_file(&src, &out, &tf(), &opts()).unwrap();
+    assert!(r.warnings.iter().any(|w| w.contains("COPC")), "{:?}", r.warnings);
+    // The records' user id is "copc" padded with NULs to 16 bytes.
+    let copc_user = b"copc\0\0\0\0\0\0\0\0\0\0\0\0";
+    let has = |p: &Path| std::fs::read(p).unwrap().windows(16).any(|w| w == copc_user);
+    assert!(has(&src), "the input is COPC");
+    assert!(!has(&out), "no copc record carried");
+    let (a, b) = (rotbatch::io::read_cloud(&src).unwrap(), rotbatch::io::read_cloud(&out).unwrap());
+    assert_eq!(a.x.len(), b.x.len());
+    // (x, y, z) → (10 − y, 20 + x, 30 + z), to the 0.01 quantum of the file.
+    for i in 0..a.x.len() {
+        let want = [10.0 - a.y[i], 20.0 + a.x[i], 30.0 + a.z[i]];
+        let got = [b.x[i], b.y[i], b.z[i]];
+        for k in 0..3 {
+            assert!((want[k] - got[k]).abs() <= 0.0051, "point {i}: {got:?} vs {want:?}");
+        }
+    }
+}

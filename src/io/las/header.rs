@@ -22,10 +22,17 @@ pub(crate) const AT_SCALE: usize = 131;
 pub(crate) const AT_OFFSET: usize = 155;
 pub(crate) const AT_BOUNDS: usize = 179;
 pub(crate) const AT_EVLR_START: usize = 235;
+pub(crate) const AT_NUMBER_OF_EVLRS: usize = 243;
 
 /// The user id and record id of the laszip VLR.
 const LASZIP_USER: &[u8] = b"laszip encoded";
 const LASZIP_RECORD: u16 = 22204;
+/// COPC's records (copc.io, "COPC Specification 1.0"): the info VLR (record 1, the octree's
+/// cube and the hierarchy's offset) and the hierarchy EVLR (record 1000, the byte offset of
+/// every octree node's chunk).
+const COPC_USER: &[u8] = b"copc";
+const COPC_INFO_RECORD: u16 = 1;
+const COPC_HIERARCHY_RECORD: u16 = 1000;
 
 /// One variable-length record: where its payload is and what it is.
 #[derive(Debug, Clone)]
@@ -41,6 +48,14 @@ pub(crate) struct Vlr {
 impl Vlr {
     pub(crate) fn is_laszip(&self) -> bool {
         user_is(&self.user, LASZIP_USER) && self.record == LASZIP_RECORD
+    }
+
+    /// COPC's info VLR or hierarchy EVLR. Both describe the input's octree: which cube each
+    /// chunk covers and where it starts in the file. Moved points leave their cubes and
+    /// recompressed chunks move, so a carried copy would send a COPC reader to wrong bytes.
+    pub(crate) fn is_copc(&self) -> bool {
+        user_is(&self.user, COPC_USER)
+            && (self.record == COPC_INFO_RECORD || self.record == COPC_HIERARCHY_RECORD)
     }
 }
 
@@ -237,7 +252,7 @@ impl Layout {
         }
 
         let (evlr_start, n_evlrs) = if version.1 >= 4 {
-            (u64_at(&header, AT_EVLR_START), u64::from(u32_at(&header, 243)))
+            (u64_at(&header, AT_EVLR_START), u64::from(u32_at(&header, AT_NUMBER_OF_EVLRS)))
         } else {
             (0, 0)
         };

@@ -164,6 +164,7 @@ pub(crate) fn transform(
         // LAZ without a chunk table: only the sequential decoder can walk it.
         return transform_sequential(job, file, compress);
     };
+    let mut warnings = copc_warning(&input);
     let copy = file.try_clone().map_err(|e| Error::io("duplicating the output handle", e))?;
     match raw::rewrite(job, input, copy, compress, None) {
         Err(e) if e.message().contains(NO_FIT) => {
@@ -176,9 +177,24 @@ pub(crate) fn transform(
             file.seek(std::io::SeekFrom::Start(0))
                 .map_err(|e| Error::io("rewinding the output", e))?;
             let n = raw::rewrite(job, reopen()?, file, compress, Some(bounds))?;
-            Ok((n, vec![stale_warning(&e)]))
+            warnings.push(stale_warning(&e));
+            Ok((n, warnings))
         }
-        r => r.map(|n| (n, Vec::new())),
+        r => r.map(|n| (n, warnings)),
+    }
+}
+
+/// The warning for a COPC input: the output is a plain LAZ (or LAS) 1.4 file.
+fn copc_warning(input: &raw::Input) -> Vec<String> {
+    if input.is_copc() {
+        vec![
+            "COPC octree records (the copc info VLR and hierarchy EVLR) not carried: the \
+              moved points no longer fit the input's octree, so the output is plain LAS/LAZ \
+              1.4; re-tile it (PDAL's writers.copc, untwine) to make COPC again"
+                .into(),
+        ]
+    } else {
+        Vec::new()
     }
 }
 
@@ -214,8 +230,10 @@ fn transform_timed(
         })
     };
     let bounds = raw::measure(job, open()?)?;
-    let n = raw::rewrite(job, open()?, file, compress, Some(bounds))?;
-    Ok((n, Vec::new()))
+    let input = open()?;
+    let warnings = copc_warning(&input);
+    let n = raw::rewrite(job, input, file, compress, Some(bounds))?;
+    Ok((n, warnings))
 }
 
 fn stale_warning(e: &Error) -> String {

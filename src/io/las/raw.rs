@@ -10,7 +10,7 @@
 //! with a chunk table (the input's chunking when it is LAZ) so other readers can
 //! parallelize too.
 
-use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, read_at};
+use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, Vlr, read_at};
 use super::{NO_FIT, guarded, offset_for, transformed_box};
 use crate::io::job::Job;
 use crate::io::transform::{apply_checked, apply_checked_timed, apply_timed_finite_input};
@@ -104,6 +104,12 @@ pub(crate) struct Input {
 }
 
 impl Input {
+    /// Whether the input is a COPC file (its octree records are not carried: see
+    /// [`Vlr::is_copc`]).
+    pub(crate) fn is_copc(&self) -> bool {
+        self.layout.vlrs.iter().chain(&self.layout.evlrs).any(Vlr::is_copc)
+    }
+
     /// Opens the input; `None` for a LAZ file without a chunk table (only the sequential
     /// decoder can read it).
     pub(crate) fn open(job: &Job<'_>) -> Result<Option<Self>> {
@@ -249,7 +255,7 @@ pub(crate) fn rewrite(
     let mut vlr_end = l.header.len() as u64;
     for v in &l.vlrs {
         vlr_end = v.at + v.total;
-        if v.is_laszip() {
+        if v.is_laszip() || v.is_copc() {
             continue;
         }
         let mut b = vec![0u8; v.total as usize];
@@ -424,7 +430,8 @@ pub(crate) fn rewrite(
     }
     // EVLRs, verbatim.
     let evlr_start = w.stream_position().map_err(werr)?;
-    for v in &l.evlrs {
+    let evlrs: Vec<&Vlr> = l.evlrs.iter().filter(|v| !v.is_copc()).collect();
+    for v in &evlrs {
         let mut b = vec![0u8; v.total as usize];
         read_at(&mut fin, v.at, &mut b)?;
         w.write_all(&b).map_err(werr)?;
@@ -442,9 +449,11 @@ pub(crate) fn rewrite(
         head[header::AT_BOUNDS + 16 * k..][..8].copy_from_slice(&hi.to_le_bytes());
         head[header::AT_BOUNDS + 16 * k + 8..][..8].copy_from_slice(&lo.to_le_bytes());
     }
-    if l.version.1 >= 4 && head.len() >= header::AT_EVLR_START + 8 {
-        let v = if l.evlrs.is_empty() { 0 } else { evlr_start };
+    if l.version.1 >= 4 && head.len() >= header::AT_NUMBER_OF_EVLRS + 4 {
+        let v = if evlrs.is_empty() { 0 } else { evlr_start };
         head[header::AT_EVLR_START..][..8].copy_from_slice(&v.to_le_bytes());
+        head[header::AT_NUMBER_OF_EVLRS..][..4]
+            .copy_from_slice(&(evlrs.len() as u32).to_le_bytes());
     }
     w.seek(SeekFrom::Start(0)).map_err(werr)?;
     w.write_all(&head).map_err(werr)?;
