@@ -199,3 +199,26 @@ fn copc_input_gives_plain_laz_without_stale_octree_records() {
         }
     }
 }
+
+/// LAS 1.3 keeps internal waveform packets in an EVLR found only through the header's
+/// pointer at byte 227: the record is carried after the points and the pointer follows it,
+/// in LAS and LAZ output.
+#[test]
+fn las_1_3_waveform_record_is_carried_and_its_pointer_follows() {
+    let Some(data) = crate::cli::testdata() else { return };
+    let src = data.join("laspy/simple1_3.las");
+    let input = std::fs::read(&src).unwrap();
+    let at = |b: &[u8]| u64::from_le_bytes(b[227..235].try_into().unwrap()) as usize;
+    let old = at(&input);
+    assert!(old > 0 && old < input.len(), "the test file has an internal waveform record");
+    let record = &input[old..];
+    let d = dir();
+    for ext in ["las", "laz"] {
+        let out = d.path().join(format!("out.{ext}"));
+        transform_file(&src, &out, &tf(), &opts()).unwrap();
+        let b = std::fs::read(&out).unwrap();
+        let new = at(&b);
+        assert!(new > 0 && new + record.len() <= b.len(), "{ext}: pointer {new} of {}", b.len());
+        assert_eq!(&b[new..new + record.len()], record, "{ext}: the record, byte for byte");
+    }
+}

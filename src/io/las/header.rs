@@ -23,6 +23,8 @@ pub(crate) const AT_OFFSET: usize = 155;
 pub(crate) const AT_BOUNDS: usize = 179;
 pub(crate) const AT_EVLR_START: usize = 235;
 pub(crate) const AT_NUMBER_OF_EVLRS: usize = 243;
+/// LAS 1.3+: the start of the waveform data packet record (an EVLR), 0 if none.
+pub(crate) const AT_WAVEFORM: usize = 227;
 
 /// The user id and record id of the laszip VLR.
 const LASZIP_USER: &[u8] = b"laszip encoded";
@@ -251,8 +253,23 @@ impl Layout {
             at += total;
         }
 
+        let waveform = if version.1 >= 3 && header.len() >= AT_WAVEFORM + 8 {
+            u64_at(&header, AT_WAVEFORM)
+        } else {
+            0
+        };
         let (evlr_start, n_evlrs) = if version.1 >= 4 {
             (u64_at(&header, AT_EVLR_START), u64::from(u32_at(&header, AT_NUMBER_OF_EVLRS)))
+        } else if waveform != 0 {
+            // LAS 1.3 keeps internal waveform data packets in one EVLR after the points, found
+            // only through this pointer (LAS 1.3 R11, "Start of Waveform Data Packet Record").
+            if waveform < offset_to_points || waveform > file_len {
+                return Err(bad(format!(
+                    "byte {AT_WAVEFORM}: start of the waveform data packet record {waveform} lies \
+                     outside [{offset_to_points}, {file_len}]"
+                )));
+            }
+            (waveform, 1)
         } else {
             (0, 0)
         };

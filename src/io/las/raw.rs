@@ -431,10 +431,21 @@ pub(crate) fn rewrite(
     // EVLRs, verbatim.
     let evlr_start = w.stream_position().map_err(werr)?;
     let evlrs: Vec<&Vlr> = l.evlrs.iter().filter(|v| !v.is_copc()).collect();
+    let old_waveform = (head.len() >= header::AT_WAVEFORM + 8 && l.version.1 >= 3)
+        .then(|| u64::from_le_bytes(head[header::AT_WAVEFORM..][..8].try_into().unwrap()));
+    let mut new_waveform = None;
     for v in &evlrs {
+        if old_waveform == Some(v.at) {
+            new_waveform = Some(w.stream_position().map_err(werr)?);
+        }
         let mut b = vec![0u8; v.total as usize];
         read_at(&mut fin, v.at, &mut b)?;
         w.write_all(&b).map_err(werr)?;
+    }
+    // The waveform record moved with the EVLRs; the packets' offsets inside the records are
+    // relative to its start, so they stay valid.
+    if let Some(at) = new_waveform {
+        head[header::AT_WAVEFORM..][..8].copy_from_slice(&at.to_le_bytes());
     }
     // The header, patched: where the points start, the VLR count, compression, offsets,
     // exact bounds and the EVLR pointer.

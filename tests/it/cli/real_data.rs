@@ -81,6 +81,8 @@ fn laspy_test_files_round_trip_with_every_field() {
         let user = |h: &las::Header| -> Vec<(String, u16, Vec<u8>)> {
             h.all_vlrs()
                 .filter(|v| !las::laz::is_laszip_vlr(v))
+                // COPC's octree records are dropped on purpose (tests/it/io_files.rs).
+                .filter(|v| !(v.user_id == "copc" && matches!(v.record_id, 1 | 1000)))
                 .map(|v| (v.user_id.clone(), v.record_id, v.data.clone()))
                 .collect()
         };
