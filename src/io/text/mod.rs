@@ -4,6 +4,7 @@
 //! columns, comment lines and line endings are copied verbatim. Coordinates are read as f64
 //! and printed in the shortest form that reads back to the same f64.
 
+mod tokens;
 mod rewrite;
 
 use super::job::Job;
@@ -11,6 +12,7 @@ use super::model::{Chunk, Column, Field, Kind, Sink, Source};
 use super::output;
 use super::ply::header::Scalar;
 use crate::{Error, ErrorKind, Result};
+use tokens::tokens;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
@@ -81,15 +83,6 @@ fn body(line: &str) -> &str {
 fn is_comment(line: &str) -> bool {
     let t = line.trim_start();
     t.is_empty() || t.starts_with('#') || t.starts_with("//")
-}
-
-/// Byte ranges of whitespace-separated tokens.
-fn tokens(line: &str) -> impl Iterator<Item = (usize, usize)> + '_ {
-    let base = line.as_ptr() as usize;
-    line.split_ascii_whitespace().map(move |t| {
-        let a = t.as_ptr() as usize - base;
-        (a, a + t.len())
-    })
 }
 
 /// Byte ranges of the fields of a CSV row (double quotes may enclose delimiters; `""`
@@ -425,9 +418,16 @@ fn csv_scan(line: &str, delim: u8, mut f: impl FnMut(usize, usize, usize)) -> Op
 
 /// A coordinate field's value without allocating: trimmed, and unquoted when quoted.
 fn parse_coord_fast(tok: &str) -> Option<f64> {
+    // Most fields need neither trimming nor unquoting: a first and last byte that are ASCII
+    // and neither space nor quote say so without a Unicode-aware trim.
+    let plain = |c: &u8| c.is_ascii() && !c.is_ascii_whitespace() && *c != b'"';
+    let b = tok.as_bytes();
+    if b.first().is_some_and(plain) && b.last().is_some_and(plain) {
+        return tok.parse().ok();
+    }
     let t = tok.trim();
     let t = t.strip_prefix('"').and_then(|t| t.strip_suffix('"')).unwrap_or(t);
-    t.trim().parse::<f64>().ok()
+    t.trim().parse().ok()
 }
 
 fn coord_err(line: u64, name: &str, tok: &str) -> Error {
