@@ -300,7 +300,7 @@ pub(crate) fn rewrite(
         // Its own handle: the reader seeks while this thread later reads the EVLRs.
         let mut fin = File::open(job.input).map_err(|e| Error::io("opening", e))?;
         let l_ref = &l;
-        s.spawn(move || {
+        let reader = s.spawn(move || {
             let send = |u| to_work.send(u).is_ok();
             match points_ref {
                 Points::Las => {
@@ -410,8 +410,10 @@ pub(crate) fn rewrite(
             Ok(())
         })();
         drop(to_write);
-        let written =
-            writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"))?;
+        let written = writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"));
+        // Joined by hand (the thread has exited, thread-locals freed), as in text/rewrite.rs.
+        let _ = reader.join();
+        let written = written?;
         work?;
         written
     })?;

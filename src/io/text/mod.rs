@@ -4,19 +4,19 @@
 //! columns, comment lines and line endings are copied verbatim. Coordinates are read as f64
 //! and printed in the shortest form that reads back to the same f64.
 
-mod tokens;
 mod rewrite;
+mod tokens;
 
 use super::job::Job;
 use super::model::{Chunk, Column, Field, Kind, Sink, Source};
 use super::output;
 use super::ply::header::Scalar;
 use crate::{Error, ErrorKind, Result};
-use tokens::tokens;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use tokens::tokens;
 
 /// Writes `v` so that it parses back to exactly `v`: `{}` (shortest round-trip digits) in
 /// the everyday range, scientific notation outside it so 1e300 is not 301 characters.

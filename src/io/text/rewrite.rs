@@ -196,7 +196,7 @@ pub(crate) fn rewrite(
     let (w, result) = std::thread::scope(|s| {
         let (to_work, from_read) = sync_channel::<Result<Vec<u8>>>(1);
         let (to_write, from_work) = sync_channel::<Vec<Vec<u8>>>(1);
-        s.spawn(move || {
+        let reader = s.spawn(move || {
             // Each block ends after a line break; the rest of a line waits for the next.
             // What the header reader had buffered, then the file itself: reading through
             // the BufReader would copy every byte once more.
@@ -284,6 +284,11 @@ pub(crate) fn rewrite(
         })();
         drop(to_write);
         let w = writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"));
+        // Joined by hand, not by the scope's end: the scope waits only for the closure,
+        // while `join` waits for the thread itself to exit, thread-local destructors
+        // included, so no per-thread allocation outlives the call (LeakSanitizer saw
+        // 32-byte thread-exit records of a reader still exiting).
+        let _ = reader.join();
         (w, result)
     });
     result?;
