@@ -30,6 +30,7 @@
 //! | apply a rotation value to points | [`PointCloud::rotate`], [`Engine::par_rotate`] ([`apply`]) |
 //! | raw coefficient kernels, a forced tier, store policy | [`Engine`], [`Tier`] ([`dispatch`]) |
 //! | a different rotation for every point | [`batch`] |
+//! | the rotation (and translation, scale) that maps one point set onto another; many frames at once | [`align`] |
 //! | PLY, XYZ, CSV, LAS/LAZ files | [`io`] and the `rotbatch` command |
 //!
 //! # Conventions
@@ -93,6 +94,7 @@ pub mod kernel;
 pub mod par;
 pub mod points;
 
+pub mod align;
 pub mod batch;
 pub mod io;
 pub mod trajectory;

@@ -50,6 +50,7 @@
 //! ```
 
 pub(crate) mod checked;
+pub mod covariance;
 pub mod drive;
 pub mod ops;
 pub(crate) mod per_point;

@@ -43,7 +43,7 @@ pub struct Alignment {
 /// Jacobi rotations.
 // Index loops keep the rotation of rows p, q and columns p, q in the textbook's form.
 #[allow(clippy::needless_range_loop)]
-fn sym_eigen<const N: usize>(mut a: [[f64; N]; N]) -> ([f64; N], [[f64; N]; N]) {
+pub(crate) fn sym_eigen<const N: usize>(mut a: [[f64; N]; N]) -> ([f64; N], [[f64; N]; N]) {
     let mut v = [[0.0; N]; N];
     for (i, row) in v.iter_mut().enumerate() {
         row[i] = 1.0;
@@ -94,7 +94,7 @@ fn sym_eigen<const N: usize>(mut a: [[f64; N]; N]) -> ([f64; N], [[f64; N]; N]) 
 }
 
 /// The unit eigenvector `[w, x, y, z]` of the largest eigenvalue, and that eigenvalue.
-fn dominant(k: [[f64; 4]; 4]) -> ([f64; 4], f64) {
+pub(crate) fn dominant(k: [[f64; 4]; 4]) -> ([f64; 4], f64) {
     let (d, v) = sym_eigen(k);
     let mut best = 0;
     for i in 1..4 {

@@ -72,7 +72,7 @@
 
 mod affine;
 mod axis_angle;
-mod estimate;
+pub(crate) mod estimate;
 mod euler;
 pub mod matrix;
 mod mrp;

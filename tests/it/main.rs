@@ -1,5 +1,6 @@
 //! The one integration-test binary (each `tests/*.rs` would be a separate link).
 
+mod align;
 mod batch;
 mod bench_report;
 mod cli;

@@ -1,0 +1,451 @@
+//! Absolute orientation (`rotbatch::align`): known transforms recovered, Horn against an
+//! independent SVD-based Kabsch/Umeyama (nalgebra, f64), every degenerate case, every tier
+//! and thread count, QCP against Jacobi, frames against single alignments.
+
+use glam::DVec3;
+use nalgebra::{Matrix3, Vector3};
+use proptest::prelude::*;
+use rotbatch::align::{AlignOptions, Conditioning, align_frames, align_points, qcp};
+use rotbatch::{DRotation, ErrorKind, Real, SoaRef, Tier};
+
+/// Deterministic uniform numbers in [0, 1) (xorshift), for data shared by many tests.
+struct Rng(u64);
+
+impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        // Box–Muller.
+        let (u, v) = (self.next().max(1e-300), self.next());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+    fn rotation(&mut self) -> DRotation {
+        let q = [self.normal(), self.normal(), self.normal(), self.normal()];
+        DRotation::try_from_wxyz(q[0], q[1], q[2], q[3]).unwrap()
+    }
+}
+
+/// SoA columns of points (converted to T).
+struct Cols<T> {
+    x: Vec<T>,
+    y: Vec<T>,
+    z: Vec<T>,
+}
+
+impl<T: Real> Cols<T> {
+    fn from(p: &[DVec3]) -> Self {
+        Cols {
+            x: p.iter().map(|v| T::from_f64(v.x)).collect(),
+            y: p.iter().map(|v| T::from_f64(v.y)).collect(),
+            z: p.iter().map(|v| T::from_f64(v.z)).collect(),
+        }
+    }
+    fn soa(&self) -> SoaRef<'_, T> {
+        SoaRef::new(&self.x, &self.y, &self.z).unwrap()
+    }
+    fn dvec(&self) -> Vec<DVec3> {
+        (0..self.x.len())
+            .map(|i| DVec3::new(self.x[i].to_f64(), self.y[i].to_f64(), self.z[i].to_f64()))
+            .collect()
+    }
+}
+
+/// The reference: weighted Kabsch/Umeyama by nalgebra's SVD, in f64, centred two-pass.
+/// Returns (R, t, s, rmsd).
+fn svd_reference(
+    src: &[DVec3],
+    dst: &[DVec3],
+    w: Option<&[f64]>,
+    scale: bool,
+) -> (Matrix3<f64>, Vector3<f64>, f64, f64) {
+    let v = |p: DVec3| Vector3::new(p.x, p.y, p.z);
+    let wi = |i: usize| w.map_or(1.0, |w| w[i]);
+    let wsum: f64 = (0..src.len()).map(wi).sum();
+    let cs = (0..src.len()).map(|i| wi(i) * v(src[i])).sum::<Vector3<f64>>() / wsum;
+    let ct = (0..src.len()).map(|i| wi(i) * v(dst[i])).sum::<Vector3<f64>>() / wsum;
+    let mut cov = Matrix3::zeros(); // Σ w (t − t̄)(s − s̄)ᵀ
+    let mut var_s = 0.0;
+    for i in 0..src.len() {
+        let (a, b) = (v(src[i]) - cs, v(dst[i]) - ct);
+        cov += wi(i) * b * a.transpose();
+        var_s += wi(i) * a.norm_squared();
+    }
+    let svd = cov.svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let d = if (u * vt).determinant() < 0.0 { -1.0 } else { 1.0 };
+    let sgn = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d));
+    let r = u * sgn * vt;
+    let sv = svd.singular_values;
+    let s = if scale { (sv[0] + sv[1] + d * sv[2]) / var_s } else { 1.0 };
+    let t = ct - s * r * cs;
+    let ssd: f64 =
+        (0..src.len()).map(|i| wi(i) * (v(dst[i]) - (s * r * v(src[i]) + t)).norm_squared()).sum();
+    (r, t, s, (ssd / wsum).sqrt())
+}
+
+fn mat_of(r: DRotation) -> Matrix3<f64> {
+    let m = r.to_matrix_coeffs();
+    Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8])
+}
+
+/// Points in a box of `extent` around `offset`, moved by a known similarity, plus noise.
+struct Case {
+    src: Vec<DVec3>,
+    dst: Vec<DVec3>,
+    r: DRotation,
+    t: DVec3,
+    s: f64,
+}
+
+fn case(n: usize, seed: u64, offset: DVec3, extent: f64, scale: f64, noise: f64) -> Case {
+    let mut g = Rng::new(seed);
+    let r = g.rotation();
+    let t = DVec3::new(g.normal(), g.normal(), g.normal()) * extent + offset * 0.5;
+    let src: Vec<DVec3> = (0..n)
+        .map(|_| {
+            offset + DVec3::new(g.next() - 0.5, g.next() - 0.5, 0.3 * (g.next() - 0.5)) * extent
+        })
+        .collect();
+    let dst = src
+        .iter()
+        .map(|&p| {
+            let e = DVec3::new(g.normal(), g.normal(), g.normal()) * noise;
+            scale * r.transform_point3(p) + t + e
+        })
+        .collect();
+    Case { src, dst, r, t, s: scale }
+}
+
+/// The documented bound on the error of an f32 RMSD²: 64·ε_f32 of the spreads about the
+/// first point (the shift) per unit weight, ×4 for the two sets and the cross terms.
+fn rmsd_sq_bound(src: &[DVec3], dst: &[DVec3]) -> f64 {
+    let spread = |p: &[DVec3]| p.iter().map(|v| (*v - p[0]).length_squared()).sum::<f64>();
+    4.0 * 64.0 * f32::EPSILON as f64 * (spread(src) + spread(dst)) / src.len() as f64
+}
+
+fn tiers() -> Vec<Tier> {
+    Tier::available()
+}
+
+#[test]
+fn recovers_an_exact_rigid_transform_f64_and_f32() {
+    let c = case(1000, 1, DVec3::ZERO, 10.0, 1.0, 0.0);
+    let (s, d) = (Cols::<f64>::from(&c.src), Cols::<f64>::from(&c.dst));
+    let a = align_points(s.soa(), d.soa(), &AlignOptions::default()).unwrap();
+    assert!(a.rotation.angle_to(c.r) < 1e-12, "{}", a.rotation.angle_to(c.r));
+    assert!((a.translation - c.t).length() < 1e-11);
+    assert_eq!(a.scale, 1.0);
+    assert!(a.rmsd < 1e-6);
+    assert_eq!(a.conditioning, Conditioning::Unique);
+    assert_eq!(a.total_weight, 1000.0);
+    // f32: the rotation to about the f32 resolution of the coordinates.
+    let (s, d) = (Cols::<f32>::from(&c.src), Cols::<f32>::from(&c.dst));
+    let a = align_points(s.soa(), d.soa(), &AlignOptions::default()).unwrap();
+    assert!(a.rotation.angle_to(c.r) < 1e-6, "{}", a.rotation.angle_to(c.r));
+    assert!((a.translation - c.t).length() < 1e-4);
+}
+
+#[test]
+fn matches_svd_kabsch_and_umeyama_with_noise_weights_and_scale() {
+    for (seed, scale, weighted) in
+        [(2, false, false), (3, true, false), (4, false, true), (5, true, true)]
+    {
+        let c =
+            case(777, seed, DVec3::new(3.0, -2.0, 1.0), 5.0, if scale { 2.5 } else { 1.0 }, 0.05);
+        let mut g = Rng::new(seed + 100);
+        let w: Vec<f64> = (0..c.src.len()).map(|_| g.next() * 3.0).collect();
+        let w = weighted.then_some(&w[..]);
+        let opts = AlignOptions { weights: w, scale, ..Default::default() };
+        let (s, d) = (Cols::<f64>::from(&c.src), Cols::<f64>::from(&c.dst));
+        let a = align_points(s.soa(), d.soa(), &opts).unwrap();
+        let (rr, rt, rs, rmsd) = svd_reference(&c.src, &c.dst, w, scale);
+        let dr = (mat_of(a.rotation) - rr).abs().max();
+        assert!(dr < 1e-12, "seed {seed}: rotation differs from SVD by {dr}");
+        let dt = (Vector3::new(a.translation.x, a.translation.y, a.translation.z) - rt).norm();
+        assert!(dt < 1e-10, "seed {seed}: translation differs by {dt}");
+        assert!((a.scale - rs).abs() < 1e-12, "seed {seed}: scale {} vs {rs}", a.scale);
+        assert!((a.rmsd - rmsd).abs() < 1e-9, "seed {seed}: rmsd {} vs {rmsd}", a.rmsd);
+        // And the known truth, to the noise level.
+        assert!(a.rotation.angle_to(c.r) < 0.01);
+        assert!((a.scale - c.s).abs() < 0.01);
+        assert!((a.rmsd - 0.05 * 3f64.sqrt()).abs() < 0.01, "rmsd {}", a.rmsd);
+    }
+}
+
+#[test]
+fn lidar_offsets_cost_no_accuracy_in_f32() {
+    // A 200 m tile at a UTM-sized offset: f32 stores it to ~0.06 m, the fit must not lose more.
+    let off = DVec3::new(650_000.0, 5_300_000.0, 300.0);
+    let c = case(200_000, 6, off, 200.0, 1.0, 0.0);
+    let (s, d) = (Cols::<f32>::from(&c.src), Cols::<f32>::from(&c.dst));
+    // The reference sees the same rounded coordinates.
+    let (src64, dst64) = (s.dvec(), d.dvec());
+    let (rr, rt, _, rmsd) = svd_reference(&src64, &dst64, None, false);
+    for tier in tiers() {
+        let opts = AlignOptions { tier: Some(tier), ..Default::default() };
+        let a = align_points(s.soa(), d.soa(), &opts).unwrap();
+        let dr = (mat_of(a.rotation) - rr).abs().max();
+        assert!(dr < 2e-6, "{tier}: rotation off by {dr}");
+        let dt = (Vector3::new(a.translation.x, a.translation.y, a.translation.z) - rt).norm();
+        assert!(dt < 2e-3 * 200.0, "{tier}: translation off by {dt}");
+        // The RMSD comes from the eigenvalue: its square within the documented bound.
+        let bound = rmsd_sq_bound(&src64, &dst64);
+        let err = (a.rmsd * a.rmsd - rmsd * rmsd).abs();
+        assert!(err < bound, "{tier}: rmsd {} vs {rmsd}: {err} ≥ {bound}", a.rmsd);
+    }
+}
+
+#[test]
+fn proper_rotation_for_reflected_data() {
+    // The target is a mirror image: the best proper rotation, never a reflection.
+    let c = case(300, 7, DVec3::ZERO, 4.0, 1.0, 0.0);
+    let mirrored: Vec<DVec3> = c.dst.iter().map(|p| DVec3::new(p.x, p.y, -p.z)).collect();
+    let (s, d) = (Cols::<f64>::from(&c.src), Cols::<f64>::from(&mirrored));
+    let a = align_points(s.soa(), d.soa(), &AlignOptions::default()).unwrap();
+    assert!((mat_of(a.rotation).determinant() - 1.0).abs() < 1e-12);
+    let (rr, _, _, rmsd) = svd_reference(&c.src, &mirrored, None, false);
+    assert!((mat_of(a.rotation) - rr).abs().max() < 1e-10);
+    assert!((a.rmsd - rmsd).abs() < 1e-9);
+}
+
+#[test]
+fn degenerate_inputs_are_named_errors_or_flags() {
+    let p =
+        |v: &[[f64; 3]]| Cols::<f64>::from(&v.iter().map(|&a| DVec3::from(a)).collect::<Vec<_>>());
+    let o = AlignOptions::default();
+    let tri = p(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    let two = p(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+    let e = align_points(two.soa(), two.soa(), &o).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::InvalidArgument);
+    assert!(e.to_string().contains("at least 3"), "{e}");
+    let e = align_points(tri.soa(), two.soa(), &o).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::LengthMismatch);
+    assert!(e.to_string().contains("3 points, target 2"), "{e}");
+    // Non-finite: the first bad point is named.
+    let bad = p(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, f64::NAN, 0.0], [1.0, 1.0, 1.0]]);
+    let ok = p(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 1.0]]);
+    let e = align_points(ok.soa(), bad.soa(), &o).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::NonFinite);
+    assert_eq!(e.index(), Some(2));
+    assert!(e.to_string().contains("target point 2"), "{e}");
+    let inf = p(&[[0.0, 0.0, 0.0], [f64::INFINITY, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 1.0]]);
+    let e = align_points(inf.soa(), ok.soa(), &o).unwrap_err();
+    assert_eq!((e.kind(), e.index()), (ErrorKind::NonFinite, Some(1)));
+    // Weights: wrong count, negative, NaN, all zero.
+    for (w, kind, idx) in [
+        (vec![1.0, 1.0], ErrorKind::LengthMismatch, None),
+        (vec![1.0, -1.0, 1.0, 1.0], ErrorKind::InvalidArgument, Some(1)),
+        (vec![1.0, 1.0, 1.0, f64::NAN], ErrorKind::InvalidArgument, Some(3)),
+        (vec![1.0, 1.0, f64::INFINITY, 1.0], ErrorKind::InvalidArgument, Some(2)),
+        (vec![0.0; 4], ErrorKind::InvalidArgument, None),
+    ] {
+        let e =
+            align_points(ok.soa(), ok.soa(), &AlignOptions { weights: Some(&w), ..o }).unwrap_err();
+        assert_eq!((e.kind(), e.index()), (kind, idx), "{w:?}: {e}");
+    }
+    // Coincident points, in either set, also at a large offset in f32.
+    let same = p(&[[5.0, 5.0, 5.0]; 4]);
+    let e = align_points(same.soa(), ok.soa(), &o).unwrap_err();
+    assert!(e.to_string().contains("all source points coincide"), "{e}");
+    let e = align_points(ok.soa(), same.soa(), &o).unwrap_err();
+    assert!(e.to_string().contains("all target points coincide"), "{e}");
+    let far = Cols::<f32>::from(&[DVec3::new(650_000.0, 5_300_000.0, 10.0); 5]);
+    let ok32 = Cols::<f32>::from(
+        &(0..5).map(|i| DVec3::new(i as f64, (i * i) as f64, 1.0)).collect::<Vec<_>>(),
+    );
+    let e = align_points(far.soa(), ok32.soa(), &AlignOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("coincide"), "{e}");
+    // Collinear source: a valid minimizer, flagged.
+    let line = p(&[[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [2.0, 2.0, 2.0], [5.0, 5.0, 5.0]]);
+    let r = DRotation::from_rotation_x(0.7);
+    let moved: Vec<DVec3> = line.dvec().iter().map(|&v| r.transform_point3(v) + DVec3::X).collect();
+    let moved = Cols::<f64>::from(&moved);
+    let a = align_points(line.soa(), moved.soa(), &o).unwrap();
+    assert_eq!(a.conditioning, Conditioning::Collinear);
+    assert!(a.spectral_gap < 1e-8);
+    assert!(a.rmsd < 1e-6);
+    for (p0, p1) in line.dvec().iter().zip(moved.dvec()) {
+        assert!((a.transform_point3(*p0) - p1).length() < 1e-9);
+    }
+    // A planar set is well determined.
+    let plane = p(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [3.0, 1.0, 0.0]]);
+    let a = align_points(plane.soa(), plane.soa(), &o).unwrap();
+    assert_eq!(a.conditioning, Conditioning::Unique);
+    assert!(a.rotation.angle() < 1e-12);
+    // Zero cross-covariance: source spread along x, target along y, uncorrelated.
+    let xs = p(&[[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]);
+    let ys = p(&[[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, -1.0, 0.0]]);
+    let e = align_points(xs.soa(), ys.soa(), &o).unwrap_err();
+    assert!(e.to_string().contains("cross-covariance is zero"), "{e}");
+}
+
+#[test]
+fn every_tier_and_thread_count_gives_the_same_bits_within_a_tier() {
+    // Past the parallel threshold, with a ragged tail and weights.
+    let c = case(300_001, 8, DVec3::new(1e5, 2e5, 50.0), 100.0, 1.3, 0.01);
+    let mut g = Rng::new(9);
+    let w: Vec<f64> = (0..c.src.len()).map(|_| g.next()).collect();
+    let (s, d) = (Cols::<f32>::from(&c.src), Cols::<f32>::from(&c.dst));
+    let (s64, d64) = (Cols::<f64>::from(&c.src), Cols::<f64>::from(&c.dst));
+    let (rr, _, rs, _) = svd_reference(&s.dvec(), &d.dvec(), Some(&w), true);
+    for tier in tiers() {
+        let opts = AlignOptions { weights: Some(&w), scale: true, tier: Some(tier) };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                (
+                    align_points(s.soa(), d.soa(), &opts).unwrap(),
+                    align_points(s64.soa(), d64.soa(), &opts).unwrap(),
+                )
+            })
+        };
+        let one = run(1);
+        for threads in [2, 3, 7] {
+            assert_eq!(run(threads), one, "{tier}: {threads} threads differ from 1");
+        }
+        let dr = (mat_of(one.0.rotation) - rr).abs().max();
+        assert!(dr < 1e-5, "{tier} f32: rotation off by {dr}");
+        assert!((one.0.scale - rs).abs() < 1e-5, "{tier} f32: scale {} vs {rs}", one.0.scale);
+        assert!(one.1.rotation.angle_to(c.r) < 1e-4);
+    }
+}
+
+#[test]
+fn qcp_agrees_with_jacobi() {
+    let mut g = Rng::new(10);
+    for i in 0..2000 {
+        let mut h: [f64; 9] = std::array::from_fn(|_| g.normal());
+        if i % 5 == 0 {
+            // Rank one: λ₁ is a double root.
+            let (u, v) =
+                ([g.normal(), g.normal(), g.normal()], [g.normal(), g.normal(), g.normal()]);
+            h = std::array::from_fn(|k| u[k / 3] * v[k % 3]);
+        }
+        let hh: f64 = h.iter().map(|v| v * v).sum();
+        let (q, l1, _) = qcp::largest_eigen(&h, 3.0 * hh.sqrt());
+        let wants = DRotation::try_align_vectors(
+            &[
+                DVec3::new(h[0], h[1], h[2]),
+                DVec3::new(h[3], h[4], h[5]),
+                DVec3::new(h[6], h[7], h[8]),
+            ],
+            &[DVec3::X, DVec3::Y, DVec3::Z],
+            None,
+        )
+        .unwrap();
+        // Σ w b aᵀ with b = e_j, a = row j: exactly H; λ₁ = (Σ|a|² + 3 − rssd²)/2.
+        let l_want = 0.5 * (hh + 3.0 - wants.rssd * wants.rssd);
+        assert!((l1 - l_want).abs() < 1e-9 * l_want.abs().max(1.0), "case {i}: {l1} vs {l_want}");
+        let got = DRotation::try_from_wxyz(q[0], q[1], q[2], q[3]).unwrap();
+        if i % 5 != 0 {
+            assert!(
+                got.angle_to(wants.rotation) < 1e-6,
+                "case {i}: {}",
+                got.angle_to(wants.rotation)
+            );
+        }
+    }
+}
+
+#[test]
+fn frames_match_single_alignments_on_every_tier() {
+    let (m, f) = (137, 200);
+    let mut g = Rng::new(11);
+    let reference: Vec<DVec3> =
+        (0..m).map(|_| DVec3::new(g.normal(), g.normal(), g.normal()) * 3.0).collect();
+    let mut frames = Vec::new();
+    let mut truth = Vec::new();
+    for _ in 0..f {
+        let r = g.rotation();
+        let t = DVec3::new(g.normal(), g.normal(), g.normal()) * 100.0;
+        // frame = R⁻¹(reference − t) + noise, so reference ≈ R·frame + t.
+        for p in &reference {
+            let e = DVec3::new(g.normal(), g.normal(), g.normal()) * 0.01;
+            frames.push(r.inverse().transform_point3(*p - t) + e);
+        }
+        truth.push((r, t));
+    }
+    let w: Vec<f64> = (0..m).map(|_| 0.5 + g.next()).collect();
+    let (fr, rf) = (Cols::<f64>::from(&frames), Cols::<f64>::from(&reference));
+    let (fr32, rf32) = (Cols::<f32>::from(&frames), Cols::<f32>::from(&reference));
+    for tier in tiers() {
+        for weights in [None, Some(&w[..])] {
+            let opts = AlignOptions { weights, scale: false, tier: Some(tier) };
+            let all = align_frames(fr.soa(), rf.soa(), &opts).unwrap();
+            assert_eq!(all.len(), f);
+            let all32 = align_frames(fr32.soa(), rf32.soa(), &opts).unwrap();
+            for k in 0..f {
+                let (a, b) = fr.soa().split_at(k * m);
+                let _ = a;
+                let one = align_points(b.split_at(m).0, rf.soa(), &opts).unwrap();
+                let got = all.frames[k];
+                assert!(got.rotation.angle_to(one.rotation) < 1e-10, "{tier} frame {k}");
+                assert!((got.translation - one.translation).length() < 1e-8);
+                assert!((got.rmsd - one.rmsd).abs() < 1e-9);
+                assert!(got.rotation.angle_to(truth[k].0) < 1e-2);
+                assert!(all32.frames[k].rotation.angle_to(got.rotation) < 1e-4);
+                let bound = rmsd_sq_bound(&fr32.dvec()[k * m..(k + 1) * m], &rf32.dvec());
+                let err = (all32.frames[k].rmsd.powi(2) - got.rmsd.powi(2)).abs();
+                assert!(err < bound, "{tier} frame {k}: {err} ≥ {bound}");
+            }
+        }
+    }
+    // Threads do not change a bit.
+    let opts = AlignOptions::default();
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let a = one.install(|| align_frames(fr32.soa(), rf32.soa(), &opts).unwrap());
+    let b = align_frames(fr32.soa(), rf32.soa(), &opts).unwrap();
+    assert_eq!(a, b);
+    // Errors name the frame.
+    let mut bad = frames.clone();
+    bad[5 * m + 3].y = f64::NAN;
+    let bad = Cols::<f64>::from(&bad);
+    let e = align_frames(bad.soa(), rf.soa(), &opts).unwrap_err();
+    assert_eq!((e.kind(), e.index()), (ErrorKind::NonFinite, Some(5)));
+    assert!(e.to_string().contains("frame 5") && e.to_string().contains("point 3"), "{e}");
+    let short = Cols::<f64>::from(&frames[..m * 3 + 1]);
+    assert_eq!(
+        align_frames(short.soa(), rf.soa(), &opts).unwrap_err().kind(),
+        ErrorKind::LengthMismatch
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Any rotation, translation and positive scale is recovered from exact data, in f64,
+    /// with and without the scale estimate, and Horn equals the SVD reference on noisy data.
+    #[test]
+    fn recovers_random_similarities(
+        seed in 0u64..1_000_000,
+        n in 3usize..200,
+        scale in 0.1f64..10.0,
+        noise in 0.0f64..0.5,
+    ) {
+        let c = case(n, seed, DVec3::new(10.0, 0.0, -5.0), 4.0, scale, 0.0);
+        let (s, d) = (Cols::<f64>::from(&c.src), Cols::<f64>::from(&c.dst));
+        let a = align_points(s.soa(), d.soa(), &AlignOptions { scale: true, ..Default::default() }).unwrap();
+        prop_assume!(a.conditioning == Conditioning::Unique);
+        prop_assert!(a.rotation.angle_to(c.r) < 1e-8, "angle {}", a.rotation.angle_to(c.r));
+        prop_assert!((a.scale - scale).abs() < 1e-9 * scale);
+        prop_assert!((a.translation - c.t).length() < 1e-7);
+        let noisy = case(n.max(4), seed, DVec3::ZERO, 4.0, 1.0, noise);
+        let (s, d) = (Cols::<f64>::from(&noisy.src), Cols::<f64>::from(&noisy.dst));
+        let a = align_points(s.soa(), d.soa(), &AlignOptions::default()).unwrap();
+        prop_assume!(a.spectral_gap > 1e-3);
+        let (rr, _, _, rmsd) = svd_reference(&noisy.src, &noisy.dst, None, false);
+        prop_assert!((mat_of(a.rotation) - rr).abs().max() < 1e-8 / a.spectral_gap);
+        prop_assert!((a.rmsd - rmsd).abs() < 1e-6);
+        // The residual of the returned transform is the reported RMSD.
+        let ssd: f64 = noisy.src.iter().zip(&noisy.dst)
+            .map(|(p, q)| (a.transform_point3(*p) - *q).length_squared()).sum();
+        prop_assert!(((ssd / noisy.src.len() as f64).sqrt() - a.rmsd).abs() < 1e-6);
+    }
+}
