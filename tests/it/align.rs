@@ -381,15 +381,14 @@ fn frames_match_single_alignments_on_every_tier() {
             let all = align_frames(fr.soa(), rf.soa(), &opts).unwrap();
             assert_eq!(all.len(), f);
             let all32 = align_frames(fr32.soa(), rf32.soa(), &opts).unwrap();
-            for k in 0..f {
-                let (a, b) = fr.soa().split_at(k * m);
-                let _ = a;
+            for (k, (r_true, _)) in truth.iter().enumerate() {
+                let (_, b) = fr.soa().split_at(k * m);
                 let one = align_points(b.split_at(m).0, rf.soa(), &opts).unwrap();
                 let got = all.frames[k];
                 assert!(got.rotation.angle_to(one.rotation) < 1e-10, "{tier} frame {k}");
                 assert!((got.translation - one.translation).length() < 1e-8);
                 assert!((got.rmsd - one.rmsd).abs() < 1e-9);
-                assert!(got.rotation.angle_to(truth[k].0) < 1e-2);
+                assert!(got.rotation.angle_to(*r_true) < 1e-2);
                 assert!(all32.frames[k].rotation.angle_to(got.rotation) < 1e-4);
                 let bound = rmsd_sq_bound(&fr32.dvec()[k * m..(k + 1) * m], &rf32.dvec());
                 let err = (all32.frames[k].rmsd.powi(2) - got.rmsd.powi(2)).abs();
