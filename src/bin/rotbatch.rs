@@ -1,9 +1,11 @@
 //! The `rotbatch` command: rotate point-cloud files, motion-compensate them by a trajectory
-//! (deskew), or describe them.
+//! (deskew), estimate the transform between two (align), or describe them.
 //!
 //! Exit status: 0 on success, 1 for bad input (unreadable or malformed files, points that
 //! cannot be stored), 2 for usage errors (missing, conflicting or malformed options).
 
+#[path = "rotbatch/align.rs"]
+mod align;
 #[path = "rotbatch/spec.rs"]
 mod spec;
 
@@ -38,6 +40,9 @@ enum Cmd {
     Rotate(Box<RotateArgs>),
     /// Motion-compensate INPUT: move every point by the trajectory's pose at its own time.
     Deskew(Box<DeskewArgs>),
+    /// Estimate the rotation, translation (and scale) mapping SOURCE onto TARGET, point i to
+    /// point i (Horn / Umeyama), and print it as a 4×4 matrix.
+    Align(Box<align::AlignArgs>),
     /// Print the format, point count, properties, bounds and centroid of INPUT.
     Info {
         /// The point-cloud file.
@@ -181,6 +186,7 @@ fn main() -> ExitCode {
     let r = match cli.cmd {
         Cmd::Rotate(a) => rotate(*a),
         Cmd::Deskew(a) => deskew(*a),
+        Cmd::Align(a) => align::align(*a),
         Cmd::Info { input } => {
             read_info(&input).map_err(Fail::from).and_then(|i| stdout(&i.to_string()))
         }
