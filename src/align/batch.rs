@@ -143,14 +143,11 @@ pub fn align_frames<T: SimdReal>(
             shift_t: [T::ZERO; 3],
         };
         let sums = dispatch::run(tier, k)?;
-        let what = format!("aligning frames: frame {f}");
-        let tag = |e: Error| e.at_index(f);
+        // Messages are built on the error path only: a format per frame would cost more
+        // than the frame's eigenproblem.
+        let tag = |e: Error| e.context(format_args!("frame {f}")).at_index(f);
         if !sums.is_finite() {
-            find_non_finite(&what, frame, frame).map_err(tag)?;
-        }
-        let shift = DVec3::new(shift_s[0].to_f64(), shift_s[1].to_f64(), shift_s[2].to_f64());
-        let mo = moments(&sums, w, shift, c);
-        if !sums.is_finite() {
+            find_non_finite("aligning frames", frame, frame).map_err(tag)?;
             // Finite coordinates whose products overflow T: the general path sums in f64.
             let ref_soa = SoaRef::new(target[0], target[1], target[2])?;
             let mut a = super::align_points(frame, ref_soa, options).map_err(tag)?;
@@ -158,13 +155,35 @@ pub fn align_frames<T: SimdReal>(
             a.target_centroid += c;
             return Ok(a);
         }
-        solve(&what, &mo, options.scale, eps, Solver::Qcp, &sums).map_err(tag)
+        let shift = DVec3::new(shift_s[0].to_f64(), shift_s[1].to_f64(), shift_s[2].to_f64());
+        let mo = moments(&sums, w, shift, c);
+        solve("aligning frames", &mo, options.scale, eps, Solver::Qcp, &sums).map_err(tag)
     };
     let n_frames = frames.len() / m;
-    let frames = (0..n_frames)
-        .into_par_iter()
+    // Written in place (a collected parallel iterator would build and copy per-task
+    // vectors); on failure the frames are searched in order, so the error names the first
+    // bad frame whatever the scheduling.
+    let blank = Alignment {
+        rotation: DRotation::IDENTITY,
+        translation: DVec3::ZERO,
+        scale: 1.0,
+        rmsd: 0.0,
+        conditioning: super::Conditioning::Unique,
+        spectral_gap: 0.0,
+        source_centroid: DVec3::ZERO,
+        target_centroid: DVec3::ZERO,
+        total_weight: 0.0,
+    };
+    let mut out = vec![blank; n_frames];
+    let ok = out
+        .par_iter_mut()
+        .enumerate()
         .with_min_len(MIN_FRAMES_PER_TASK)
-        .map(one)
-        .collect::<Result<Vec<_>>>()?;
-    Ok(FrameAlignments { frames })
+        .try_for_each(|(f, slot)| one(f).map(|a| *slot = a));
+    if ok.is_err() {
+        for f in 0..n_frames {
+            one(f)?;
+        }
+    }
+    Ok(FrameAlignments { frames: out })
 }

@@ -42,32 +42,65 @@ fn det3(m: [[f64; 3]; 3]) -> f64 {
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
-/// The 3×3 minor of `a` without row `r` and column `c`.
-fn minor(a: &[[f64; 4]; 4], r: usize, c: usize) -> f64 {
-    let mut m = [[0.0; 3]; 3];
-    for (mi, i) in (0..4).filter(|&i| i != r).enumerate() {
-        for (mj, j) in (0..4).filter(|&j| j != c).enumerate() {
-            m[mi][mj] = a[i][j];
-        }
-    }
-    det3(m)
-}
-
-fn det4(a: &[[f64; 4]; 4]) -> f64 {
-    (0..4).map(|j| if j % 2 == 0 { 1.0 } else { -1.0 } * a[0][j] * minor(a, 0, j)).sum()
+/// The determinant and the adjugate (row-major) of a 4×4, by Laplace expansion along the
+/// first two rows: six 2×2 minors of rows 0–1 (`s`) and six of rows 2–3 (`c`), each
+/// cofactor three products of them.
+fn det_adj4(a: &[[f64; 4]; 4]) -> (f64, [[f64; 4]; 4]) {
+    let [[a00, a01, a02, a03], [a10, a11, a12, a13], [a20, a21, a22, a23], [a30, a31, a32, a33]] =
+        *a;
+    let s0 = a00 * a11 - a10 * a01;
+    let s1 = a00 * a12 - a10 * a02;
+    let s2 = a00 * a13 - a10 * a03;
+    let s3 = a01 * a12 - a11 * a02;
+    let s4 = a01 * a13 - a11 * a03;
+    let s5 = a02 * a13 - a12 * a03;
+    let c5 = a22 * a33 - a32 * a23;
+    let c4 = a21 * a33 - a31 * a23;
+    let c3 = a21 * a32 - a31 * a22;
+    let c2 = a20 * a33 - a30 * a23;
+    let c1 = a20 * a32 - a30 * a22;
+    let c0 = a20 * a31 - a30 * a21;
+    let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
+    let adj = [
+        [
+            a11 * c5 - a12 * c4 + a13 * c3,
+            -a01 * c5 + a02 * c4 - a03 * c3,
+            a31 * s5 - a32 * s4 + a33 * s3,
+            -a21 * s5 + a22 * s4 - a23 * s3,
+        ],
+        [
+            -a10 * c5 + a12 * c2 - a13 * c1,
+            a00 * c5 - a02 * c2 + a03 * c1,
+            -a30 * s5 + a32 * s2 - a33 * s1,
+            a20 * s5 - a22 * s2 + a23 * s1,
+        ],
+        [
+            a10 * c4 - a11 * c2 + a13 * c0,
+            -a00 * c4 + a01 * c2 - a03 * c0,
+            a30 * s4 - a31 * s2 + a33 * s0,
+            -a20 * s4 + a21 * s2 - a23 * s0,
+        ],
+        [
+            -a10 * c3 + a11 * c1 - a12 * c0,
+            a00 * c3 - a01 * c1 + a02 * c0,
+            -a30 * s3 + a31 * s1 - a32 * s0,
+            a20 * s3 - a21 * s1 + a22 * s0,
+        ],
+    ];
+    (det, adj)
 }
 
 /// Newton's method on `f` (value and derivative) from `x`, which must lie right of the
 /// largest root, so the steps decrease monotonically; stops when a step no longer shrinks
 /// the iterate by more than rounding.
-fn newton_down(mut x: f64, f: impl Fn(f64) -> (f64, f64)) -> f64 {
+fn newton_down(mut x: f64, tol: f64, f: impl Fn(f64) -> (f64, f64)) -> f64 {
     for _ in 0..MAX_ITER {
         let (v, d) = f(x);
         if d <= 0.0 || v <= 0.0 {
             break;
         }
         let next = x - v / d;
-        if next >= x || (x - next) <= 1e-15 * x.abs() {
+        if next >= x || (x - next) <= tol {
             x = next.min(x);
             break;
         }
@@ -87,29 +120,30 @@ pub(crate) fn largest(h: &[f64; 9], n: &[[f64; 4]; 4], upper: f64) -> ([f64; 4],
     let hh: f64 = h.iter().map(|v| v * v).sum();
     let c2 = -2.0 * hh;
     let c1 = -8.0 * det3([[h[0], h[1], h[2]], [h[3], h[4], h[5]], [h[6], h[7], h[8]]]);
-    let c0 = det4(n);
+    let c0 = det_adj4(n).0;
     // ‖H‖_F·√3 bounds λ₁ too; the smaller bound saves steps.
     let start = upper.min((3.0 * hh).sqrt());
-    let l1 = newton_down(start, |x| {
+    // λ₁ to rounding (Newton is quadratic: one more step than a looser stop).
+    let l1 = newton_down(start, 1e-15 * start.abs(), |x| {
         let x2 = x * x;
         ((x2 + c2) * x2 + c1 * x + c0, (4.0 * x2 + 2.0 * c2) * x + c1)
     });
     // P(λ)/(λ − λ₁) = λ³ + λ₁λ² + (c₂ + λ₁²)λ + (c₁ + c₂λ₁ + λ₁³); its largest root is λ₂.
     let (b1, b2) = (c2 + l1 * l1, c1 + c2 * l1 + l1 * l1 * l1);
-    let l2 = newton_down(l1, |x| (((x + l1) * x + b1) * x + b2, (3.0 * x + 2.0 * l1) * x + b1));
+    // λ₂ only for the gap (λ₁ − λ₂)/λ₁, compared with tolerances of 10⁻⁸ and more.
+    let l2 = newton_down(l1, 1e-10 * l1.abs(), |x| {
+        (((x + l1) * x + b1) * x + b2, (3.0 * x + 2.0 * l1) * x + b1)
+    });
     let mut a = *n;
     for (i, row) in a.iter_mut().enumerate() {
         row[i] -= l1;
     }
-    // Column c of adj(A): (−1)^(i+c)·minor(c, i); A is symmetric.
+    // A is symmetric, so is adj(A): its rows are its columns.
+    let (_, adj) = det_adj4(&a);
     let mut best = [0.0; 4];
     let mut best_norm = 0.0;
-    for c in 0..4 {
-        let v: [f64; 4] = std::array::from_fn(|i| {
-            let sign = if (i + c) % 2 == 0 { 1.0 } else { -1.0 };
-            sign * minor(&a, c, i)
-        });
-        let norm: f64 = v.iter().map(|x| x * x).sum();
+    for v in adj {
+        let norm = v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3];
         if norm > best_norm {
             best = v;
             best_norm = norm;

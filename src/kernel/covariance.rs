@@ -30,6 +30,9 @@ pub const TERMS_PER_LANE: usize = 64;
 /// the points on multiples of it gives the same sums.
 pub const BLOCK: usize = TERMS_PER_LANE * super::MAX_LANES;
 
+/// How far ahead of the loads the pass prefetches each stream (as the per-point drivers).
+const PREFETCH_BYTES: usize = 4096;
+
 /// The raw sums of one covariance pass, shifted coordinates d = source − shift_s and
 /// e = target − shift_t, each point weighted by w (1 without weights):
 /// Σw·d, Σw·e, Σw·d·eᵀ, Σw·|d|², Σw·|e|².
@@ -86,25 +89,36 @@ pub struct Covariance<'a, T> {
     pub shift_t: [T; 3],
 }
 
-/// Lane sums of `v` promoted to f64, in lane order.
+/// The sum of the lanes of `v`, promoted to f64 and added as a fixed tree (lane i + lane
+/// i + LANES/2, halving): short dependency chains, which matter for small point sets where
+/// a block is a few vectors, and vectorizable conversions and adds.
 #[inline(always)]
 fn hsum<T: Real, S: Simd<T>>(s: S, v: S::V) -> f64 {
     let mut b = [T::ZERO; MAX_LANES];
     s.store(&mut b, v);
-    let mut acc = 0.0;
-    for x in &b[..S::LANES] {
-        acc += x.to_f64();
+    let mut d = [0.0f64; MAX_LANES];
+    for (x, y) in d.iter_mut().zip(&b) {
+        *x = y.to_f64();
     }
-    acc
+    let mut width = S::LANES;
+    while width > 1 {
+        // LANES is 1 or a power of two.
+        width /= 2;
+        for i in 0..width {
+            d[i] += d[i + width];
+        }
+    }
+    d[0]
 }
 
-/// Seventeen vector accumulators of one block.
+/// The vector accumulators of one block. The squared norms keep one accumulator per axis:
+/// summed into one, each would wait on three dependent multiply-adds per vector.
 struct Acc<V> {
     sd: [V; 3],
     se: [V; 3],
     sde: [V; 9],
-    sdd: V,
-    see: V,
+    sdd: [V; 3],
+    see: [V; 3],
 }
 
 impl<T: Real> Kernel<T> for Covariance<'_, T> {
@@ -112,30 +126,56 @@ impl<T: Real> Kernel<T> for Covariance<'_, T> {
 
     #[inline(always)]
     fn run<S: Simd<T>>(self, s: S) -> CovSums {
-        let n = self.source.iter().chain(&self.target).map(|a| a.len()).min().unwrap_or(0);
-        let n = self.weights.map_or(n, |w| w.len().min(n));
+        let mut n = usize::MAX;
+        for a in self.source.iter().chain(&self.target) {
+            n = n.min(a.len());
+        }
+        if let Some(w) = self.weights {
+            n = n.min(w.len());
+        }
         let mut out = CovSums::default();
-        let mut wbuf = [T::ZERO; BLOCK];
-        let mut start = 0;
         let len = TERMS_PER_LANE * S::LANES;
-        while start < n {
-            let end = (start + len).min(n);
-            let w = self.weights.map(|w| {
-                for (d, &x) in wbuf.iter_mut().zip(&w[start..end]) {
-                    *d = T::from_f64(x);
+        let [sx, sy, sz] = self.source;
+        let [tx, ty, tz] = self.target;
+        let mut start = 0;
+        match self.weights {
+            None => {
+                while start < n {
+                    let end = (start + len).min(n);
+                    let src = [&sx[start..end], &sy[start..end], &sz[start..end]];
+                    let dst = [&tx[start..end], &ty[start..end], &tz[start..end]];
+                    out.add(&block(s, src, dst, None, self.shift_s, self.shift_t));
+                    start = end;
                 }
-                &wbuf[..end - start]
-            });
-            let src = self.source.map(|a| &a[start..end]);
-            let dst = self.target.map(|a| &a[start..end]);
-            out.add(&block(s, src, dst, w, self.shift_s, self.shift_t));
-            start = end;
+            }
+            Some(w) => {
+                // The weights rounded to T, one block at a time (the buffer lives only on
+                // this path: zeroing it per call would cost small frames more than the sums).
+                let mut wbuf = [T::ZERO; BLOCK];
+                while start < n {
+                    let end = (start + len).min(n);
+                    for (d, &x) in wbuf.iter_mut().zip(&w[start..end]) {
+                        *d = T::from_f64(x);
+                    }
+                    let src = [&sx[start..end], &sy[start..end], &sz[start..end]];
+                    let dst = [&tx[start..end], &ty[start..end], &tz[start..end]];
+                    let wb = Some(&wbuf[..end - start]);
+                    out.add(&block(s, src, dst, wb, self.shift_s, self.shift_t));
+                    start = end;
+                }
+            }
         }
         out
     }
 }
 
 /// One block of at most [`BLOCK`] points: lane sums in `T`, promoted at the end.
+///
+/// No closures here or in [`accumulate`]: a closure is a function of its own, compiled
+/// without the tier's target features unless it happens to be inlined, and one that is
+/// not turns every vector operation in it into a call.
+// Index loops keep the three axes side by side.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn block<T: Real, S: Simd<T>>(
     s: S,
@@ -146,17 +186,40 @@ fn block<T: Real, S: Simd<T>>(
     shift_t: [T; 3],
 ) -> CovSums {
     let z = s.splat(T::ZERO);
-    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: z, see: z };
-    let hs = shift_s.map(|v| s.splat(v));
-    let ht = shift_t.map(|v| s.splat(v));
+    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: [z; 3], see: [z; 3] };
+    let mut hs = [z; 3];
+    let mut ht = [z; 3];
+    for k in 0..3 {
+        hs[k] = s.splat(shift_s[k]);
+        ht[k] = s.splat(shift_t[k]);
+    }
     let n = src[0].len();
     let full = n - n % S::LANES;
+    let line = 64 / std::mem::size_of::<T>();
+    let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
     let mut i = 0;
     while i < full {
-        let ld = |c: &[T]| s.load(&c[i..]);
-        let d = [s.sub(ld(src[0]), hs[0]), s.sub(ld(src[1]), hs[1]), s.sub(ld(src[2]), hs[2])];
-        let e = [s.sub(ld(dst[0]), ht[0]), s.sub(ld(dst[1]), ht[1]), s.sub(ld(dst[2]), ht[2])];
-        let wv = w.map(|w| s.load(&w[i..]));
+        if i % line == 0 {
+            // Once per cache line of each stream: six (seven) streams keep more lines in
+            // flight than the hardware prefetcher starts on its own.
+            for k in 0..3 {
+                s.prefetch(src[k].as_ptr().wrapping_add(i + ahead));
+                s.prefetch(dst[k].as_ptr().wrapping_add(i + ahead));
+            }
+            if let Some(w) = w {
+                s.prefetch(w.as_ptr().wrapping_add(i + ahead));
+            }
+        }
+        let mut d = [z; 3];
+        let mut e = [z; 3];
+        for k in 0..3 {
+            d[k] = s.sub(s.load(&src[k][i..]), hs[k]);
+            e[k] = s.sub(s.load(&dst[k][i..]), ht[k]);
+        }
+        let wv = match w {
+            Some(w) => Some(s.load(&w[i..])),
+            None => None,
+        };
         accumulate(s, &mut a, d, e, wv);
         i += S::LANES;
     }
@@ -164,23 +227,31 @@ fn block<T: Real, S: Simd<T>>(
         // The tail through partial loads. The shifts are loaded the same way, so the dead
         // lanes hold 0 − 0 and add nothing.
         let m = n - full;
-        let shift_lanes = |v: T| {
-            let b = [v; MAX_LANES];
-            s.load_partial(&b[..m])
+        let mut d = [z; 3];
+        let mut e = [z; 3];
+        for k in 0..3 {
+            let bs = [shift_s[k]; MAX_LANES];
+            let bt = [shift_t[k]; MAX_LANES];
+            d[k] = s.sub(s.load_partial(&src[k][full..]), s.load_partial(&bs[..m]));
+            e[k] = s.sub(s.load_partial(&dst[k][full..]), s.load_partial(&bt[..m]));
+        }
+        let wv = match w {
+            Some(w) => Some(s.load_partial(&w[full..])),
+            None => None,
         };
-        let lp = |c: &[T]| s.load_partial(&c[full..]);
-        let d = [0, 1, 2].map(|k| s.sub(lp(src[k]), shift_lanes(shift_s[k])));
-        let e = [0, 1, 2].map(|k| s.sub(lp(dst[k]), shift_lanes(shift_t[k])));
-        let wv = w.map(|w| s.load_partial(&w[full..]));
         accumulate(s, &mut a, d, e, wv);
     }
-    CovSums {
-        sd: a.sd.map(|v| hsum(s, v)),
-        se: a.se.map(|v| hsum(s, v)),
-        sde: a.sde.map(|v| hsum(s, v)),
-        sdd: hsum(s, a.sdd),
-        see: hsum(s, a.see),
+    let mut out = CovSums::default();
+    for k in 0..3 {
+        out.sd[k] = hsum(s, a.sd[k]);
+        out.se[k] = hsum(s, a.se[k]);
     }
+    for k in 0..9 {
+        out.sde[k] = hsum(s, a.sde[k]);
+    }
+    out.sdd = hsum(s, a.sdd[0]) + hsum(s, a.sdd[1]) + hsum(s, a.sdd[2]);
+    out.see = hsum(s, a.see[0]) + hsum(s, a.see[1]) + hsum(s, a.see[2]);
+    out
 }
 
 // Index loops spell the 3×3 product as H[3j + k].
@@ -211,10 +282,8 @@ fn accumulate<T: Real, S: Simd<T>>(
             a.sde[3 * j + k] = s.mul_add(wd[j], e[k], a.sde[3 * j + k]);
         }
     }
-    a.sdd = s.mul_add(wd[0], d[0], a.sdd);
-    a.sdd = s.mul_add(wd[1], d[1], a.sdd);
-    a.sdd = s.mul_add(wd[2], d[2], a.sdd);
-    a.see = s.mul_add(we[0], e[0], a.see);
-    a.see = s.mul_add(we[1], e[1], a.see);
-    a.see = s.mul_add(we[2], e[2], a.see);
+    for k in 0..3 {
+        a.sdd[k] = s.mul_add(wd[k], d[k], a.sdd[k]);
+        a.see[k] = s.mul_add(we[k], e[k], a.see[k]);
+    }
 }

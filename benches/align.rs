@@ -1,0 +1,209 @@
+//! Absolute orientation: the covariance pass of `align_points` against a pure read of the
+//! same six arrays (the read roof, timed in the same group, on the same tier and threads),
+//! and batched frames (`align_frames`) in frames per second.
+//!
+//! Groups: `align_covariance` (ids `roof_read/{1t,2t}`, `covariance/{tier}/{1t,2t}`,
+//! `align_points/{1t,2t}`) at N = 1k, 100k, 10M points (f32, a LiDAR-sized offset);
+//! `align_frames` (ids `F{frames}xM{points}/{1t,2t}`, throughput in frames) at
+//! F = 10⁴, 10⁵ and M = 100, 1000. `ROTBATCH_BENCH_QUICK=1` runs the smallest sizes only.
+
+mod common;
+#[path = "align/frames.rs"]
+mod frames;
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rayon::prelude::*;
+use rotbatch::align::{AlignOptions, PAR_BLOCK, align_frames, align_points};
+use rotbatch::kernel::covariance::Covariance;
+use rotbatch::kernel::{Kernel, MAX_LANES, Simd};
+use rotbatch::{SoaRef, Tier};
+
+use common::{SplitMix, config, pool, quick, sampling_for};
+
+/// Sums every element of six arrays: one load and one add per element, one accumulator per
+/// array, the covariance pass's prefetch (4 KiB ahead, once per cache line). What any pass that reads the two point
+/// sets once costs at least.
+struct ReadSix<'a> {
+    a: [&'a [f32]; 6],
+}
+
+impl Kernel<f32> for ReadSix<'_> {
+    type Output = f32;
+    // Index loops, no closures: the same shape as the covariance kernel's loop.
+    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
+    fn run<S: Simd<f32>>(self, s: S) -> f32 {
+        let z = s.splat(0.0);
+        let mut acc = [z; 6];
+        let n = self.a[0].len();
+        let full = n - n % S::LANES;
+        let mut i = 0;
+        while i < full {
+            // The covariance pass's prefetch, so the two compare like with like.
+            if i % 16 == 0 {
+                for k in 0..6 {
+                    s.prefetch(self.a[k].as_ptr().wrapping_add(i + 1024));
+                }
+            }
+            for k in 0..6 {
+                acc[k] = s.add(acc[k], s.load(&self.a[k][i..]));
+            }
+            i += S::LANES;
+        }
+        for k in 0..6 {
+            acc[k] = s.add(acc[k], s.load_partial(&self.a[k][full..]));
+        }
+        let mut b = [0.0f32; MAX_LANES];
+        let mut t = 0.0;
+        for v in acc {
+            s.store(&mut b, v);
+            t += b[..S::LANES].iter().sum::<f32>();
+        }
+        t
+    }
+}
+
+/// The read roof: [`ReadSix`] over the same blocks `align_points` splits into.
+fn read_roof(tier: Tier, a: [&[f32]; 6], parallel: bool) -> f32 {
+    let n = a[0].len();
+    let part = |b: usize| {
+        let r = b * PAR_BLOCK..((b + 1) * PAR_BLOCK).min(n);
+        rotbatch::dispatch::run(tier, ReadSix { a: a.map(|v| &v[r.clone()]) }).unwrap()
+    };
+    let blocks = n.div_ceil(PAR_BLOCK);
+    if parallel { (0..blocks).into_par_iter().map(part).sum() } else { (0..blocks).map(part).sum() }
+}
+
+/// The covariance pass alone (no eigenproblem), split as `align_points` splits it.
+fn covariance(tier: Tier, a: [&[f32]; 6], parallel: bool) -> f64 {
+    let n = a[0].len();
+    let part = |b: usize| {
+        let r = b * PAR_BLOCK..((b + 1) * PAR_BLOCK).min(n);
+        let v = a.map(|v| &v[r.clone()]);
+        let k = Covariance {
+            source: [v[0], v[1], v[2]],
+            target: [v[3], v[4], v[5]],
+            weights: None,
+            shift_s: [a[0][0], a[1][0], a[2][0]],
+            shift_t: [a[3][0], a[4][0], a[5][0]],
+        };
+        rotbatch::dispatch::run(tier, k).unwrap().sdd
+    };
+    let blocks = n.div_ceil(PAR_BLOCK);
+    if parallel {
+        (0..blocks).into_par_iter().map(part).collect::<Vec<_>>().iter().sum()
+    } else {
+        (0..blocks).map(part).sum()
+    }
+}
+
+/// Two point sets of `n` points at a UTM-sized offset, the second a rotated, moved copy.
+fn clouds(n: usize) -> [Vec<f32>; 6] {
+    let mut g = SplitMix(0x0a11_9000_0000_0001);
+    let off = [650_000.0, 5_300_000.0, 300.0];
+    let mut v: [Vec<f32>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
+    let (s, c) = 0.3f64.sin_cos();
+    for _ in 0..n {
+        let p = [g.unit() as f64 * 200.0, g.unit() as f64 * 200.0, g.unit() as f64 * 20.0];
+        let q = [c * p[0] - s * p[1] + 3.0, s * p[0] + c * p[1] - 2.0, p[2] + 1.0];
+        for k in 0..3 {
+            v[k].push((off[k] + p[k]) as f32);
+            v[3 + k].push((off[k] + q[k]) as f32);
+        }
+    }
+    v
+}
+
+fn bench_covariance(c: &mut Criterion) {
+    let mut g = c.benchmark_group("align_covariance");
+    let two = pool(2);
+    let one = pool(1);
+    let sizes: &[usize] = if quick() { &[1_000, 100_000] } else { &[1_000, 100_000, 10_000_000] };
+    let best = Tier::best();
+    for &n in sizes {
+        g.throughput(Throughput::Elements(n as u64));
+        sampling_for(&mut g, n);
+        let v = clouds(n);
+        let a = [&v[0][..], &v[1], &v[2], &v[3], &v[4], &v[5]];
+        let src = SoaRef::new(&v[0], &v[1], &v[2]).unwrap();
+        let dst = SoaRef::new(&v[3], &v[4], &v[5]).unwrap();
+        // A benchmark of wrong work is worthless: the fit is checked once, outside the timing.
+        let fit = align_points(src, dst, &AlignOptions::default()).unwrap();
+        // (f32 at y ≈ 5.3·10⁶ stores every coordinate to ±0.25: the angle to ~1e-4 at 1k.)
+        assert!((fit.rotation.angle() - 0.3).abs() < 1e-3, "{}", fit.rotation.angle());
+        // The roof before and after the methods brackets them (the report takes the best).
+        for (name, pool) in [("roof_read/1t", &one), ("roof_read/2t", &two)] {
+            let par = name.ends_with("2t");
+            g.bench_function(BenchmarkId::new(name, n), |b| {
+                pool.install(|| b.iter(|| read_roof(best, black_box(a), par)))
+            });
+        }
+        for tier in Tier::available() {
+            // The narrower tiers at the in-cache and the largest size only.
+            if tier != best && n == 100_000 {
+                continue;
+            }
+            let opts = AlignOptions { tier: Some(tier), ..Default::default() };
+            for (threads, pool) in [(1, &one), (2, &two)] {
+                if tier != best && threads == 2 {
+                    continue;
+                }
+                let id = BenchmarkId::new(format!("covariance/{tier}/{threads}t"), n);
+                g.bench_function(id, |b| {
+                    pool.install(|| b.iter(|| covariance(tier, black_box(a), threads == 2)))
+                });
+                let id = BenchmarkId::new(format!("align_points/{tier}/{threads}t"), n);
+                g.bench_function(id, |b| {
+                    pool.install(|| {
+                        b.iter(|| align_points(black_box(src), black_box(dst), &opts).unwrap())
+                    })
+                });
+            }
+        }
+        for (name, pool) in [("roof_read_after/1t", &one), ("roof_read_after/2t", &two)] {
+            let par = name.ends_with("2t");
+            g.bench_function(BenchmarkId::new(name, n), |b| {
+                pool.install(|| b.iter(|| read_roof(best, black_box(a), par)))
+            });
+        }
+    }
+    g.finish();
+}
+
+fn bench_frames(c: &mut Criterion) {
+    let mut g = c.benchmark_group("align_frames");
+    let two = pool(2);
+    let one = pool(1);
+    let cases: &[(usize, usize)] = if quick() {
+        &[(10_000, 100)]
+    } else {
+        &[(10_000, 100), (100_000, 100), (10_000, 1000), (100_000, 1000)]
+    };
+    for &(f, m) in cases {
+        g.throughput(Throughput::Elements(f as u64));
+        sampling_for(&mut g, f * m);
+        let d = frames::frames(f, m);
+        let fr = SoaRef::new(&d.frames[0], &d.frames[1], &d.frames[2]).unwrap();
+        let rf = SoaRef::new(&d.reference[0], &d.reference[1], &d.reference[2]).unwrap();
+        let opts = AlignOptions::default();
+        let fits = align_frames(fr, rf, &opts).unwrap();
+        // Jitter of ±0.05 per coordinate: an RMSD of about 0.05·√(3/3) = 0.05 each frame.
+        assert!(fits.rmsds().iter().all(|&r| r > 0.03 && r < 0.07));
+        for (threads, pool) in [(1, &one), (2, &two)] {
+            let id = BenchmarkId::new(format!("F{f}xM{m}/{threads}t"), f);
+            g.bench_function(id, |b| {
+                pool.install(|| b.iter(|| align_frames(black_box(fr), black_box(rf), &opts)))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = bench_covariance, bench_frames
+}
+criterion_main!(benches);
