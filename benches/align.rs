@@ -88,6 +88,7 @@ fn covariance(tier: Tier, a: [&[f32]; 6], parallel: bool) -> f64 {
             weights: None,
             shift_s: [a[0][0], a[1][0], a[2][0]],
             shift_t: [a[3][0], a[4][0], a[5][0]],
+            target_sums: true,
         };
         rotbatch::dispatch::run(tier, k).unwrap().sdd
     };

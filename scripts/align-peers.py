@@ -5,7 +5,8 @@ For every (F frames, M points) case, `examples/align_frames.rs` generates the be
 frames, times rotbatch's `align_frames` (1 thread and all), and writes the frames, the
 reference and rotbatch's RMSDs as .npy files. This script then times, on those same arrays:
 
-- MDTraj `md.rmsd(traj, ref)` (Theobald's QCP, float32, OpenMP across frames), and
+- MDTraj `md.rmsd(traj, ref)` (Theobald's QCP, float32, OpenMP across frames), as called
+  and with `precentered=True` (coordinates centred once, outside the timing), and
 - scipy `Rotation.align_vectors` in a loop over frames (centred first, as it does not
   translate); a subset of the frames when F is large, stated in the output;
 
@@ -60,7 +61,12 @@ def mdtraj_case(frames, reference, repeat):
     # md.rmsd centres a copy of the coordinates each call unless precentered=True: timed as a
     # user calls it.
     t, r = best_time(lambda: md.rmsd(traj, ref, 0), repeat)
-    return frames.shape[0] / t, np.asarray(r, dtype=np.float64)
+    # And its fastest form: coordinates centred once beforehand (not timed).
+    traj.center_coordinates()
+    ref.center_coordinates()
+    tc, rc = best_time(lambda: md.rmsd(traj, ref, 0, precentered=True), repeat)
+    assert np.allclose(r, rc, atol=1e-5)
+    return frames.shape[0] / t, frames.shape[0] / tc, np.asarray(r, dtype=np.float64)
 
 
 def scipy_case(frames, reference, n):
@@ -90,9 +96,12 @@ def main():
 
     print(f"# numpy {np.__version__}, scipy {scipy.__version__}, mdtraj {mdtraj.__version__}, "
           f"{os.cpu_count()} cores")
-    print("| F | M | rotbatch 1t | rotbatch all | MDTraj rmsd | scipy align_vectors (loop) "
-          "| rotbatch all ÷ MDTraj | max Δrmsd MDTraj | max Δrmsd scipy |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("frames/s; rotbatch ÷ MDTraj on all cores against MDTraj's precentered call")
+    print()
+    print("| F | M | rotbatch 1t | rotbatch all | MDTraj rmsd | MDTraj precentered "
+          "| scipy align_vectors (loop) | rotbatch ÷ MDTraj | max Δrmsd MDTraj "
+          "| max Δrmsd scipy |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for case in a.cases.split(","):
         f, m = (int(v) for v in case.lower().split("x"))
         with tempfile.TemporaryDirectory() as d:
@@ -100,14 +109,15 @@ def main():
             frames = np.load(os.path.join(d, "frames.npy"))
             reference = np.load(os.path.join(d, "reference.npy"))
             ours = np.load(os.path.join(d, "rmsd.npy"))
-        md_rate, md_r = mdtraj_case(frames, reference, a.repeat)
+        md_rate, md_pre, md_r = mdtraj_case(frames, reference, a.repeat)
         n = min(f, a.scipy_frames)
         sp_rate, sp_r = scipy_case(frames, reference, n)
         d_md = float(np.max(np.abs(md_r - ours)))
         d_sp = float(np.max(np.abs(sp_r - ours[:n])))
         one, allt = rates.get(1, float("nan")), max(rates.values())
-        print(f"| {f} | {m} | {one:.0f} | {allt:.0f} | {md_rate:.0f} | {sp_rate:.0f} "
-              f"(first {n} frames) | {allt / md_rate:.2f} | {d_md:.1e} | {d_sp:.1e} |")
+        print(f"| {f} | {m} | {one:.0f} | {allt:.0f} | {md_rate:.0f} | {md_pre:.0f} "
+              f"| {sp_rate:.0f} (first {n} frames) | {allt / md_pre:.1f} | {d_md:.1e} "
+              f"| {d_sp:.1e} |")
         sys.stdout.flush()
 
 

@@ -130,6 +130,18 @@ pub fn align_frames<T: SimdReal>(
         reference.slices()[k].iter().map(|&v| T::from_f64(v.to_f64() - c[k])).collect()
     });
     let target = [&centred[0][..], &centred[1][..], &centred[2][..]];
+    // The target's sums are the same for every frame: once, by the same kernel.
+    let ref_sums = dispatch::run(
+        tier,
+        Covariance {
+            source: target,
+            target,
+            weights: options.weights,
+            shift_s: [T::ZERO; 3],
+            shift_t: [T::ZERO; 3],
+            target_sums: true,
+        },
+    )?;
     let eps = T::EPSILON.to_f64();
     let one = |f: usize| -> Result<Alignment> {
         let (_, rest) = frames.split_at(f * m);
@@ -141,8 +153,11 @@ pub fn align_frames<T: SimdReal>(
             weights: options.weights,
             shift_s,
             shift_t: [T::ZERO; 3],
+            target_sums: false,
         };
-        let sums = dispatch::run(tier, k)?;
+        let mut sums = dispatch::run(tier, k)?;
+        sums.se = ref_sums.se;
+        sums.see = ref_sums.see;
         // Messages are built on the error path only: a format per frame would cost more
         // than the frame's eigenproblem.
         let tag = |e: Error| e.context(format_args!("frame {f}")).at_index(f);

@@ -279,6 +279,7 @@ fn par_sums<T: SimdReal>(
             weights: weights.map(|w| &w[r.clone()]),
             shift_s,
             shift_t,
+            target_sums: true,
         };
         dispatch::run(tier, k)
     };

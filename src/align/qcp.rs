@@ -109,6 +109,22 @@ fn newton_down(mut x: f64, tol: f64, f: impl Fn(f64) -> (f64, f64)) -> f64 {
     x
 }
 
+/// The largest root of x³ + a·x² + b·x + c whose roots are all real (the deflated
+/// characteristic polynomial of a symmetric matrix), by the trigonometric form: with
+/// x = t − a/3, t³ + p·t + q = 0, p = −3r², t = 2r·cos(φ/3), cos φ = −q/(2r³). Absolute
+/// error about ε·|a| away from a double root of the cubic, √ε·r at one.
+fn largest_cubic_root(a: f64, b: f64, c: f64) -> f64 {
+    let p = b - a * a / 3.0;
+    let q = (2.0 * a * a / 27.0 - b / 3.0) * a + c;
+    if p >= 0.0 {
+        // A triple root (p = 0 up to rounding): t³ = −q.
+        return (-q).cbrt() - a / 3.0;
+    }
+    let r = (-p / 3.0).sqrt();
+    let cos_phi = (-q / (2.0 * r * r * r)).clamp(-1.0, 1.0);
+    2.0 * r * (cos_phi.acos() / 3.0).cos() - a / 3.0
+}
+
 /// λ₁, λ₂ and the unit eigenvector (w, x, y, z) of λ₁ of Horn's matrix of the row-major
 /// cross-covariance `h`, starting Newton's method at `upper` (at least λ₁: half the sum of
 /// the two spreads is, and so is anything larger).
@@ -130,10 +146,9 @@ pub(crate) fn largest(h: &[f64; 9], n: &[[f64; 4]; 4], upper: f64) -> ([f64; 4],
     });
     // P(λ)/(λ − λ₁) = λ³ + λ₁λ² + (c₂ + λ₁²)λ + (c₁ + c₂λ₁ + λ₁³); its largest root is λ₂.
     let (b1, b2) = (c2 + l1 * l1, c1 + c2 * l1 + l1 * l1 * l1);
-    // λ₂ only for the gap (λ₁ − λ₂)/λ₁, compared with tolerances of 10⁻⁸ and more.
-    let l2 = newton_down(l1, 1e-10 * l1.abs(), |x| {
-        (((x + l1) * x + b1) * x + b2, (3.0 * x + 2.0 * l1) * x + b1)
-    });
+    // λ₂ only for the gap (λ₁ − λ₂)/λ₁. Not by Newton: for well-spread 3D data the other
+    // three roots nearly coincide (λ₂ ≈ λ₃ ≈ λ₄ ≈ −σ), where it converges linearly.
+    let l2 = largest_cubic_root(l1, b1, b2);
     let mut a = *n;
     for (i, row) in a.iter_mut().enumerate() {
         row[i] -= l1;

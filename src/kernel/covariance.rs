@@ -87,6 +87,9 @@ pub struct Covariance<'a, T> {
     pub shift_s: [T; 3],
     /// Subtracted from every target point.
     pub shift_t: [T; 3],
+    /// Whether to form Σw·e and Σw·|e|² (otherwise left 0): many frames against one
+    /// reference need them once, not per frame.
+    pub target_sums: bool,
 }
 
 /// The sum of the lanes of `v`, promoted to f64 and added as a fixed tree (lane i + lane
@@ -144,7 +147,7 @@ impl<T: Real> Kernel<T> for Covariance<'_, T> {
                     let end = (start + len).min(n);
                     let src = [&sx[start..end], &sy[start..end], &sz[start..end]];
                     let dst = [&tx[start..end], &ty[start..end], &tz[start..end]];
-                    out.add(&block(s, src, dst, None, self.shift_s, self.shift_t));
+                    out.add(&self.block(s, src, dst, None));
                     start = end;
                 }
             }
@@ -160,12 +163,23 @@ impl<T: Real> Kernel<T> for Covariance<'_, T> {
                     let src = [&sx[start..end], &sy[start..end], &sz[start..end]];
                     let dst = [&tx[start..end], &ty[start..end], &tz[start..end]];
                     let wb = Some(&wbuf[..end - start]);
-                    out.add(&block(s, src, dst, wb, self.shift_s, self.shift_t));
+                    out.add(&self.block(s, src, dst, wb));
                     start = end;
                 }
             }
         }
         out
+    }
+}
+
+impl<T: Real> Covariance<'_, T> {
+    #[inline(always)]
+    fn block<S: Simd<T>>(&self, s: S, src: [&[T]; 3], dst: [&[T]; 3], w: Option<&[T]>) -> CovSums {
+        if self.target_sums {
+            block::<T, S, true>(s, src, dst, w, self.shift_s, self.shift_t)
+        } else {
+            block::<T, S, false>(s, src, dst, w, self.shift_s, self.shift_t)
+        }
     }
 }
 
@@ -177,7 +191,7 @@ impl<T: Real> Kernel<T> for Covariance<'_, T> {
 // Index loops keep the three axes side by side.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn block<T: Real, S: Simd<T>>(
+fn block<T: Real, S: Simd<T>, const TGT: bool>(
     s: S,
     src: [&[T]; 3],
     dst: [&[T]; 3],
@@ -220,7 +234,7 @@ fn block<T: Real, S: Simd<T>>(
             Some(w) => Some(s.load(&w[i..])),
             None => None,
         };
-        accumulate(s, &mut a, d, e, wv);
+        accumulate::<T, S, TGT>(s, &mut a, d, e, wv);
         i += S::LANES;
     }
     if full < n {
@@ -239,25 +253,29 @@ fn block<T: Real, S: Simd<T>>(
             Some(w) => Some(s.load_partial(&w[full..])),
             None => None,
         };
-        accumulate(s, &mut a, d, e, wv);
+        accumulate::<T, S, TGT>(s, &mut a, d, e, wv);
     }
     let mut out = CovSums::default();
     for k in 0..3 {
         out.sd[k] = hsum(s, a.sd[k]);
-        out.se[k] = hsum(s, a.se[k]);
     }
     for k in 0..9 {
         out.sde[k] = hsum(s, a.sde[k]);
     }
     out.sdd = hsum(s, a.sdd[0]) + hsum(s, a.sdd[1]) + hsum(s, a.sdd[2]);
-    out.see = hsum(s, a.see[0]) + hsum(s, a.see[1]) + hsum(s, a.see[2]);
+    if TGT {
+        for k in 0..3 {
+            out.se[k] = hsum(s, a.se[k]);
+        }
+        out.see = hsum(s, a.see[0]) + hsum(s, a.see[1]) + hsum(s, a.see[2]);
+    }
     out
 }
 
 // Index loops spell the 3×3 product as H[3j + k].
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn accumulate<T: Real, S: Simd<T>>(
+fn accumulate<T: Real, S: Simd<T>, const TGT: bool>(
     s: S,
     a: &mut Acc<S::V>,
     d: [S::V; 3],
@@ -269,13 +287,18 @@ fn accumulate<T: Real, S: Simd<T>>(
         Some(w) => [s.mul(w, d[0]), s.mul(w, d[1]), s.mul(w, d[2])],
         None => d,
     };
-    let we = match w {
-        Some(w) => [s.mul(w, e[0]), s.mul(w, e[1]), s.mul(w, e[2])],
-        None => e,
-    };
     for k in 0..3 {
         a.sd[k] = s.add(a.sd[k], wd[k]);
-        a.se[k] = s.add(a.se[k], we[k]);
+    }
+    if TGT {
+        let we = match w {
+            Some(w) => [s.mul(w, e[0]), s.mul(w, e[1]), s.mul(w, e[2])],
+            None => e,
+        };
+        for k in 0..3 {
+            a.se[k] = s.add(a.se[k], we[k]);
+            a.see[k] = s.mul_add(we[k], e[k], a.see[k]);
+        }
     }
     for j in 0..3 {
         for k in 0..3 {
@@ -284,6 +307,5 @@ fn accumulate<T: Real, S: Simd<T>>(
     }
     for k in 0..3 {
         a.sdd[k] = s.mul_add(wd[k], d[k], a.sdd[k]);
-        a.see[k] = s.mul_add(we[k], e[k], a.see[k]);
     }
 }

@@ -181,7 +181,7 @@ fn matches_svd_kabsch_and_umeyama_with_noise_weights_and_scale() {
 
 #[test]
 fn lidar_offsets_cost_no_accuracy_in_f32() {
-    // A 200 m tile at a UTM-sized offset: f32 stores it to ~0.06 m, the fit must not lose more.
+    // A 200 m tile at a UTM-sized offset: f32 stores it to ~0.25 m, the fit must not lose more.
     let off = DVec3::new(650_000.0, 5_300_000.0, 300.0);
     let c = case(200_000, 6, off, 200.0, 1.0, 0.0);
     let (s, d) = (Cols::<f32>::from(&c.src), Cols::<f32>::from(&c.dst));
@@ -192,14 +192,54 @@ fn lidar_offsets_cost_no_accuracy_in_f32() {
         let opts = AlignOptions { tier: Some(tier), ..Default::default() };
         let a = align_points(s.soa(), d.soa(), &opts).unwrap();
         let dr = (mat_of(a.rotation) - rr).abs().max();
-        assert!(dr < 2e-6, "{tier}: rotation off by {dr}");
         let dt = (Vector3::new(a.translation.x, a.translation.y, a.translation.z) - rt).norm();
-        assert!(dt < 2e-3 * 200.0, "{tier}: translation off by {dt}");
         // The RMSD comes from the eigenvalue: its square within the documented bound.
         let bound = rmsd_sq_bound(&src64, &dst64);
         let err = (a.rmsd * a.rmsd - rmsd * rmsd).abs();
+        println!(
+            "{tier}: rotation entries off by {dr:.1e}, translation by {dt:.1e} m, rmsd {:.4} vs \
+             {rmsd:.4} (rmsd² off by {err:.1e}, bound {bound:.1e})",
+            a.rmsd
+        );
+        // Measured ~1e-9 and a few mm (the coordinates are stored to ±0.25 m).
+        assert!(dr < 1e-8, "{tier}: rotation off by {dr}");
+        assert!(dt < 0.02, "{tier}: translation off by {dt}");
         assert!(err < bound, "{tier}: rmsd {} vs {rmsd}: {err} ≥ {bound}", a.rmsd);
     }
+    // Why the shift: the textbook one pass Σxy − n·x̄ȳ in f32 on the same points.
+    let n = src64.len() as f32;
+    let (mut sx, mut sy, mut sxy) = ([0f32; 3], [0f32; 3], [[0f32; 3]; 3]);
+    for (p, q) in s.dvec().iter().zip(d.dvec()) {
+        let (p, q) = (p.to_array().map(|v| v as f32), q.to_array().map(|v| v as f32));
+        for j in 0..3 {
+            sx[j] += p[j];
+            sy[j] += q[j];
+            for k in 0..3 {
+                sxy[j][k] += p[j] * q[k];
+            }
+        }
+    }
+    let (cs, ct) = (svd_centroid(&src64), svd_centroid(&dst64));
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    for j in 0..3 {
+        for k in 0..3 {
+            let naive = (sxy[j][k] - sx[j] * sy[k] / n) as f64;
+            let exact: f64 =
+                src64.iter().zip(&dst64).map(|(p, q)| (p[j] - cs[j]) * (q[k] - ct[k])).sum();
+            worst = worst.max((naive - exact).abs());
+            scale = scale.max(exact.abs());
+        }
+    }
+    println!(
+        "naive f32 one-pass cross-covariance: off by {:.1e} of its largest entry",
+        worst / scale
+    );
+    assert!(worst / scale > 0.1, "the naive pass was expected to fail: {}", worst / scale);
+}
+
+fn svd_centroid(p: &[DVec3]) -> DVec3 {
+    p.iter().copied().sum::<DVec3>() / p.len() as f64
 }
 
 #[test]
