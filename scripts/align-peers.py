@@ -6,7 +6,8 @@ frames, times rotbatch's `align_frames` (1 thread and all), and writes the frame
 reference and rotbatch's RMSDs as .npy files. This script then times, on those same arrays:
 
 - MDTraj `md.rmsd(traj, ref)` (Theobald's QCP, float32, OpenMP across frames), as called
-  and with `precentered=True` (coordinates centred once, outside the timing), and
+  and with `precentered=True` (coordinates centred once, outside the timing); MDTraj
+  `Trajectory.superpose` (rotations too, applied to the coordinates: timed once), and
 - scipy `Rotation.align_vectors` in a loop over frames (centred first, as it does not
   translate); a subset of the frames when F is large, stated in the output;
 
@@ -66,7 +67,14 @@ def mdtraj_case(frames, reference, repeat):
     ref.center_coordinates()
     tc, rc = best_time(lambda: md.rmsd(traj, ref, 0, precentered=True), repeat)
     assert np.allclose(r, rc, atol=1e-5)
-    return frames.shape[0] / t, frames.shape[0] / tc, np.asarray(r, dtype=np.float64)
+    # superpose: the rotations too (what align_frames returns), applied to the coordinates;
+    # in place, so once, on a copy made outside the timing.
+    moving = md.Trajectory(frames.copy(), top)
+    t0 = time.perf_counter()
+    moving.superpose(ref, 0)
+    ts = time.perf_counter() - t0
+    n = frames.shape[0]
+    return n / t, n / tc, n / ts, np.asarray(r, dtype=np.float64)
 
 
 def scipy_case(frames, reference, n):
@@ -99,9 +107,9 @@ def main():
     print("frames/s; rotbatch ÷ MDTraj on all cores against MDTraj's precentered call")
     print()
     print("| F | M | rotbatch 1t | rotbatch all | MDTraj rmsd | MDTraj precentered "
-          "| scipy align_vectors (loop) | rotbatch ÷ MDTraj | max Δrmsd MDTraj "
-          "| max Δrmsd scipy |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| MDTraj superpose | scipy align_vectors (loop) | rotbatch ÷ MDTraj | "
+          "max Δrmsd MDTraj | max Δrmsd scipy |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for case in a.cases.split(","):
         f, m = (int(v) for v in case.lower().split("x"))
         with tempfile.TemporaryDirectory() as d:
@@ -109,14 +117,14 @@ def main():
             frames = np.load(os.path.join(d, "frames.npy"))
             reference = np.load(os.path.join(d, "reference.npy"))
             ours = np.load(os.path.join(d, "rmsd.npy"))
-        md_rate, md_pre, md_r = mdtraj_case(frames, reference, a.repeat)
+        md_rate, md_pre, md_sup, md_r = mdtraj_case(frames, reference, a.repeat)
         n = min(f, a.scipy_frames)
         sp_rate, sp_r = scipy_case(frames, reference, n)
         d_md = float(np.max(np.abs(md_r - ours)))
         d_sp = float(np.max(np.abs(sp_r - ours[:n])))
         one, allt = rates.get(1, float("nan")), max(rates.values())
         print(f"| {f} | {m} | {one:.0f} | {allt:.0f} | {md_rate:.0f} | {md_pre:.0f} "
-              f"| {sp_rate:.0f} (first {n} frames) | {allt / md_pre:.1f} | {d_md:.1e} "
+              f"| {md_sup:.0f} | {sp_rate:.0f} (first {n} frames) | {allt / md_pre:.1f} | {d_md:.1e} "
               f"| {d_sp:.1e} |")
         sys.stdout.flush()
 
