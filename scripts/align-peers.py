@@ -15,7 +15,7 @@ checks that both agree with rotbatch's RMSDs, and prints frames per second.
 
     python3 -m venv /tmp/align-venv && /tmp/align-venv/bin/pip install mdtraj scipy numpy
     /tmp/align-venv/bin/python scripts/align-peers.py [--cases 10000x100,100000x100,...]
-        [--repeat 3] [--scipy-frames 2000]
+        [--repeat 3] [--scipy-frames 2000] [--svg docs/align-frames.svg]
 """
 
 import argparse
@@ -93,11 +93,49 @@ def scipy_case(frames, reference, n):
     return n / (time.perf_counter() - t), out
 
 
+def write_svg(path, rows):
+    """A grouped bar chart of frames/s (log scale), one group per (F, M), as plain SVG."""
+    import math
+
+    series = [("rotbatch (all cores)", "#1f77b4"), ("MDTraj rmsd precentered", "#ff7f0e"),
+              ("MDTraj rmsd", "#ffbb78"), ("MDTraj superpose", "#2ca02c"),
+              ("scipy align_vectors loop", "#d62728")]
+    w, h, left, bottom, top = 760, 380, 70, 60, 40
+    lo, hi = 3, 7  # 10³ .. 10⁷ frames/s
+    gw = (w - left - 20) / len(rows)
+    bw = gw / (len(series) + 1)
+    y = lambda v: top + (h - top - bottom) * (1 - (math.log10(max(v, 10 ** lo)) - lo) / (hi - lo))
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" '
+           f'font-family="sans-serif" font-size="11">',
+           f'<text x="{w / 2}" y="18" text-anchor="middle" font-size="13">Batched alignment: '
+           f'frames per second (log scale), higher is better</text>']
+    for e in range(lo, hi + 1):
+        out.append(f'<line x1="{left}" x2="{w - 20}" y1="{y(10 ** e):.1f}" y2="{y(10 ** e):.1f}" '
+                   f'stroke="#ddd"/><text x="{left - 6}" y="{y(10 ** e) + 4:.1f}" '
+                   f'text-anchor="end">1e{e}</text>')
+    for g, (label, values) in enumerate(rows):
+        x0 = left + g * gw + bw / 2
+        for k, v in enumerate(values):
+            x = x0 + k * bw
+            out.append(f'<rect x="{x:.1f}" y="{y(v):.1f}" width="{bw * 0.9:.1f}" '
+                       f'height="{h - bottom - y(v):.1f}" fill="{series[k][1]}"/>')
+        out.append(f'<text x="{x0 + bw * len(series) / 2:.1f}" y="{h - bottom + 16}" '
+                   f'text-anchor="middle">{label}</text>')
+    for k, (name, color) in enumerate(series):
+        lx = left + k * 140
+        out.append(f'<rect x="{lx}" y="{h - 22}" width="10" height="10" fill="{color}"/>'
+                   f'<text x="{lx + 14}" y="{h - 13}">{name}</text>')
+    out.append("</svg>")
+    with open(path, "w") as f:
+        f.write("\n".join(out) + "\n")
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cases", default="10000x100,100000x100,10000x1000,100000x1000")
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--scipy-frames", type=int, default=2000)
+    p.add_argument("--svg", help="also write a bar chart of the frames/s to this file")
     a = p.parse_args()
     import mdtraj
     import scipy
@@ -110,6 +148,7 @@ def main():
           "| MDTraj superpose | scipy align_vectors (loop) | rotbatch ÷ MDTraj | "
           "max Δrmsd MDTraj | max Δrmsd scipy |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
+    rows = []
     for case in a.cases.split(","):
         f, m = (int(v) for v in case.lower().split("x"))
         with tempfile.TemporaryDirectory() as d:
@@ -127,6 +166,10 @@ def main():
               f"| {md_sup:.0f} | {sp_rate:.0f} (first {n} frames) | {allt / md_pre:.1f} | {d_md:.1e} "
               f"| {d_sp:.1e} |")
         sys.stdout.flush()
+        rows.append((f"F={f}, M={m}", [allt, md_pre, md_rate, md_sup, sp_rate]))
+    if a.svg:
+        write_svg(a.svg, rows)
+        print(f"wrote {a.svg}")
 
 
 if __name__ == "__main__":

@@ -149,9 +149,10 @@ pub struct Alignment {
     /// s: 1 unless [`AlignOptions::scale`].
     pub scale: f64,
     /// The weighted root-mean-square residual √(Σwᵢ‖targetᵢ − (s·R·sourceᵢ + t)‖² / Σwᵢ),
-    /// from the eigenvalue (no second pass), so near zero it is accurate only to about
-    /// √(ε·(σ_s² + σ_t²)/Σw), ε the input type's epsilon times the covariance's relative
-    /// error (see the module docs).
+    /// from the eigenvalue (no second pass): its square is accurate to about
+    /// 4·64·ε·(Σwᵢ‖sourceᵢ − source₀‖² + Σwᵢ‖targetᵢ − target₀‖²)/Σwᵢ, ε the input type's
+    /// epsilon (see `docs/conventions.md`): plenty for f64, coarse for a near-perfect fit of
+    /// f32 data with a large extent.
     pub rmsd: f64,
     /// Whether the rotation is the only best one.
     pub conditioning: Conditioning,

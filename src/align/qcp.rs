@@ -20,10 +20,10 @@
 //!
 //! ```
 //! use rotbatch::align::qcp;
-//! // H = diag(3, 2, 1): the identity rotation, λ₁ = 3 + 2 + 1.
+//! // H = diag(3, 2, 1): the identity rotation; Horn's matrix is diag(6, 0, −2, −4).
 //! let h = [3.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 1.0];
 //! let (q, l1, l2) = qcp::largest_eigen(&h, 7.0);
-//! assert!((l1 - 6.0).abs() < 1e-12 && (l2 - 2.0).abs() < 1e-12);
+//! assert!((l1 - 6.0).abs() < 1e-12 && l2.abs() < 1e-12);
 //! assert!((q[0].abs() - 1.0).abs() < 1e-12);
 //! ```
 
