@@ -243,6 +243,25 @@ fn svd_centroid(p: &[DVec3]) -> DVec3 {
 }
 
 #[test]
+fn f32_products_that_overflow_fall_back_to_f64_sums() {
+    // Finite f32 coordinates of 10²⁰: their squares overflow f32, not the answer.
+    let c = case(50, 12, DVec3::ZERO, 1.0, 1.0, 0.0);
+    let big = |p: &[DVec3]| Cols::<f32>::from(&p.iter().map(|v| *v * 1e20).collect::<Vec<_>>());
+    let (s, d) = (big(&c.src), big(&c.dst));
+    let a = align_points(s.soa(), d.soa(), &AlignOptions::default()).unwrap();
+    assert!(a.rotation.angle_to(c.r) < 1e-5, "{}", a.rotation.angle_to(c.r));
+    assert!(a.rmsd.is_finite() && a.translation.is_finite());
+    // And per frame: the reference and two frames at that size.
+    let frames: Vec<DVec3> = c.src.iter().chain(&c.src).map(|v| *v * 1e20).collect();
+    let fr = Cols::<f32>::from(&frames);
+    let all = align_frames(fr.soa(), d.soa(), &AlignOptions::default()).unwrap();
+    for f in &all.frames {
+        assert!(f.rotation.angle_to(c.r) < 1e-5);
+        assert!((f.translation / 1e20 - c.t).length() < 1e-4);
+    }
+}
+
+#[test]
 fn proper_rotation_for_reflected_data() {
     // The target is a mirror image: the best proper rotation, never a reflection.
     let c = case(300, 7, DVec3::ZERO, 4.0, 1.0, 0.0);
