@@ -1,0 +1,311 @@
+//! The covariance pass of absolute orientation ([`crate::align`]): one read of two SoA point
+//! sets (and optional weights) giving every sum the estimate needs.
+//!
+//! # Why a shift and short blocks
+//!
+//! The textbook one-pass form Σxy − n·x̄ȳ cancels catastrophically on LiDAR data: with
+//! coordinates near 10⁶ m and a spread of metres, the two terms agree in their first twelve
+//! digits, more than f32 holds. So every coordinate is first shifted by a reference point
+//! (the caller passes one point of each set, so the shifted values are of the size of the
+//! cloud's extent, not of its offset), and the products are summed in `T` lanes over
+//! blocks of [`TERMS_PER_LANE`] × lanes points only, then promoted to f64. Each lane adds
+//! at most 64 terms in `T`, so a block sum carries a relative error of at most 64·ε_T of
+//! Σ|terms| (Higham's γₙ bound for recursive summation, usually about √64 of it: 5·10⁻⁷
+//! in f32); the f64 sums across blocks add nothing
+//! measurable. The centred sums follow in f64 (`Σde − W·d̄ēᵀ`), where the shift has made
+//! the cancellation harmless: it is at most the ratio (distance of the centroid from the
+//! reference point / spread)², i.e. of order 1 for a reference point inside the cloud.
+//!
+//! Sums are taken in a fixed order (lanes, then blocks, then the caller's chunks), so the
+//! result on one tier does not depend on how the caller splits the points among threads,
+//! as long as the split falls on multiples of [`BLOCK`].
+
+use super::simd::{Kernel, MAX_LANES, Simd};
+use crate::Real;
+
+/// Terms each lane adds in `T` before its sum goes to f64.
+pub const TERMS_PER_LANE: usize = 64;
+
+/// The longest block any tier sums in `T` lanes (`TERMS_PER_LANE` × 16 lanes); a split of
+/// the points on multiples of it gives the same sums.
+pub const BLOCK: usize = TERMS_PER_LANE * super::MAX_LANES;
+
+/// How far ahead of the loads the pass prefetches each stream (as the per-point drivers).
+const PREFETCH_BYTES: usize = 4096;
+
+/// The raw sums of one covariance pass, shifted coordinates d = source − shift_s and
+/// e = target − shift_t, each point weighted by w (1 without weights):
+/// Σw·d, Σw·e, Σw·d·eᵀ, Σw·|d|², Σw·|e|².
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CovSums {
+    /// Σ w·d (x, y, z).
+    pub sd: [f64; 3],
+    /// Σ w·e.
+    pub se: [f64; 3],
+    /// Σ w·d_j·e_k, row-major (j the source axis, k the target axis).
+    pub sde: [f64; 9],
+    /// Σ w·|d|².
+    pub sdd: f64,
+    /// Σ w·|e|².
+    pub see: f64,
+}
+
+impl CovSums {
+    /// Adds `o` term by term (the one place the fixed reduction order is spelled).
+    pub fn add(&mut self, o: &CovSums) {
+        for k in 0..3 {
+            self.sd[k] += o.sd[k];
+            self.se[k] += o.se[k];
+        }
+        for k in 0..9 {
+            self.sde[k] += o.sde[k];
+        }
+        self.sdd += o.sdd;
+        self.see += o.see;
+    }
+
+    /// Whether every sum is finite.
+    pub fn is_finite(&self) -> bool {
+        self.sd.iter().chain(&self.se).chain(&self.sde).all(|v| v.is_finite())
+            && self.sdd.is_finite()
+            && self.see.is_finite()
+    }
+}
+
+/// The covariance pass over `source` and `target` (x, y, z slices of one length) with
+/// optional f64 `weights` (rounded to `T` block by block), coordinates shifted by `shift_s`
+/// and `shift_t`. Slices of different lengths are summed over the shortest.
+#[derive(Clone, Copy, Debug)]
+pub struct Covariance<'a, T> {
+    /// Source x, y, z.
+    pub source: [&'a [T]; 3],
+    /// Target x, y, z.
+    pub target: [&'a [T]; 3],
+    /// One weight per point, or `None` for weight 1.
+    pub weights: Option<&'a [f64]>,
+    /// Subtracted from every source point.
+    pub shift_s: [T; 3],
+    /// Subtracted from every target point.
+    pub shift_t: [T; 3],
+    /// Whether to form Σw·e and Σw·|e|² (otherwise left 0): many frames against one
+    /// reference need them once, not per frame.
+    pub target_sums: bool,
+}
+
+/// The sum of the lanes of `v`, promoted to f64 and added as a fixed tree (lane i + lane
+/// i + LANES/2, halving): short dependency chains, which matter for small point sets where
+/// a block is a few vectors, and vectorizable conversions and adds.
+#[inline(always)]
+fn hsum<T: Real, S: Simd<T>>(s: S, v: S::V) -> f64 {
+    let mut b = [T::ZERO; MAX_LANES];
+    s.store(&mut b, v);
+    let mut d = [0.0f64; MAX_LANES];
+    for (x, y) in d.iter_mut().zip(&b) {
+        *x = y.to_f64();
+    }
+    let mut width = S::LANES;
+    while width > 1 {
+        // LANES is 1 or a power of two.
+        width /= 2;
+        for i in 0..width {
+            d[i] += d[i + width];
+        }
+    }
+    d[0]
+}
+
+/// The vector accumulators of one block. The squared norms keep one accumulator per axis:
+/// summed into one, each would wait on three dependent multiply-adds per vector.
+struct Acc<V> {
+    sd: [V; 3],
+    se: [V; 3],
+    sde: [V; 9],
+    sdd: [V; 3],
+    see: [V; 3],
+}
+
+impl<T: Real> Kernel<T> for Covariance<'_, T> {
+    type Output = CovSums;
+
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) -> CovSums {
+        let mut n = usize::MAX;
+        for a in self.source.iter().chain(&self.target) {
+            n = n.min(a.len());
+        }
+        if let Some(w) = self.weights {
+            n = n.min(w.len());
+        }
+        let mut out = CovSums::default();
+        let len = TERMS_PER_LANE * S::LANES;
+        let [sx, sy, sz] = self.source;
+        let [tx, ty, tz] = self.target;
+        let mut start = 0;
+        match self.weights {
+            None => {
+                while start < n {
+                    let end = (start + len).min(n);
+                    let src = [&sx[start..end], &sy[start..end], &sz[start..end]];
+                    let dst = [&tx[start..end], &ty[start..end], &tz[start..end]];
+                    out.add(&self.block(s, src, dst, None));
+                    start = end;
+                }
+            }
+            Some(w) => {
+                // The weights rounded to T, one block at a time (the buffer lives only on
+                // this path: zeroing it per call would cost small frames more than the sums).
+                let mut wbuf = [T::ZERO; BLOCK];
+                while start < n {
+                    let end = (start + len).min(n);
+                    for (d, &x) in wbuf.iter_mut().zip(&w[start..end]) {
+                        *d = T::from_f64(x);
+                    }
+                    let src = [&sx[start..end], &sy[start..end], &sz[start..end]];
+                    let dst = [&tx[start..end], &ty[start..end], &tz[start..end]];
+                    let wb = Some(&wbuf[..end - start]);
+                    out.add(&self.block(s, src, dst, wb));
+                    start = end;
+                }
+            }
+        }
+        out
+    }
+}
+
+impl<T: Real> Covariance<'_, T> {
+    #[inline(always)]
+    fn block<S: Simd<T>>(&self, s: S, src: [&[T]; 3], dst: [&[T]; 3], w: Option<&[T]>) -> CovSums {
+        if self.target_sums {
+            block::<T, S, true>(s, src, dst, w, self.shift_s, self.shift_t)
+        } else {
+            block::<T, S, false>(s, src, dst, w, self.shift_s, self.shift_t)
+        }
+    }
+}
+
+/// One block of at most [`BLOCK`] points: lane sums in `T`, promoted at the end.
+///
+/// No closures here or in [`accumulate`]: a closure is a function of its own, compiled
+/// without the tier's target features unless it happens to be inlined, and one that is
+/// not turns every vector operation in it into a call.
+// Index loops keep the three axes side by side.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn block<T: Real, S: Simd<T>, const TGT: bool>(
+    s: S,
+    src: [&[T]; 3],
+    dst: [&[T]; 3],
+    w: Option<&[T]>,
+    shift_s: [T; 3],
+    shift_t: [T; 3],
+) -> CovSums {
+    let z = s.splat(T::ZERO);
+    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: [z; 3], see: [z; 3] };
+    let mut hs = [z; 3];
+    let mut ht = [z; 3];
+    for k in 0..3 {
+        hs[k] = s.splat(shift_s[k]);
+        ht[k] = s.splat(shift_t[k]);
+    }
+    let n = src[0].len();
+    let full = n - n % S::LANES;
+    let line = 64 / std::mem::size_of::<T>();
+    let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
+    let mut i = 0;
+    while i < full {
+        if i % line == 0 {
+            // Once per cache line of each stream: six (seven) streams keep more lines in
+            // flight than the hardware prefetcher starts on its own.
+            for k in 0..3 {
+                s.prefetch(src[k].as_ptr().wrapping_add(i + ahead));
+                s.prefetch(dst[k].as_ptr().wrapping_add(i + ahead));
+            }
+            if let Some(w) = w {
+                s.prefetch(w.as_ptr().wrapping_add(i + ahead));
+            }
+        }
+        let mut d = [z; 3];
+        let mut e = [z; 3];
+        for k in 0..3 {
+            d[k] = s.sub(s.load(&src[k][i..]), hs[k]);
+            e[k] = s.sub(s.load(&dst[k][i..]), ht[k]);
+        }
+        let wv = match w {
+            Some(w) => Some(s.load(&w[i..])),
+            None => None,
+        };
+        accumulate::<T, S, TGT>(s, &mut a, d, e, wv);
+        i += S::LANES;
+    }
+    if full < n {
+        // The tail through partial loads. The shifts are loaded the same way, so the dead
+        // lanes hold 0 − 0 and add nothing.
+        let m = n - full;
+        let mut d = [z; 3];
+        let mut e = [z; 3];
+        for k in 0..3 {
+            let bs = [shift_s[k]; MAX_LANES];
+            let bt = [shift_t[k]; MAX_LANES];
+            d[k] = s.sub(s.load_partial(&src[k][full..]), s.load_partial(&bs[..m]));
+            e[k] = s.sub(s.load_partial(&dst[k][full..]), s.load_partial(&bt[..m]));
+        }
+        let wv = match w {
+            Some(w) => Some(s.load_partial(&w[full..])),
+            None => None,
+        };
+        accumulate::<T, S, TGT>(s, &mut a, d, e, wv);
+    }
+    let mut out = CovSums::default();
+    for k in 0..3 {
+        out.sd[k] = hsum(s, a.sd[k]);
+    }
+    for k in 0..9 {
+        out.sde[k] = hsum(s, a.sde[k]);
+    }
+    out.sdd = hsum(s, a.sdd[0]) + hsum(s, a.sdd[1]) + hsum(s, a.sdd[2]);
+    if TGT {
+        for k in 0..3 {
+            out.se[k] = hsum(s, a.se[k]);
+        }
+        out.see = hsum(s, a.see[0]) + hsum(s, a.see[1]) + hsum(s, a.see[2]);
+    }
+    out
+}
+
+// Index loops spell the 3×3 product as H[3j + k].
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn accumulate<T: Real, S: Simd<T>, const TGT: bool>(
+    s: S,
+    a: &mut Acc<S::V>,
+    d: [S::V; 3],
+    e: [S::V; 3],
+    w: Option<S::V>,
+) {
+    // Weighted: w·d once, then every product against e and d is already weighted.
+    let wd = match w {
+        Some(w) => [s.mul(w, d[0]), s.mul(w, d[1]), s.mul(w, d[2])],
+        None => d,
+    };
+    for k in 0..3 {
+        a.sd[k] = s.add(a.sd[k], wd[k]);
+    }
+    if TGT {
+        let we = match w {
+            Some(w) => [s.mul(w, e[0]), s.mul(w, e[1]), s.mul(w, e[2])],
+            None => e,
+        };
+        for k in 0..3 {
+            a.se[k] = s.add(a.se[k], we[k]);
+            a.see[k] = s.mul_add(we[k], e[k], a.see[k]);
+        }
+    }
+    for j in 0..3 {
+        for k in 0..3 {
+            a.sde[3 * j + k] = s.mul_add(wd[j], e[k], a.sde[3 * j + k]);
+        }
+    }
+    for k in 0..3 {
+        a.sdd[k] = s.mul_add(wd[k], d[k], a.sdd[k]);
+    }
+}
