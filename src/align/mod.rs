@@ -86,7 +86,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::dispatch::{self, DEFAULT_PAR_THRESHOLD, Tier};
-use crate::kernel::covariance::{BLOCK, CovSums, Covariance};
+use crate::kernel::covariance::{BLOCK, CovSums, Covariance, TERMS_PER_LANE};
 use crate::rotation::estimate::sym_eigen;
 use crate::{DRotation, DTransform, Error, ErrorKind, Result, SimdReal, SoaRef};
 
@@ -149,10 +149,10 @@ pub struct Alignment {
     /// s: 1 unless [`AlignOptions::scale`].
     pub scale: f64,
     /// The weighted root-mean-square residual √(Σwᵢ‖targetᵢ − (s·R·sourceᵢ + t)‖² / Σwᵢ),
-    /// from the eigenvalue (no second pass): its square is accurate to about
-    /// 4·64·ε·(Σwᵢ‖sourceᵢ − source₀‖² + Σwᵢ‖targetᵢ − target₀‖²)/Σwᵢ, ε the input type's
-    /// epsilon (see `docs/conventions.md`): plenty for f64, coarse for a near-perfect fit of
-    /// f32 data with a large extent.
+    /// from the eigenvalue where that is accurate, else ([`align_points`] on a close fit)
+    /// summed again point by point in f64. [`align_frames`] keeps the eigenvalue form, whose
+    /// square is accurate to about 4·64·ε·(Σwᵢ‖sourceᵢ − source₀‖² + Σwᵢ‖targetᵢ −
+    /// target₀‖²)/Σwᵢ, ε the input type's epsilon (see `docs/conventions.md`).
     pub rmsd: f64,
     /// Whether the rotation is the only best one.
     pub conditioning: Conditioning,
@@ -208,13 +208,68 @@ pub fn align_points<T: SimdReal>(
     let shift_s = first(&source);
     let shift_t = first(&target);
     let sums = par_sums(tier, source, target, options.weights, shift_s, shift_t)?;
-    if !sums.is_finite() {
+    let eps = T::EPSILON.to_f64();
+    let (mut a, m) = if sums.is_finite() {
+        finish(&sums, n, options, shift_s, shift_t, eps, Solver::Jacobi)?
+    } else {
         find_non_finite("aligning points", source, target)?;
         // Finite input whose products overflow T: sum it in f64 instead.
         let s64 = f64_sums(source, target, options.weights, shift_s, shift_t);
-        return finish(&s64, n, options, shift_s, shift_t, T::EPSILON.to_f64(), Solver::Jacobi);
+        finish(&s64, n, options, shift_s, shift_t, eps, Solver::Jacobi)?
+    };
+    // The residual from the eigenvalue, s²·var_s + var_t − 2·s·λ, is a difference of sums
+    // carrying T's rounding over a lane's run (TERMS_PER_LANE terms in T before f64): a close fit
+    // cancels most of it. Where the estimate lies within a few thousand times that noise,
+    // the residual is summed again, point by point, in f64 (a second read of the points).
+    let spread = a.scale * a.scale * m.var_s + m.var_t;
+    let noise = TERMS_PER_LANE as f64 * eps * spread;
+    if a.rmsd * a.rmsd * m.w <= 1e4 * noise {
+        let ssd = residual_ssd(source, target, options.weights, &a, shift_s, shift_t);
+        a.rmsd = (ssd / m.w).sqrt();
     }
-    finish(&sums, n, options, shift_s, shift_t, T::EPSILON.to_f64(), Solver::Jacobi)
+    Ok(a)
+}
+
+/// Σ wᵢ‖tᵢ − (s·R·pᵢ + τ)‖² in f64, about the shifts (so LiDAR offsets cancel exactly
+/// before any product), in [`PAR_BLOCK`] units added in block order: bit-identical
+/// whatever the thread count.
+fn residual_ssd<T: SimdReal>(
+    source: SoaRef<'_, T>,
+    target: SoaRef<'_, T>,
+    weights: Option<&[f64]>,
+    a: &Alignment,
+    shift_s: [T; 3],
+    shift_t: [T; 3],
+) -> f64 {
+    let (ss, st) = (to_dvec(shift_s), to_dvec(shift_t));
+    let r = a.rotation.to_matrix_coeffs().map(|v| v * a.scale);
+    // t − shift_t ≈ s·R·(p − shift_s) + τ′, τ′ = ct − shift_t − s·R·(cs − shift_s).
+    let tau =
+        a.target_centroid - st - a.scale * a.rotation.transform_vector3(a.source_centroid - ss);
+    let n = source.len();
+    let [sx, sy, sz] = source.slices();
+    let [tx, ty, tz] = target.slices();
+    let part = |b: usize| -> f64 {
+        let mut sum = 0.0;
+        for i in b * PAR_BLOCK..((b + 1) * PAR_BLOCK).min(n) {
+            let d = [sx[i].to_f64() - ss.x, sy[i].to_f64() - ss.y, sz[i].to_f64() - ss.z];
+            let e = [tx[i].to_f64() - st.x, ty[i].to_f64() - st.y, tz[i].to_f64() - st.z];
+            let mut q = 0.0;
+            for k in 0..3 {
+                let f = r[3 * k] * d[0] + r[3 * k + 1] * d[1] + r[3 * k + 2] * d[2] + tau[k];
+                q += (e[k] - f) * (e[k] - f);
+            }
+            sum += weights.map_or(1.0, |w| w[i]) * q;
+        }
+        sum
+    };
+    let blocks = n.div_ceil(PAR_BLOCK);
+    let parts: Vec<f64> = if n >= DEFAULT_PAR_THRESHOLD {
+        (0..blocks).into_par_iter().map(part).collect()
+    } else {
+        (0..blocks).map(part).collect()
+    };
+    parts.iter().sum()
 }
 
 fn first<T: SimdReal>(p: &SoaRef<'_, T>) -> [T; 3] {
@@ -399,10 +454,10 @@ fn finish<T: SimdReal>(
     shift_t: [T; 3],
     eps: f64,
     solver: Solver,
-) -> Result<Alignment> {
+) -> Result<(Alignment, Moments)> {
     let w = total_weight(n, options.weights);
     let m = moments(sums, w, to_dvec(shift_s), to_dvec(shift_t));
-    solve("aligning points", &m, options.scale, eps, solver, sums)
+    Ok((solve("aligning points", &m, options.scale, eps, solver, sums)?, m))
 }
 
 pub(crate) fn total_weight(n: usize, weights: Option<&[f64]>) -> f64 {

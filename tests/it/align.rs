@@ -193,12 +193,13 @@ fn lidar_offsets_cost_no_accuracy_in_f32() {
         let a = align_points(s.soa(), d.soa(), &opts).unwrap();
         let dr = (mat_of(a.rotation) - rr).abs().max();
         let dt = (Vector3::new(a.translation.x, a.translation.y, a.translation.z) - rt).norm();
-        // The RMSD comes from the eigenvalue: its square within the documented bound.
-        let bound = rmsd_sq_bound(&src64, &dst64);
-        let err = (a.rmsd * a.rmsd - rmsd * rmsd).abs();
+        // A close fit in f32: the RMSD is summed again point by point in f64, so it is the
+        // reference's to the fit's own (tiny) distance from the optimum.
+        let bound = 1e-4 * rmsd;
+        let err = (a.rmsd - rmsd).abs();
         println!(
-            "{tier}: rotation entries off by {dr:.1e}, translation by {dt:.1e} m, rmsd {:.4} vs \
-             {rmsd:.4} (rmsd² off by {err:.1e}, bound {bound:.1e})",
+            "{tier}: rotation entries off by {dr:.1e}, translation by {dt:.1e} m, rmsd {:.6} vs \
+             {rmsd:.6} (off by {err:.1e}, bound {bound:.1e})",
             a.rmsd
         );
         // Measured ~1e-9 and a few mm (the coordinates are stored to ±0.25 m).
