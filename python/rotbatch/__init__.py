@@ -39,6 +39,10 @@ __all__ = [
     "read_points",
     "write_points",
     "engine_info",
+    "align_points",
+    "align_frames",
+    "Alignment",
+    "FrameAlignments",
 ]
 
 _F64 = np.dtype(np.float64)
@@ -643,4 +647,5 @@ class Slerp:
         return result
 
 
+from ._align import Alignment, FrameAlignments, align_frames, align_points  # noqa: E402
 from ._files import read_points, transform_file, write_points  # noqa: E402

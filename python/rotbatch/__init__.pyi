@@ -84,3 +84,34 @@ def transform_file(
 ) -> int: ...
 def read_points(path: _Path) -> dict[str, npt.NDArray[Any]]: ...
 def write_points(path: _Path, x: npt.ArrayLike, y: npt.ArrayLike, z: npt.ArrayLike, **attributes: npt.ArrayLike) -> int: ...
+
+class Alignment:
+    rotation: Rotation
+    translation: npt.NDArray[np.float64]
+    scale: float
+    rmsd: float
+    conditioning: Literal["unique", "collinear", "ambiguous"]
+    def as_matrix(self) -> npt.NDArray[np.float64]: ...
+    def apply(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+
+class FrameAlignments:
+    rotations: Rotation
+    translations: npt.NDArray[np.float64]
+    scales: npt.NDArray[np.float64]
+    rmsd: npt.NDArray[np.float64]
+    conditioning: list[str]
+    def __len__(self) -> int: ...
+    def as_matrix(self) -> npt.NDArray[np.float64]: ...
+
+def align_points(
+    source: npt.ArrayLike,
+    target: npt.ArrayLike,
+    weights: npt.ArrayLike | None = None,
+    scale: bool = False,
+) -> Alignment: ...
+def align_frames(
+    frames: npt.ArrayLike,
+    reference: npt.ArrayLike,
+    weights: npt.ArrayLike | None = None,
+    scale: bool = False,
+) -> FrameAlignments: ...

@@ -21,6 +21,7 @@ use rayon::prelude::*;
 use rotbatch::batch::{self, QuatBatchRef};
 use rotbatch::{DRotation, Engine, ErrorKind, EulerSeq, SimdReal, SoaMut, SoaRef};
 
+mod align;
 mod extra;
 mod files;
 
@@ -701,6 +702,7 @@ fn _rotbatch(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(library_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(engine_info, m)?)?;
     extra::register(m)?;
+    align::register(m)?;
     files::register(m)?;
     Ok(())
 }
