@@ -62,6 +62,10 @@ def test_float32_input_gives_the_float64_fit_to_float32_precision():
     f32 = align_points(src.astype(np.float32), tgt.astype(np.float32))
     assert f32.rotation.approx_equal(f64.rotation, atol=1e-6)
     np.testing.assert_allclose(f32.translation, f64.translation, atol=1e-5)
+    # The reported RMSD is that of the returned map on the float32 points, in float64.
+    s32, t32 = src.astype(np.float32).astype(float), tgt.astype(np.float32).astype(float)
+    res = t32 - f32.apply(s32)
+    assert f32.rmsd == pytest.approx(np.sqrt((res * res).sum(1).mean()), rel=1e-6)
 
 
 def test_never_a_reflection():
