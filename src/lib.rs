@@ -96,6 +96,9 @@ pub mod points;
 pub mod batch;
 pub mod io;
 pub mod trajectory;
+// ICP registration; moves under `align` when that module lands.
+#[path = "align/icp.rs"]
+pub mod icp;
 
 pub use apply::{ToAffine3, ToMatrix3};
 pub use error::{Error, ErrorKind, Result};
