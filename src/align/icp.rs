@@ -127,6 +127,19 @@ pub struct Registration {
     pub converged: bool,
 }
 
+impl Registration {
+    /// The rotation of [`Registration::transform`] (the nearest rotation to its 3×3 part,
+    /// which differs from it by rounding only unless the initial transform scaled or
+    /// sheared).
+    ///
+    /// # Errors
+    /// [`ErrorKind::NotARotation`] when the 3×3 part is singular (only a singular initial
+    /// transform can make it so).
+    pub fn rotation(&self) -> Result<DRotation> {
+        DRotation::from_matrix_orthonormalized(self.transform.matrix3())
+    }
+}
+
 /// Fitness, inlier RMSE and pairs of one transform, without iterating (Open3D's
 /// `evaluate_registration`).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,9 +1,11 @@
 //! The `rotbatch` command: rotate point-cloud files, motion-compensate them by a trajectory
-//! (deskew), or describe them.
+//! (deskew), register one to another (ICP), or describe them.
 //!
 //! Exit status: 0 on success, 1 for bad input (unreadable or malformed files, points that
 //! cannot be stored), 2 for usage errors (missing, conflicting or malformed options).
 
+#[path = "rotbatch/register.rs"]
+mod register;
 #[path = "rotbatch/spec.rs"]
 mod spec;
 
@@ -38,6 +40,8 @@ enum Cmd {
     Rotate(Box<RotateArgs>),
     /// Motion-compensate INPUT: move every point by the trajectory's pose at its own time.
     Deskew(Box<DeskewArgs>),
+    /// Register SOURCE to TARGET by ICP: print the transform, fitness and inlier RMSE.
+    Register(Box<register::RegisterArgs>),
     /// Print the format, point count, properties, bounds and centroid of INPUT.
     Info {
         /// The point-cloud file.
@@ -181,6 +185,7 @@ fn main() -> ExitCode {
     let r = match cli.cmd {
         Cmd::Rotate(a) => rotate(*a),
         Cmd::Deskew(a) => deskew(*a),
+        Cmd::Register(a) => register::register(*a),
         Cmd::Info { input } => {
             read_info(&input).map_err(Fail::from).and_then(|i| stdout(&i.to_string()))
         }
