@@ -52,7 +52,7 @@
 //! ```
 
 use glam::{DMat3, DVec3};
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use kiddo::{KdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use crate::apply::ToAffine3;
@@ -160,12 +160,19 @@ const MAX_COORD: f64 = 1e150;
 /// Fixed, so the sums are added in the same order whatever the thread count.
 const CHUNK: usize = 2048;
 
+/// Points per k-d tree leaf: 16 searched the autzen scan ~20% faster than kiddo's default
+/// 32 and 8 (benches/icp.rs, `nearest/`, one run on a loaded machine).
+const LEAF: usize = 16;
+
+/// kiddo's immutable layout (`ImmutableKdTree`) with leaves of [`LEAF`] points.
+type Tree = KdTree<f64, u32, kiddo::Eytzinger, kiddo::VecOfArenas<f64, u32, 3, LEAF>, 3, LEAF>;
+
 /// A target cloud prepared for registration: its points (f64), optional normals and the
 /// k-d tree over them. Build it once and register any number of sources against it.
 pub struct IcpTarget {
     points: Vec<[f64; 3]>,
     normals: Option<Vec<[f64; 3]>>,
-    tree: ImmutableKdTree<f64, 3>,
+    tree: Tree,
 }
 
 impl std::fmt::Debug for IcpTarget {
@@ -235,7 +242,7 @@ impl IcpTarget {
                 format!("ICP: {} target points, at most {} are supported", points.len(), u32::MAX),
             ));
         }
-        let tree = ImmutableKdTree::new_from_slice(&points).map_err(|e| {
+        let tree = Tree::new_from_slice(&points).map_err(|e| {
             Error::new(ErrorKind::InvalidArgument, format!("ICP: building the k-d tree: {e}"))
         })?;
         Ok(Self { points, normals: None, tree })
@@ -298,6 +305,14 @@ impl IcpTarget {
         (n.item as usize, n.distance)
     }
 
+    /// The `k` target points nearest to `p` (fewer when the target has fewer), nearest
+    /// first, as (index, squared distance).
+    pub fn nearest_k(&self, p: [f64; 3], k: usize) -> Vec<(usize, f64)> {
+        let Some(k) = std::num::NonZeroUsize::new(k) else { return Vec::new() };
+        let found = self.tree.query(&p).nearest_n::<SquaredEuclidean<f64>>(k).execute();
+        found.into_iter().map(|n| (n.item as usize, n.distance)).collect()
+    }
+
     /// Fitness and inlier RMSE of `source` moved by `transform` (Open3D's
     /// `evaluate_registration`).
     ///
@@ -316,7 +331,8 @@ impl IcpTarget {
         let engine = Engine::new()?;
         let mut moved = PointCloud::<T>::zeros(source.len());
         engine.par_transform_into(&Coeffs::from(transform), source, &mut moved)?;
-        let m = self.match_points(moved.as_soa(), max_correspondence_distance);
+        let mut hint = vec![u32::MAX; source.len()];
+        let m = self.match_points(moved.as_soa(), max_correspondence_distance, &mut hint);
         Ok(m.evaluation(source.len()))
     }
 
@@ -364,7 +380,8 @@ impl IcpTarget {
         let mut transform = options.init;
         let mut moved = PointCloud::<T>::zeros(n);
         engine.par_transform_into(&Coeffs::from(&transform), source, &mut moved)?;
-        let mut pairs = self.match_points(moved.as_soa(), max_d);
+        let mut hint = vec![u32::MAX; n];
+        let mut pairs = self.match_points(moved.as_soa(), max_d, &mut hint);
         if pairs.source.is_empty() {
             return Err(Error::new(
                 ErrorKind::InvalidArgument,
@@ -389,7 +406,7 @@ impl IcpTarget {
             transform = update * transform;
             engine.par_transform_into(&Coeffs::from(&transform), source, &mut moved)?;
             iterations += 1;
-            pairs = self.match_points(moved.as_soa(), max_d);
+            pairs = self.match_points(moved.as_soa(), max_d, &mut hint);
             let prev = eval;
             eval = pairs.evaluation(n);
             if pairs.source.is_empty() {
@@ -419,19 +436,25 @@ impl IcpTarget {
     }
 
     /// Nearest target point of every moved source point; pairs closer than `max_d` kept.
-    /// Chunks are searched in parallel and joined in order, so the pairs and the sum are the
-    /// same whatever the thread count.
-    fn match_points<T: Real>(&self, moved: SoaRef<'_, T>, max_d: f64) -> Pairs {
+    /// `hint` holds each source point's nearest target point of the previous iteration
+    /// (`u32::MAX` for none) and is updated: the distance to it bounds the search, which is
+    /// still exact (the bound is inclusive and the old neighbour lies on it), and in late
+    /// iterations, where points move little, prunes most of the tree. Chunks are searched
+    /// in parallel and joined in order, so the pairs and the sum are the same whatever the
+    /// thread count.
+    fn match_points<T: Real>(&self, moved: SoaRef<'_, T>, max_d: f64, hint: &mut [u32]) -> Pairs {
         let max_d2 = max_d * max_d;
         let (x, y, z) = (moved.x(), moved.y(), moved.z());
-        let parts: Vec<(Vec<u32>, Vec<u32>, f64)> = (0..moved.len().div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let range = c * CHUNK..((c + 1) * CHUNK).min(moved.len());
+        let parts: Vec<(Vec<u32>, Vec<u32>, f64)> = hint
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, hint)| {
                 let (mut src, mut tgt, mut err2) = (Vec::new(), Vec::new(), 0.0);
-                for i in range {
+                for (k, h) in hint.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
                     let p = [x[i].to_f64(), y[i].to_f64(), z[i].to_f64()];
-                    let (j, d2) = self.nearest(p);
+                    let Some((j, d2)) = self.nearest_bounded(p, *h, max_d2) else { continue };
+                    *h = j as u32;
                     // Open3D's hybrid search keeps a neighbour when d² < r² (strictly).
                     if d2 < max_d2 {
                         src.push(i as u32);
@@ -454,6 +477,25 @@ impl IcpTarget {
             pairs.err2 += e;
         }
         pairs
+    }
+
+    /// The nearest target point to `p` if it lies within `max_d2` (squared, inclusive) or
+    /// no farther than target point `hint`; `None` only when nothing is within `max_d2`.
+    fn nearest_bounded(&self, p: [f64; 3], hint: u32, max_d2: f64) -> Option<(usize, f64)> {
+        let Some(q) = self.points.get(hint as usize) else { return Some(self.nearest(p)) };
+        let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+        let bound = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if bound == 0.0 {
+            return Some((hint as usize, 0.0));
+        }
+        let one = std::num::NonZeroUsize::MIN;
+        let found = self
+            .tree
+            .query(&p)
+            .nearest_n::<SquaredEuclidean<f64>>(one)
+            .within(bound.min(max_d2))
+            .execute();
+        found.first().map(|n| (n.item as usize, n.distance))
     }
 }
 

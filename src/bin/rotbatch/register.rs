@@ -120,6 +120,9 @@ pub(crate) fn register(a: RegisterArgs) -> Result<(), Fail> {
     pool(a.threads)?.install(|| {
         let source = read_cloud(&a.source)?;
         let target = read_cloud(&a.target)?;
+        // The registration's own time (tree and iterations, no file reading), for scripts
+        // comparing against other tools' registration calls.
+        let started = std::time::Instant::now();
         let tree = if a.point_to_plane {
             let normals = ["nx", "ny", "nz"].map(|n| column(&target, n));
             let [Some(nx), Some(ny), Some(nz)] = normals else {
@@ -140,7 +143,8 @@ pub(crate) fn register(a: RegisterArgs) -> Result<(), Fail> {
         let fit = tree
             .register(points(&source, &a.source)?, &options)
             .map_err(|e| named(&a.source, e))?;
-        let report = if a.json { json(&fit, &options)? } else { text(&fit)? };
+        let seconds = started.elapsed().as_secs_f64();
+        let report = if a.json { json(&fit, &options, seconds)? } else { text(&fit)? };
         stdout(&report)?;
         if let Some(out) = &a.apply {
             let t = AffineTransform::try_from_affine(fit.transform.to_affine_coeffs())?;
@@ -190,7 +194,7 @@ fn list(v: &[f64]) -> String {
     format!("[{}]", items.join(", "))
 }
 
-fn json(fit: &Registration, o: &IcpOptions) -> Result<String, Fail> {
+fn json(fit: &Registration, o: &IcpOptions, seconds: f64) -> Result<String, Fail> {
     let q = fit.rotation()?.to_quat();
     let m = fit.transform.to_affine_coeffs();
     let mut m16 = m.to_vec();
@@ -202,7 +206,7 @@ fn json(fit: &Registration, o: &IcpOptions) -> Result<String, Fail> {
     Ok(format!(
         "{{\"matrix\": {}, \"pdal\": \"{}\", \"quaternion_wxyz\": {}, \"translation\": {}, \
          \"fitness\": {}, \"inlier_rmse\": {}, \"correspondences\": {}, \"iterations\": {}, \
-         \"converged\": {}, \"method\": \"{method}\", \"max_distance\": {}}}\n",
+         \"converged\": {}, \"method\": \"{method}\", \"max_distance\": {}, \"seconds\": {}}}\n",
         list(&m16),
         spec::pdal_string(&m),
         list(&[q.w, q.x, q.y, q.z]),
@@ -212,6 +216,7 @@ fn json(fit: &Registration, o: &IcpOptions) -> Result<String, Fail> {
         fit.correspondences,
         fit.iterations,
         fit.converged,
-        num(o.max_correspondence_distance)
+        num(o.max_correspondence_distance),
+        num(seconds)
     ))
 }
