@@ -5,7 +5,7 @@
 //! clouds come from scripts/icp-peers.py (docs/benchmarks.md, "ICP registration").
 
 use criterion::{Criterion, Throughput};
-use rotbatch::icp::{IcpOptions, IcpTarget};
+use rotbatch::align::{IcpOptions, IcpTarget};
 use rotbatch::{DRotation, DTransform, PointCloud};
 use std::hint::black_box;
 use std::path::Path;

@@ -29,7 +29,7 @@
 //! target ≈ transform(source), the initial transform included.
 //!
 //! ```
-//! use rotbatch::icp::{IcpOptions, IcpTarget};
+//! use rotbatch::align::{IcpOptions, IcpTarget};
 //! use rotbatch::{DRotation, DTransform, PointCloud};
 //! use glam::DVec3;
 //!
@@ -55,6 +55,7 @@ use glam::{DMat3, DVec3};
 use kiddo::{KdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
+use super::{AlignOptions, Conditioning, align_points};
 use crate::apply::ToAffine3;
 use crate::dispatch::{Engine, SimdReal};
 use crate::points::{PointCloud, SoaRef};
@@ -580,29 +581,39 @@ fn point<T: Real>(c: &PointCloud<T>, i: u32) -> DVec3 {
 }
 
 /// The rigid update (no scale) that best maps the moved source points of `pairs` onto their
-/// target points, in closed form.
+/// target points: [`align_points`] (Horn) on the pairs gathered into f64 arrays. Gathering
+/// the k pairs costs less than weighting all n points (0 for the unpaired) would, as the
+/// unpaired would still need a target point each and pass through the covariance kernel.
 fn solve_point_to_point<T: Real>(
     moved: &PointCloud<T>,
     target: &IcpTarget,
     pairs: &Pairs,
 ) -> Result<DTransform> {
     let k = pairs.source.len();
-    if k < 3 {
+    let mut s = [Vec::with_capacity(k), Vec::with_capacity(k), Vec::with_capacity(k)];
+    let mut t = [Vec::with_capacity(k), Vec::with_capacity(k), Vec::with_capacity(k)];
+    for (&i, &j) in pairs.source.iter().zip(&pairs.target) {
+        let p = point(moved, i);
+        let q = target.points[j as usize];
+        for a in 0..3 {
+            s[a].push(p[a]);
+            t[a].push(q[a]);
+        }
+    }
+    let src = SoaRef::new(&s[0], &s[1], &s[2])?;
+    let tgt = SoaRef::new(&t[0], &t[1], &t[2])?;
+    let fit = align_points(src, tgt, &AlignOptions::default())
+        .map_err(|e| e.context(format!("point-to-point on {k} pairs")))?;
+    if fit.conditioning == Conditioning::Collinear {
         return Err(Error::new(
             ErrorKind::InvalidArgument,
-            format!("point-to-point: {k} pair(s) within the max distance; 3 are needed"),
+            format!(
+                "point-to-point: the {k} pairs lie on a line, so the turn about it is \
+                 undetermined"
+            ),
         ));
     }
-    let src: Vec<DVec3> = pairs.source.iter().map(|&i| point(moved, i)).collect();
-    let tgt: Vec<DVec3> =
-        pairs.target.iter().map(|&j| DVec3::from_array(target.points[j as usize])).collect();
-    let cs = src.iter().sum::<DVec3>() / k as f64;
-    let ct = tgt.iter().sum::<DVec3>() / k as f64;
-    let a: Vec<DVec3> = tgt.iter().map(|t| *t - ct).collect();
-    let b: Vec<DVec3> = src.iter().map(|s| *s - cs).collect();
-    let fit = DRotation::try_align_vectors(&a, &b, None)?;
-    let r = fit.rotation;
-    Ok(DTransform::from_rotation(r).then_translate(ct - r.transform_vector3(cs)))
+    Ok(fit.to_transform())
 }
 
 /// One Gauss–Newton step on Σ((sᵢ − tᵢ)·nᵢ)² linearized at the identity: with

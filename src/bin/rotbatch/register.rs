@@ -3,7 +3,7 @@
 use super::spec::{self, RotationSpec, TransformSpec};
 use super::{Fail, Files, on_signals, pool, run, stdout};
 use clap::Args;
-use rotbatch::icp::{IcpMethod, IcpOptions, IcpTarget, Registration};
+use rotbatch::align::{IcpMethod, IcpOptions, IcpTarget, Registration};
 use rotbatch::io::{AffineTransform, Cloud, ColumnValues, read_cloud};
 use rotbatch::{DTransform, SoaRef};
 use std::path::{Path, PathBuf};
