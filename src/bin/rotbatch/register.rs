@@ -1,14 +1,13 @@
 //! `rotbatch register`: ICP registration of one file's cloud to another's.
 
+use super::align::{Report, apply_to_file, load_points, print_report};
 use super::spec::{self, RotationSpec, TransformSpec};
-use super::{Fail, Files, on_signals, pool, run, stdout};
+use super::{Fail, pool};
 use clap::Args;
-use rotbatch::align::{IcpMethod, IcpOptions, IcpTarget, Registration};
-use rotbatch::io::{AffineTransform, Cloud, ColumnValues, read_cloud};
+use rotbatch::align::{IcpMethod, IcpOptions, IcpTarget};
+use rotbatch::io::{Cloud, ColumnValues, read_cloud};
 use rotbatch::{DTransform, SoaRef};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 #[derive(Args, Debug)]
 #[command(after_help = "Finds the rigid transform T with TARGET ≈ T(SOURCE) by iterative closest \
@@ -85,10 +84,6 @@ fn named(path: &Path, e: rotbatch::Error) -> Fail {
     Fail(1, format!("{}: {e}", path.display()))
 }
 
-fn points<'a>(cloud: &'a Cloud, path: &Path) -> Result<SoaRef<'a, f64>, Fail> {
-    SoaRef::new(&cloud.x, &cloud.y, &cloud.z).map_err(|e| named(path, e))
-}
-
 pub(crate) fn register(a: RegisterArgs) -> Result<(), Fail> {
     let init = match a.init {
         None => DTransform::IDENTITY,
@@ -114,15 +109,13 @@ pub(crate) fn register(a: RegisterArgs) -> Result<(), Fail> {
         relative_rmse: a.relative_rmse,
         init,
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    let which = Arc::new(AtomicUsize::new(0));
-    on_signals(&stop, &which)?;
     pool(a.threads)?.install(|| {
-        let source = read_cloud(&a.source)?;
+        let source = load_points(&a.source)?;
         let target = read_cloud(&a.target)?;
         // The registration's own time (tree and iterations, no file reading), for scripts
         // comparing against other tools' registration calls.
         let started = std::time::Instant::now();
+        let target_points = SoaRef::new(&target.x, &target.y, &target.z)?;
         let tree = if a.point_to_plane {
             let normals = ["nx", "ny", "nz"].map(|n| column(&target, n));
             let [Some(nx), Some(ny), Some(nz)] = normals else {
@@ -134,89 +127,52 @@ pub(crate) fn register(a: RegisterArgs) -> Result<(), Fail> {
                     ),
                 ));
             };
-            let n = SoaRef::new(nx, ny, nz).map_err(|e| named(&a.target, e))?;
-            IcpTarget::try_with_normals(points(&target, &a.target)?, n)
+            IcpTarget::try_with_normals(target_points, SoaRef::new(nx, ny, nz)?)
         } else {
-            IcpTarget::try_new(points(&target, &a.target)?)
+            IcpTarget::try_new(target_points)
         }
         .map_err(|e| named(&a.target, e))?;
-        let fit = tree
-            .register(points(&source, &a.source)?, &options)
-            .map_err(|e| named(&a.source, e))?;
+        let fit = tree.register(source.soa()?, &options).map_err(|e| {
+            Fail(1, format!("{} → {}: {e}", a.source.display(), a.target.display()))
+        })?;
         let seconds = started.elapsed().as_secs_f64();
-        let report = if a.json { json(&fit, &options, seconds)? } else { text(&fit)? };
-        stdout(&report)?;
-        if let Some(out) = &a.apply {
-            let t = AffineTransform::try_from_affine(fit.transform.to_affine_coeffs())?;
-            let files = Files { input: &a.source, output: out, force: a.force, precision: None };
-            run(&files, &t, &stop, &which)?;
+        if !fit.converged {
+            eprintln!(
+                "rotbatch: note: not converged after {} iteration(s) (--max-iterations)",
+                fit.iterations
+            );
         }
-        Ok(())
+        if let Some(out) = &a.apply {
+            apply_to_file(&a.source, out, &fit.transform, a.force, None)?;
+        }
+        let mut report = Report {
+            transform: fit.transform,
+            quat_wxyz: fit.rotation()?.to_quat_coeffs(),
+            translation: fit.transform.translation(),
+            scale: 1.0,
+            points: source.x.len(),
+            numbers: vec![
+                ("fitness", fit.fitness),
+                ("inlier_rmse", fit.inlier_rmse),
+                ("correspondences", fit.correspondences as f64),
+                ("iterations", fit.iterations as f64),
+            ],
+            words: vec![
+                ("converged", fit.converged.to_string()),
+                ("method", method_name(options.method).to_owned()),
+            ],
+        };
+        if a.json {
+            // Timings only where scripts read them: the text output stays reproducible.
+            report.numbers.push(("seconds", seconds));
+        }
+        print_report(&report, a.json)
     })
 }
 
-/// Shortest round-trip digits, scientific outside the everyday range (as the matrix).
-fn show(x: f64) -> String {
-    let a = x.abs();
-    if a == 0.0 || (1e-5..1e16).contains(&a) { format!("{x}") } else { format!("{x:e}") }
-}
-
-fn text(fit: &Registration) -> Result<String, Fail> {
-    let q = fit.rotation()?.to_quat();
-    let t = fit.transform.translation();
-    Ok(format!(
-        "matrix: {}\nquaternion (w, x, y, z): {} {} {} {}\ntranslation: {} {} {}\nfitness: {}\n\
-         inlier RMSE: {}\ncorrespondences: {}\niterations: {}\nconverged: {}\n",
-        spec::pdal_string(&fit.transform.to_affine_coeffs()),
-        show(q.w),
-        show(q.x),
-        show(q.y),
-        show(q.z),
-        show(t.x),
-        show(t.y),
-        show(t.z),
-        show(fit.fitness),
-        show(fit.inlier_rmse),
-        fit.correspondences,
-        fit.iterations,
-        fit.converged
-    ))
-}
-
-/// A finite number as JSON (Rust's shortest round-trip digits are valid JSON), anything
-/// else as null.
-fn num(v: f64) -> String {
-    if v.is_finite() { format!("{v:?}") } else { "null".into() }
-}
-
-fn list(v: &[f64]) -> String {
-    let items: Vec<String> = v.iter().map(|&x| num(x)).collect();
-    format!("[{}]", items.join(", "))
-}
-
-fn json(fit: &Registration, o: &IcpOptions, seconds: f64) -> Result<String, Fail> {
-    let q = fit.rotation()?.to_quat();
-    let m = fit.transform.to_affine_coeffs();
-    let mut m16 = m.to_vec();
-    m16.extend([0.0, 0.0, 0.0, 1.0]);
-    let method = match o.method {
+fn method_name(m: IcpMethod) -> &'static str {
+    match m {
         IcpMethod::PointToPoint => "point-to-point",
         IcpMethod::PointToPlane => "point-to-plane",
-    };
-    Ok(format!(
-        "{{\"matrix\": {}, \"pdal\": \"{}\", \"quaternion_wxyz\": {}, \"translation\": {}, \
-         \"fitness\": {}, \"inlier_rmse\": {}, \"correspondences\": {}, \"iterations\": {}, \
-         \"converged\": {}, \"method\": \"{method}\", \"max_distance\": {}, \"seconds\": {}}}\n",
-        list(&m16),
-        spec::pdal_string(&m),
-        list(&[q.w, q.x, q.y, q.z]),
-        list(&fit.transform.translation().to_array()),
-        num(fit.fitness),
-        num(fit.inlier_rmse),
-        fit.correspondences,
-        fit.iterations,
-        fit.converged,
-        num(o.max_correspondence_distance),
-        num(seconds)
-    ))
+    }
 }
