@@ -6,6 +6,7 @@ mod bench_report;
 mod cli;
 mod engine;
 mod fuzz_regressions;
+mod icp;
 mod io_cloud;
 mod io_files;
 mod io_formats;
