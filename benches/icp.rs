@@ -5,7 +5,7 @@
 //! clouds come from scripts/icp-peers.py (docs/benchmarks.md, "ICP registration").
 
 use criterion::{Criterion, Throughput};
-use rotbatch::align::{IcpOptions, IcpTarget};
+use rotbatch::align::{IcpMethod, IcpOptions, IcpTarget};
 use rotbatch::{DRotation, DTransform, PointCloud};
 use std::hint::black_box;
 use std::path::Path;
@@ -32,29 +32,38 @@ fn scan() -> Option<PointCloud<f64>> {
     }))
 }
 
-/// Normals from the 3×3 covariance of each point's 16 nearest neighbours (the eigenvector
-/// of the smallest eigenvalue, by inverse iteration on the shifted matrix): for the
+/// Normals from the covariance of each point's 16 nearest neighbours (the eigenvector of
+/// the smallest eigenvalue: the longest cross product of two rows of C − λ₃I), for the
 /// point-to-plane runs only, so outside the timed loop.
 fn normals(target: &IcpTarget, pts: &PointCloud<f64>) -> PointCloud<f64> {
-    let k = 16;
-    let aos = pts.to_aos();
+    use glam::{DMat3, DVec3};
     PointCloud::from_fn(pts.len(), |i| {
-        let nn = target.nearest_k(aos[i], k);
-        let mean = nn.iter().fold([0.0; 3], |a, &(j, _)| {
-            [a[0] + aos[j][0] / k as f64, a[1] + aos[j][1] / k as f64, a[2] + aos[j][2] / k as f64]
-        });
-        let mut c = glam::DMat3::ZERO;
-        for &(j, _) in &nn {
-            let d = glam::DVec3::from_array(aos[j]) - glam::DVec3::from_array(mean);
-            c += glam::DMat3::from_cols(d * d.x, d * d.y, d * d.z);
+        let nn = target.nearest_k(pts.get(i).expect("in range"), 16);
+        let q: Vec<DVec3> =
+            nn.iter().map(|&(j, _)| DVec3::from_array(pts.get(j).expect("in range"))).collect();
+        let mean = q.iter().sum::<DVec3>() / q.len() as f64;
+        let mut c = DMat3::ZERO;
+        for p in &q {
+            let d = *p - mean;
+            c += DMat3::from_cols(d * d.x, d * d.y, d * d.z);
         }
-        let shift = c.x_axis.x + c.y_axis.y + c.z_axis.z;
-        let inv = (c - glam::DMat3::from_diagonal(glam::DVec3::splat(shift * 1e-9))).inverse();
-        let mut v = glam::DVec3::ONE.normalize();
-        for _ in 0..20 {
-            v = (inv * v).normalize_or(glam::DVec3::Z);
+        let (a, b, d) = (c.x_axis, c.y_axis, c.z_axis);
+        let p1 = a.y * a.y + a.z * a.z + b.z * b.z;
+        let m = (a.x + b.y + d.z) / 3.0;
+        let p =
+            (((a.x - m).powi(2) + (b.y - m).powi(2) + (d.z - m).powi(2) + 2.0 * p1) / 6.0).sqrt();
+        if p == 0.0 {
+            return [0.0, 0.0, 1.0];
         }
-        v.to_array()
+        let r = (((c - DMat3::from_diagonal(DVec3::splat(m))) * (1.0 / p)).determinant() / 2.0)
+            .clamp(-1.0, 1.0);
+        let smallest = m + 2.0 * p * (r.acos() / 3.0 + 2.0 * std::f64::consts::PI / 3.0).cos();
+        let e = c - DMat3::from_diagonal(DVec3::splat(smallest));
+        let (r0, r1, r2) = (e.row(0), e.row(1), e.row(2));
+        let best = [r0.cross(r1), r0.cross(r2), r1.cross(r2)]
+            .into_iter()
+            .fold(DVec3::ZERO, |a, v| if v.length_squared() > a.length_squared() { v } else { a });
+        best.normalize_or(DVec3::Z).to_array()
     })
 }
 
@@ -70,6 +79,8 @@ fn bench(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("icp");
     g.throughput(Throughput::Elements(n));
+    // Whole registrations take seconds: the fewest samples criterion allows.
+    g.sample_size(10);
     g.bench_function("build_tree/autzen", |b| {
         b.iter(|| IcpTarget::try_new(black_box(&target)).expect("valid cloud"))
     });
@@ -82,16 +93,6 @@ fn bench(c: &mut Criterion) {
         use rayon::prelude::*;
         b.iter(|| aos.par_iter().map(|&p| tree.nearest(p).1).sum::<f64>())
     });
-    let rnd = PointCloud::<f64>::from_fn(110_000, |i| {
-        let h = (i as u64).wrapping_mul(0x9E3779B97F4A7C15);
-        let f = |s: u32| ((h.rotate_left(s) >> 11) as f64) / (1u64 << 53) as f64 * 1000.0;
-        [f(0), f(21), f(42) * 0.1]
-    });
-    let rtree = IcpTarget::try_new(&rnd).expect("valid");
-    let raos = rnd.to_aos();
-    g.bench_function("nearest/random/1thread", |b| {
-        b.iter(|| raos.iter().map(|&p| rtree.nearest([p[0] + 0.3, p[1], p[2]]).1).sum::<f64>())
-    });
     // Ten updates whatever happens (zero tolerances), so each figure is ten iterations.
     let fixed = IcpOptions {
         max_correspondence_distance: 20.0,
@@ -102,6 +103,12 @@ fn bench(c: &mut Criterion) {
     };
     g.bench_function("register10/autzen/point-to-point", |b| {
         b.iter(|| tree.register(black_box(&source), &fixed).expect("converges"))
+    });
+    let with_normals =
+        IcpTarget::try_with_normals(&target, &normals(&tree, &target)).expect("finite normals");
+    let plane = IcpOptions { method: IcpMethod::PointToPlane, ..fixed };
+    g.bench_function("register10/autzen/point-to-plane", |b| {
+        b.iter(|| with_normals.register(black_box(&source), &plane).expect("converges"))
     });
     g.finish();
 }
