@@ -8,12 +8,15 @@ Needs numpy and open3d (PyPI) in the running interpreter and the test data in
 .cache/testdata (scripts/fetch-test-data.sh). For each cloud the script writes, as binary
 PLY with double coordinates so both tools read identical numbers:
 
-- target: the scan, shifted by its rounded centroid (aerial scans sit at 10^5..10^6 m,
+- target: the scan without the first 15 % of its longest axis, shifted by the scan's rounded
+  centroid (aerial scans sit at 10^5..10^6 m,
   where the point-to-plane Jacobian s×n would be ill-conditioned for both tools), with
   normals from Open3D's `estimate_normals` (hybrid radius search, 30 neighbours);
-- source: a random 70 % of the target's points with Gaussian noise, moved by the inverse
-  of a known rigid transform (a few degrees, ~2 % of the extent), so the overlap is
-  partial and fitness < 1.
+- source: a random 70 % of the scan without the last 15 % of that axis, with Gaussian
+  noise (0.1 × the point spacing), moved by the inverse of a known rigid transform (a few
+  degrees, ~2 % of the extent): the overlap is partial, so fitness < 1.
+
+The maximum correspondence distance is 1.5 × the known translation.
 
 Both tools start from the same initial transform (a 1° turn about z) and stop on Open3D's
 default criteria (1e-6, 1e-6, 30 iterations). Printed per run: fitness, inlier RMSE, the
@@ -65,13 +68,19 @@ def read_rotbatch_points(binary, path, tmp):
 def prepare(name, pts, tmp, rng):
     pts = pts - np.round(pts.mean(axis=0))
     extent = np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))
+    # Partial overlap: the target loses the first 15 % of the longest axis, the source the
+    # last 15 %, so some source points have no counterpart and fitness is below 1.
+    axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+    lo, hi = np.quantile(pts[:, axis], [0.15, 0.85])
+    tgt = pts[pts[:, axis] > lo]
+    base = pts[pts[:, axis] < hi]
     spacing = np.median(np.asarray(
-        o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts)).compute_nearest_neighbor_distance()))
-    target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+        o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tgt)).compute_nearest_neighbor_distance()))
+    target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tgt))
     target.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=6 * spacing, max_nn=30))
     truth = rigid(rot(2, 4.0) @ rot(1, -3.0) @ rot(0, 2.0), extent * np.array([0.012, -0.01, 0.008]))
-    keep = rng.random(len(pts)) < 0.7
-    noisy = pts[keep] + rng.normal(scale=0.1 * spacing, size=(keep.sum(), 3))
+    keep = rng.random(len(base)) < 0.7
+    noisy = base[keep] + rng.normal(scale=0.1 * spacing, size=(keep.sum(), 3))
     inv = np.linalg.inv(truth)
     src = noisy @ inv[:3, :3].T + inv[:3, 3]
     source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(src))
@@ -82,7 +91,7 @@ def prepare(name, pts, tmp, rng):
     source = o3d.io.read_point_cloud(paths["source"])
     target = o3d.io.read_point_cloud(paths["target"])
     assert target.has_normals(), "normals did not survive the PLY round trip"
-    max_d = 2.5 * np.linalg.norm(truth[:3, 3])
+    max_d = 1.5 * np.linalg.norm(truth[:3, 3])
     return source, target, paths, truth, max_d, extent
 
 
@@ -143,7 +152,7 @@ def main():
             dm = np.abs(m_o3d - m_rb).max()
             for tool, fit, rmse, it, m, secs in (
                 ("open3d", res.fitness, res.inlier_rmse, "–", m_o3d, best_o3d),
-                ("rotbatch", ours["fitness"], ours["inlier_rmse"], ours["iterations"], m_rb,
+                ("rotbatch", ours["fitness"], ours["inlier_rmse"], int(ours["iterations"]), m_rb,
                  best_rb),
             ):
                 rot_err = angle_between(m, truth)

@@ -234,8 +234,12 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
 }
 
 /// Sections of the report that other tools write (the files section, by
-/// `scripts/file-throughput.sh`), carried over from the existing report to the end of the new.
-const CARRIED: [(&str, &str); 1] = [("<!-- files-section:begin -->", "<!-- files-section:end -->")];
+/// `scripts/file-throughput.sh`; ICP, from `scripts/icp-peers.py` and `benches/icp.rs`),
+/// carried over from the existing report to the end of the new.
+const CARRIED: [(&str, &str); 2] = [
+    ("<!-- files-section:begin -->", "<!-- files-section:end -->"),
+    ("<!-- icp-section:begin -->", "<!-- icp-section:end -->"),
+];
 
 fn carry_sections(new: &str, report: &Path) -> String {
     let old = std::fs::read_to_string(report).unwrap_or_default();
