@@ -621,6 +621,8 @@ fn solve_point_to_point<T: Real>(
 /// x = (α, β, γ, t), the residual rᵢ + Jᵢ·x, Jᵢ = (sᵢ × nᵢ, nᵢ); the normal equations
 /// JᵀJ·x = −Jᵀr solved by Cholesky, then x turned into Rz(γ)·Ry(β)·Rx(α) and t (Open3D's
 /// `TransformationEstimationPointToPlane` with its L2 loss).
+// Index loops fill the triangle of the 6×6 as the formulas number it.
+#[allow(clippy::needless_range_loop)]
 fn solve_point_to_plane<T: Real>(
     moved: &PointCloud<T>,
     target: &IcpTarget,
@@ -703,7 +705,7 @@ fn solve_spd6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
         for j in 0..=i {
             let s = a[i][j] - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
             if i == j {
-                if !(s > 1e-12 * scale) {
+                if s.is_nan() || s <= 1e-12 * scale {
                     return None;
                 }
                 l[i][i] = s.sqrt();
@@ -728,6 +730,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn cholesky_solves_a_known_system() {
         // A = Mᵀ·M + I for an arbitrary M is SPD; check A·x = b.
         let mut a = [[0.0; 6]; 6];
