@@ -236,10 +236,12 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
 
 /// Sections of the report that other tools write (the files section, by
 /// `scripts/file-throughput.sh`; the alignment section, from `benches/align.rs` and
-/// `scripts/align-peers.py`), carried over from the existing report to the end of the new.
-const CARRIED: [(&str, &str); 2] = [
+/// `scripts/align-peers.py`; ICP, from `benches/icp.rs` and `scripts/icp-peers.py`), carried
+/// over from the existing report to the end of the new.
+const CARRIED: [(&str, &str); 3] = [
     ("<!-- files-section:begin -->", "<!-- files-section:end -->"),
     ("<!-- align-section:begin -->", "<!-- align-section:end -->"),
+    ("<!-- icp-section:begin -->", "<!-- icp-section:end -->"),
 ];
 
 fn carry_sections(new: &str, report: &Path) -> String {

@@ -1,6 +1,7 @@
 //! Estimating a rotation from corresponding points: Horn / Kabsch / Umeyama absolute
 //! orientation on SoA point sets, one pair of sets ([`align_points`]) or many frames against
-//! one reference ([`align_frames`]).
+//! one reference ([`align_frames`]); and, without correspondences, ICP registration of one
+//! cloud to another ([`icp`]: [`IcpTarget::register`]).
 //!
 //! # Which way the transform maps
 //!
@@ -78,9 +79,11 @@
 //! one, and [`Alignment::spectral_gap`] says by how much it is preferred.
 
 mod batch;
+pub mod icp;
 pub mod qcp;
 
 pub use batch::{FrameAlignments, align_frames};
+pub use icp::{Evaluation, IcpMethod, IcpOptions, IcpTarget, Registration, register_icp};
 
 use glam::DVec3;
 use rayon::prelude::*;

@@ -1,11 +1,14 @@
 //! The `rotbatch` command: rotate point-cloud files, motion-compensate them by a trajectory
-//! (deskew), estimate the transform between two (align), or describe them.
+//! (deskew), estimate the transform between two (align), register one to another (ICP),
+//! or describe them.
 //!
 //! Exit status: 0 on success, 1 for bad input (unreadable or malformed files, points that
 //! cannot be stored), 2 for usage errors (missing, conflicting or malformed options).
 
 #[path = "rotbatch/align.rs"]
 mod align;
+#[path = "rotbatch/register.rs"]
+mod register;
 #[path = "rotbatch/spec.rs"]
 mod spec;
 
@@ -43,6 +46,8 @@ enum Cmd {
     /// Estimate the rotation, translation (and scale) mapping SOURCE onto TARGET, point i to
     /// point i (Horn / Umeyama), and print it as a 4×4 matrix.
     Align(Box<align::AlignArgs>),
+    /// Register SOURCE to TARGET by ICP: print the transform, fitness and inlier RMSE.
+    Register(Box<register::RegisterArgs>),
     /// Print the format, point count, properties, bounds and centroid of INPUT.
     Info {
         /// The point-cloud file.
@@ -187,6 +192,7 @@ fn main() -> ExitCode {
         Cmd::Rotate(a) => rotate(*a),
         Cmd::Deskew(a) => deskew(*a),
         Cmd::Align(a) => align::align(*a),
+        Cmd::Register(a) => register::register(*a),
         Cmd::Info { input } => {
             read_info(&input).map_err(Fail::from).and_then(|i| stdout(&i.to_string()))
         }
