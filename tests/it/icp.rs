@@ -371,7 +371,7 @@ fn cli_register_round_trips_through_rotate_and_applies() {
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     assert_eq!(v["fitness"].as_f64(), Some(1.0));
     assert!(v["inlier_rmse"].as_f64().unwrap() < 1e-6);
-    assert_eq!(v["converged"], "true");
+    assert_eq!(v["converged"], true);
     assert_eq!(v["method"], "point-to-point");
     assert_eq!(v["points"].as_f64(), Some(3511.0));
     let m: Vec<String> = v["matrix"].as_array().unwrap().iter().map(|x| x.to_string()).collect();
@@ -413,7 +413,7 @@ fn cli_register_round_trips_through_rotate_and_applies() {
     ])
     .stdout;
     let at: serde_json::Value = serde_json::from_slice(&at).unwrap();
-    assert_eq!(at["iterations"].as_f64(), Some(1.0));
+    assert_eq!(at["iterations"].as_u64(), Some(1));
 
     // Point-to-plane on a target without normals: exit 1, the file and the columns named.
     let e = run(&["register", s(&moved), s(&bunny), "--point-to-plane"]);

@@ -80,6 +80,9 @@ pub(crate) struct Report {
     pub(crate) points: usize,
     /// Named figures (`rmsd`, `fitness`, …) in print order, and words (`conditioning`).
     pub(crate) numbers: Vec<(&'static str, f64)>,
+    /// Named counts (JSON integers) and yes/no answers (JSON booleans).
+    pub(crate) counts: Vec<(&'static str, u64)>,
+    pub(crate) flags: Vec<(&'static str, bool)>,
     pub(crate) words: Vec<(&'static str, String)>,
 }
 
@@ -92,6 +95,8 @@ impl Report {
             scale: a.scale,
             points,
             numbers: vec![("rmsd", a.rmsd), ("spectral_gap", a.spectral_gap)],
+            counts: Vec::new(),
+            flags: Vec::new(),
             words: vec![("conditioning", a.conditioning.name().to_owned())],
         }
     }
@@ -113,6 +118,12 @@ impl Report {
         );
         for (k, v) in &self.numbers {
             s += &format!("{k}: {}\n", num_text(*v));
+        }
+        for (k, v) in &self.counts {
+            s += &format!("{k}: {v}\n");
+        }
+        for (k, v) in &self.flags {
+            s += &format!("{k}: {v}\n");
         }
         for (k, v) in &self.words {
             s += &format!("{k}: {v}\n");
@@ -136,6 +147,8 @@ impl Report {
             format!("\"points\": {}", self.points),
         ];
         fields.extend(self.numbers.iter().map(|(k, v)| format!("\"{k}\": {}", num(*v))));
+        fields.extend(self.counts.iter().map(|(k, v)| format!("\"{k}\": {v}")));
+        fields.extend(self.flags.iter().map(|(k, v)| format!("\"{k}\": {v}")));
         fields.extend(self.words.iter().map(|(k, v)| format!("\"{k}\": \"{v}\"")));
         format!("{{{}}}\n", fields.join(", "))
     }

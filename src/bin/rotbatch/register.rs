@@ -151,16 +151,13 @@ pub(crate) fn register(a: RegisterArgs) -> Result<(), Fail> {
             translation: fit.transform.translation(),
             scale: 1.0,
             points: source.x.len(),
-            numbers: vec![
-                ("fitness", fit.fitness),
-                ("inlier_rmse", fit.inlier_rmse),
-                ("correspondences", fit.correspondences as f64),
-                ("iterations", fit.iterations as f64),
+            numbers: vec![("fitness", fit.fitness), ("inlier_rmse", fit.inlier_rmse)],
+            counts: vec![
+                ("correspondences", fit.correspondences as u64),
+                ("iterations", fit.iterations as u64),
             ],
-            words: vec![
-                ("converged", fit.converged.to_string()),
-                ("method", method_name(options.method).to_owned()),
-            ],
+            flags: vec![("converged", fit.converged)],
+            words: vec![("method", method_name(options.method).to_owned())],
         };
         if a.json {
             // Timings only where scripts read them: the text output stays reproducible.
