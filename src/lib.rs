@@ -30,7 +30,8 @@
 //! | apply a rotation value to points | [`PointCloud::rotate`], [`Engine::par_rotate`] ([`apply`]) |
 //! | raw coefficient kernels, a forced tier, store policy | [`Engine`], [`Tier`] ([`dispatch`]) |
 //! | a different rotation for every point | [`batch`] |
-//! | PLY, XYZ, CSV, LAS/LAZ files | [`io`] and the `rotbatch` command |
+//! | PLY, XYZ, CSV, LAS/LAZ, Parquet files | [`io`] and the `rotbatch` command |
+//! | Arrow `RecordBatch` columns (feature `arrow`) | `arrow` |
 //!
 //! # Conventions
 //!
@@ -81,6 +82,8 @@
 //!
 //! - `cli` (default): the `rotbatch` command-line tool (clap, indicatif).
 //! - `las` (default): LAS and LAZ files through the `las` crate.
+//! - `arrow`: zero-copy views and `RecordBatch` transforms over Arrow columns (module `arrow`).
+//! - `parquet` (implies `arrow`; enabled by `cli`): Parquet files in [`io`] and the command.
 
 pub mod error;
 pub mod real;
@@ -94,6 +97,8 @@ pub mod par;
 pub mod points;
 
 pub mod batch;
+#[cfg(feature = "arrow")]
+pub mod arrow;
 pub mod io;
 pub mod trajectory;
 
