@@ -525,7 +525,9 @@ pub fn rotate_batch_by_quats(
     if ty != qty {
         return Err(Error::new(
             ErrorKind::InvalidArgument,
-            format!("the coordinate columns are {ty} but the quaternion columns {qty}; expected one type"),
+            format!(
+                "the coordinate columns are {ty} but the quaternion columns {qty}; expected one type"
+            ),
         ));
     }
     let (cols, report) = match ty {

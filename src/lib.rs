@@ -96,9 +96,9 @@ pub mod kernel;
 pub mod par;
 pub mod points;
 
-pub mod batch;
 #[cfg(feature = "arrow")]
 pub mod arrow;
+pub mod batch;
 pub mod io;
 pub mod trajectory;
 

@@ -24,7 +24,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 #[command(
     name = "rotbatch",
     version,
-    about = "Rotate and transform point-cloud files (PLY, XYZ/CSV text, LAS/LAZ)",
+    about = "Rotate and transform point-cloud files (PLY, XYZ/CSV text, LAS/LAZ, Parquet)",
     after_help = "Conventions: right-handed, active rotations, angles in degrees unless --radians."
 )]
 struct Cli {

@@ -310,6 +310,10 @@ pub fn write_cloud(path: &Path, cloud: &Cloud, force: bool) -> Result<Vec<String
         }
         #[cfg(not(feature = "las"))]
         Format::Las | Format::Laz => return Err(super::no_las(path)),
+        #[cfg(feature = "parquet")]
+        Format::Parquet => Box::new(super::parquet::ParquetSink::new(file, &temp, &fields, coord)?),
+        #[cfg(not(feature = "parquet"))]
+        Format::Parquet => return Err(super::no_parquet(path)),
     };
     let name = path.display();
     let mut c = Chunk::for_fields(&fields);

@@ -21,6 +21,10 @@ pub(crate) fn open_source(path: &Path, fmt: Format) -> Result<Box<dyn Source>> {
         Format::Las | Format::Laz => Box::new(super::las::LasSource::open(path)?),
         #[cfg(not(feature = "las"))]
         Format::Las | Format::Laz => return Err(super::no_las(path)),
+        #[cfg(feature = "parquet")]
+        Format::Parquet => Box::new(super::parquet::ParquetSource::open(path)?),
+        #[cfg(not(feature = "parquet"))]
+        Format::Parquet => return Err(super::no_parquet(path)),
     };
     Ok(s)
 }
@@ -82,6 +86,12 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
         )?),
         #[cfg(not(feature = "las"))]
         Format::Las | Format::Laz => return Err(super::no_las(temp)),
+        #[cfg(feature = "parquet")]
+        Format::Parquet => {
+            Box::new(super::parquet::ParquetSink::new(file, temp, &fields, src.coord_type())?)
+        }
+        #[cfg(not(feature = "parquet"))]
+        Format::Parquet => return Err(super::no_parquet(temp)),
     };
     let mut done = 0u64;
     loop {

@@ -9,12 +9,15 @@
 //! | `.xyz`, `.txt`   | whitespace-separated text, first three columns x y z          |
 //! | `.csv`           | comma-separated text with a header naming the x, y, z columns |
 //! | `.las`, `.laz`   | ASPRS LAS, LAZ-compressed (feature `las`)                     |
+//! | `.parquet`       | Apache Parquet with x, y, z float columns (feature `parquet`) |
 //!
 //! [`transform_file`] rewrites a file with every coordinate transformed and everything
 //! else carried through: PLY keeps every element, property, comment and `obj_info` (only
 //! `x y z` and the normals `nx ny nz` change); text keeps extra columns and comment lines
 //! verbatim; LAS keeps every point field, VLR, point format and version, with offsets and
-//! bounds recomputed. Writing to another format keeps what the target can hold and lists
+//! bounds recomputed; Parquet keeps every column, the Arrow schema, the key-value metadata,
+//! the row groups and each column's codec (rewritten row group by row group, columns in
+//! parallel). Writing to another format keeps what the target can hold and lists
 //! what it dropped in [`Report::warnings`]. XYZ columns have no names, so normals in an
 //! `.xyz` file cannot be recognized and are carried unrotated (with a warning); a `.csv`
 //! header naming `nx, ny, nz`, or PLY, gets them rotated.
@@ -56,6 +59,8 @@ mod job;
 mod las;
 mod model;
 mod output;
+#[cfg(feature = "parquet")]
+mod parquet;
 mod ply;
 mod text;
 mod transform;
@@ -87,6 +92,8 @@ pub enum Format {
     Las,
     /// LAZ (compressed LAS).
     Laz,
+    /// Apache Parquet (`.parquet`; feature `parquet`).
+    Parquet,
 }
 
 impl Format {
@@ -105,12 +112,13 @@ impl Format {
             "csv" => Self::Csv,
             "las" => Self::Las,
             "laz" => Self::Laz,
+            "parquet" => Self::Parquet,
             _ => {
                 return Err(Error::new(
                     ErrorKind::Unsupported,
                     format!(
                         "{}: unknown file extension {ext:?}; expected .ply, .xyz, .txt, .csv, \
-                         .las or .laz",
+                         .las, .laz or .parquet",
                         path.display()
                     ),
                 ));
@@ -118,7 +126,7 @@ impl Format {
         })
     }
 
-    /// A short name: `PLY`, `XYZ`, `CSV`, `LAS`, `LAZ`.
+    /// A short name: `PLY`, `XYZ`, `CSV`, `LAS`, `LAZ`, `Parquet`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Ply => "PLY",
@@ -126,6 +134,7 @@ impl Format {
             Self::Csv => "CSV",
             Self::Las => "LAS",
             Self::Laz => "LAZ",
+            Self::Parquet => "Parquet",
         }
     }
 
@@ -246,10 +255,27 @@ pub fn transform_file(
                 las::transform(&job, file, b == Format::Laz).map_err(|e| e.context(&name))?;
             Report { points, warnings }
         }
+        #[cfg(feature = "parquet")]
+        (Format::Parquet, Format::Parquet) => {
+            let (points, warnings) =
+                parquet::transform(&job, file).map_err(|e| e.context(&name))?;
+            Report { points, warnings }
+        }
         _ => convert::convert(&job, fin, fout, file)?,
     };
     out.commit()?;
     Ok(report)
+}
+
+#[cfg(not(feature = "parquet"))]
+fn no_parquet(path: &Path) -> Error {
+    Error::new(
+        ErrorKind::Unsupported,
+        format!(
+            "{}: Parquet support is not compiled in (enable feature `parquet`)",
+            path.display()
+        ),
+    )
 }
 
 #[cfg(not(feature = "las"))]
