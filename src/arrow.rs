@@ -12,7 +12,7 @@
 //! them would change the others behind their backs. So the rule is:
 //!
 //! - **Uniquely owned buffers** (nobody else holds them, not sliced, no nulls) can be
-//!   written in place: [`SoaColumns::try_from_arrays`] takes three arrays by value and
+//!   written in place: [`SoaColumns::<f64>::try_from_arrays`] takes three arrays by value and
 //!   succeeds exactly then, giving [`SoaColumns::as_soa_mut`] over the same memory and
 //!   [`SoaColumns::into_arrays`] back, with no copy either way.
 //! - **Everything else** (the normal case) gets a new output buffer written by the kernel
@@ -127,11 +127,15 @@ fn null_error(column: &str, a: &dyn Array) -> Option<Error> {
 /// assert!(std::ptr::eq(soa.x().as_ptr(), x.values().as_ptr())); // no copy
 /// # Ok::<(), rotbatch::Error>(())
 /// ```
-pub fn soa_ref<'a, T: ArrowReal>(
-    x: &'a FloatArray<T>,
-    y: &'a FloatArray<T>,
-    z: &'a FloatArray<T>,
-) -> Result<SoaRef<'a, T>> {
+pub fn soa_ref<'a, A>(
+    x: &'a PrimitiveArray<A>,
+    y: &'a PrimitiveArray<A>,
+    z: &'a PrimitiveArray<A>,
+) -> Result<SoaRef<'a, A::Native>>
+where
+    A: ArrowPrimitiveType,
+    A::Native: ArrowReal<ArrowType = A>,
+{
     for (name, a) in [("x", x), ("y", y), ("z", z)] {
         if let Some(e) = null_error(name, a) {
             return Err(e);
@@ -160,9 +164,9 @@ impl<T: ArrowReal> SoaColumns<T> {
     /// let (x, y, z) = (Float64Array::from(vec![1.0]), Float64Array::from(vec![0.0]),
     ///     Float64Array::from(vec![0.0]));
     /// let shared = x.clone(); // a second owner of x's buffer
-    /// let [x, y, z] = SoaColumns::try_from_arrays(x, y, z).unwrap_err();
+    /// let [x, y, z] = SoaColumns::<f64>::try_from_arrays(x, y, z).unwrap_err();
     /// drop(shared);
-    /// let mut cols = SoaColumns::try_from_arrays(x, y, z).unwrap();
+    /// let mut cols = SoaColumns::<f64>::try_from_arrays(x, y, z).unwrap();
     /// let r = DRotation::from_rotation_z(std::f64::consts::FRAC_PI_2);
     /// Engine::best().par_rotate(&r, cols.as_soa_mut())?;
     /// let [x, y, _] = cols.into_arrays();
@@ -255,13 +259,17 @@ fn with_output<T: ArrowReal, R>(
 ///
 /// # Errors
 /// As [`soa_ref`].
-pub fn transform_columns<T: ArrowReal>(
+pub fn transform_columns<A>(
     engine: &Engine,
-    t: &impl ToAffine3<T>,
-    x: &FloatArray<T>,
-    y: &FloatArray<T>,
-    z: &FloatArray<T>,
-) -> Result<[FloatArray<T>; 3]> {
+    t: &impl ToAffine3<A::Native>,
+    x: &PrimitiveArray<A>,
+    y: &PrimitiveArray<A>,
+    z: &PrimitiveArray<A>,
+) -> Result<[PrimitiveArray<A>; 3]>
+where
+    A: ArrowPrimitiveType,
+    A::Native: ArrowReal<ArrowType = A>,
+{
     Ok(with_output(soa_ref(x, y, z)?, |s, d| engine.par_transform_into(t, s, d))?.0)
 }
 

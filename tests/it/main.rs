@@ -1,5 +1,7 @@
 //! The one integration-test binary (each `tests/*.rs` would be a separate link).
 
+#[cfg(feature = "arrow")]
+mod arrow;
 mod batch;
 mod bench_report;
 mod cli;
@@ -8,5 +10,7 @@ mod fuzz_regressions;
 mod io_cloud;
 mod io_files;
 mod io_formats;
+#[cfg(feature = "parquet")]
+mod io_parquet;
 mod paper;
 mod rotation_props;

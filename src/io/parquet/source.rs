@@ -32,8 +32,11 @@ enum Carry {
     Bool,
     /// 64-bit integers as decimal text: f64 would round values past 2⁵³.
     Int64Text,
-    /// Strings as they are.
+    /// Strings as they are; nulls become empty text.
     Text,
+    /// Numbers with nulls (or possibly, when the footer has no statistics): as decimal
+    /// text, empty for a null, since the model's numbers have no null.
+    NullableText,
 }
 
 fn carry_of(t: &DataType) -> Option<Carry> {
@@ -84,12 +87,28 @@ impl ParquetSource {
             if xyz.contains(&i) {
                 continue;
             }
-            match carry_of(f.data_type()) {
+            // Leaves of this root: their statistics say whether it holds nulls.
+            let leaves: Vec<usize> = (0..meta.parquet_schema().num_columns())
+                .filter(|&l| meta.parquet_schema().get_column_root_idx(l) == i)
+                .collect();
+            let may_be_null = f.is_nullable()
+                && meta.metadata().row_groups().iter().any(|g| {
+                    leaves.iter().any(|&l| {
+                        g.column(l).statistics().and_then(|s| s.null_count_opt()) != Some(0)
+                    })
+                });
+            let carry = match carry_of(f.data_type()) {
+                Some(Carry::Num(_) | Carry::Bool | Carry::Int64Text) if may_be_null => {
+                    Some(Carry::NullableText)
+                }
+                c => c,
+            };
+            match carry {
                 Some(c) => {
                     let kind = match c {
                         Carry::Num(s) => Kind::Num(s),
                         Carry::Bool => Kind::Num(Scalar::U8),
-                        Carry::Int64Text | Carry::Text => Kind::Text,
+                        Carry::Int64Text | Carry::Text | Carry::NullableText => Kind::Text,
                     };
                     carried.push((i, c));
                     fields.push(Field { name: model_name(f.name()), kind });
@@ -187,6 +206,25 @@ fn texts(a: &ArrayRef, out: &mut Vec<String>) {
     }
 }
 
+/// Numbers as decimal text (the shortest that reads back), empty for a null.
+fn nullable_texts(a: &ArrayRef, out: &mut Vec<String>) {
+    let mut vals = Vec::with_capacity(a.len());
+    let mut strs = Vec::new();
+    match a.data_type() {
+        DataType::Int64 | DataType::UInt64 => texts(a, &mut strs),
+        _ => numbers(a, &mut vals),
+    }
+    for i in 0..a.len() {
+        out.push(if a.is_null(i) {
+            String::new()
+        } else if strs.is_empty() {
+            vals[i].to_string()
+        } else {
+            std::mem::take(&mut strs[i])
+        });
+    }
+}
+
 impl Source for ParquetSource {
     fn fields(&self) -> &[Field] {
         &self.fields
@@ -227,14 +265,20 @@ impl Source for ParquetSource {
             self.check(a.as_ref(), root)?;
             numbers(a, v);
         }
-        for (j, ((root, carry), col)) in self.carried.iter().zip(c.cols.iter_mut()).enumerate() {
-            let _ = j;
+        for ((root, carry), col) in self.carried.iter().zip(c.cols.iter_mut()) {
             let k = self.roots.iter().position(|r| r == root).unwrap_or(0);
             let a = b.column(k);
-            self.check(a.as_ref(), *root)?;
             match (carry, col) {
-                (Carry::Num(_) | Carry::Bool, Column::Num(v)) => numbers(a, v),
-                (Carry::Int64Text | Carry::Text, Column::Text(v)) => texts(a, v),
+                (Carry::Num(_) | Carry::Bool, Column::Num(v)) => {
+                    self.check(a.as_ref(), *root)?;
+                    numbers(a, v)
+                }
+                (Carry::Int64Text, Column::Text(v)) => {
+                    self.check(a.as_ref(), *root)?;
+                    texts(a, v)
+                }
+                (Carry::Text, Column::Text(v)) => texts(a, v),
+                (Carry::NullableText, Column::Text(v)) => nullable_texts(a, v),
                 _ => {}
             }
         }
