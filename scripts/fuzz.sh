@@ -14,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-20}
 shift || true
-all=(ply xyz csv las laz info cli_values trajectory)
+all=(ply xyz csv las laz info cli_values trajectory parquet)
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] || targets=("${all[@]}")
 
@@ -33,6 +33,7 @@ dict_of() {
         las | laz | info) echo fuzz/dict/las.dict ;;
         cli_values) echo fuzz/dict/cli.dict ;;
         trajectory) echo fuzz/dict/trajectory.dict ;;
+        parquet) echo fuzz/dict/parquet.dict ;;
     esac
 }
 

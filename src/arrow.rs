@@ -342,7 +342,7 @@ fn common_float_type(batch: &RecordBatch, idx: &[usize], what: &str) -> Result<D
     Ok(t)
 }
 
-fn column<'a, T: ArrowReal>(batch: &'a RecordBatch, i: usize) -> Result<&'a FloatArray<T>> {
+fn column<T: ArrowReal>(batch: &RecordBatch, i: usize) -> Result<&FloatArray<T>> {
     batch.column(i).as_any().downcast_ref::<FloatArray<T>>().ok_or_else(|| {
         Error::new(
             ErrorKind::InvalidArgument,

@@ -24,7 +24,7 @@ fn dir() -> &'static PathBuf {
     })
 }
 
-const TARGETS: [&str; 5] = ["ply", "xyz", "csv", "las", "laz"];
+const TARGETS: [&str; 6] = ["ply", "xyz", "csv", "las", "laz", "parquet"];
 
 /// Writes `data` as `in.EXT`, then transforms it to the same format and to one other
 /// (picked by the last byte), in small chunks so that chunk edges are crossed.

@@ -170,9 +170,9 @@ fn per_point_quaternions_follow_the_validation_policy() {
     let mut dst = PointCloud::<f64>::zeros(n);
     rotate_points(&Engine::best(), q.as_ref(), &src, &mut dst, Validation::Normalize).unwrap();
     let want = dst.to_aos();
-    for i in 0..n {
+    for (i, w) in want.iter().enumerate() {
         let got = [col64(&out, 1).value(i), col64(&out, 3).value(i), col64(&out, 4).value(i)];
-        assert_eq!(got, want[i], "point {i}");
+        assert_eq!(&got, w, "point {i}");
     }
     for i in [0, 2, 5, 6, 7, 8] {
         assert!(Arc::ptr_eq(out.column(i), qb.column(i)));

@@ -24,7 +24,7 @@ fn every_fuzz_finding_is_an_error_or_a_result_and_leaves_nothing_behind() {
     for input in found {
         let name = input.file_name().unwrap().to_string_lossy().into_owned();
         let _ = read_info(&input);
-        for ext in ["ply", "xyz", "csv", "las", "laz"] {
+        for ext in ["ply", "xyz", "csv", "las", "laz", "parquet"] {
             let d = dir();
             let output = d.path().join(format!("out.{ext}"));
             match transform_file(&input, &output, &tf(), &opts()) {
