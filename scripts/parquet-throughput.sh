@@ -72,7 +72,7 @@ PY
 best() { sort -n | head -1; }
 t() { local s e; s=$(date +%s.%N); "$@" >/dev/null 2>&1; e=$(date +%s.%N); echo "$e - $s" | bc; }
 time_best() { local r=(); for _ in $(seq "$runs"); do r+=("$(t "$@")"); done; printf '%s\n' "${r[@]}" | best; }
-rss() { { /usr/bin/time -f %M "$@" >/dev/null 2>/dev/null; } 2>&1 | tail -1; }
+rss() { /usr/bin/time -o "$w/rss.txt" -f %M "$@" >/dev/null 2>&1; tail -1 "$w/rss.txt"; }
 
 cat "$in" >/dev/null
 size=$(echo "$(stat -c %s "$in") / 1000000" | bc -l)
@@ -99,7 +99,8 @@ print("outputs agree (X, Y, Z within 1e-6, every other column equal)")
 PY
 md=$w/parquet.md
 {
-    echo "10M points, $cols (columns, row groups) as PDAL names them, tiled from \`autzen_trim.laz\`"
+    read -r ncol nrg <<<"$cols"
+    echo "10M points, $ncol columns in $nrg row groups, named as PDAL names them, tiled from \`autzen_trim.laz\`"
     printf '(%.0f MB, %s), page cache, `--euler ZYX:30,20,10`, best of %s, measured %s by\n' \
         "$size" "$codec" "$runs" "$(date -u '+%Y-%m-%d %H:%M UTC')"
     echo "\`scripts/parquet-throughput.sh\` (load average at start: $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores)."
