@@ -402,3 +402,66 @@ fn las_to_parquet_and_back_on_real_data() {
     }
     let _ = ROT_Z90_T;
 }
+
+#[test]
+fn deskew_reads_gps_time_beside_the_coordinates() {
+    let d = dir();
+    let n = 3000;
+    let t: Vec<f64> = (0..n).map(|i| 10.0 + i as f64 * 0.01).collect();
+    let x: Vec<f64> = (0..n).map(|i| (i % 17) as f64).collect();
+    let b = RecordBatch::try_from_iter([
+        ("X", f64s(x.clone())),
+        ("Y", f64s(vec![1.0; n])),
+        ("Z", f64s(vec![2.0; n])),
+        ("GpsTime", f64s(t.clone())),
+    ])
+    .unwrap();
+    let (i, o) = (d.path().join("in.parquet"), d.path().join("out.parquet"));
+    let props = WriterProperties::builder().set_max_row_group_row_count(Some(1000)).build();
+    let mut w =
+        ArrowWriter::try_new(std::fs::File::create(&i).unwrap(), b.schema(), Some(props)).unwrap();
+    w.write(&b).unwrap();
+    w.close().unwrap();
+    // A quarter turn about z and 30 along x between t = 10 and t = 40.
+    let h = 0.5f64.sqrt();
+    let traj = format!("t,x,y,z,qw,qx,qy,qz\n10,0,0,0,1,0,0,0\n40,30,0,0,{h},0,0,{h}\n");
+    let tr = rotbatch::trajectory::Trajectory::from_csv(
+        traj.as_bytes(),
+        "t.csv",
+        rotbatch::Validation::Strict,
+    )
+    .unwrap();
+    let dt = rotbatch::io::DeskewTransform::new(tr.clone(), Default::default()).unwrap();
+    transform_file(&i, &o, &dt, &TransformOptions { chunk_points: 333, ..opts() }).unwrap();
+    // The same points through CSV (the neutral model's path) give the same result.
+    let (c, co) = (d.path().join("in.csv"), d.path().join("out.csv"));
+    let mut text = String::from("x,y,z,gps_time\n");
+    for k in 0..n {
+        text.push_str(&format!("{},1,2,{}\n", x[k], t[k]));
+    }
+    std::fs::write(&c, text).unwrap();
+    transform_file(&c, &co, &dt, &opts()).unwrap();
+    let (a, want) = (read_all(&o).0, read_cloud(&co).unwrap());
+    let ox = a.column(0).as_primitive::<Float64Type>();
+    let oy = a.column(1).as_primitive::<Float64Type>();
+    for k in 0..n {
+        assert!(
+            (ox.value(k) - want.x[k]).abs() < 1e-9 && (oy.value(k) - want.y[k]).abs() < 1e-9,
+            "point {k}"
+        );
+    }
+    // The last point took (almost) the whole quarter turn and move: (x, 1) → (30 − 1, x).
+    let k = n - 1;
+    assert!((oy.value(k) - x[k]).abs() < 0.1, "{}", oy.value(k));
+    // A file without the time column is refused, naming what it has.
+    let no_time = RecordBatch::try_from_iter([
+        ("X", f64s(vec![0.0])),
+        ("Y", f64s(vec![0.0])),
+        ("Z", f64s(vec![0.0])),
+    ])
+    .unwrap();
+    write_batch(&d.path().join("x.parquet"), &no_time);
+    let e = transform_file(&d.path().join("x.parquet"), &d.path().join("y.parquet"), &dt, &opts())
+        .unwrap_err();
+    assert!(e.to_string().contains("no column `gps_time`"), "{e}");
+}

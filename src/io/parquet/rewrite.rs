@@ -11,7 +11,7 @@
 //! Kept from the input: the Arrow schema (written back as `ARROW:schema`), every other
 //! key-value pair of the footer, the row-group boundaries, the writer version, and per
 //! column the compression codec (at the codec's default level: Parquet does not record the
-//! level) and whether a dictionary was used.
+//! level) and whether its data pages ended up dictionary-encoded.
 
 use super::{arrow_error, parquet_error};
 use super::{check_no_nulls, coordinate_columns, find_triple, float_triple, guarded};
@@ -206,13 +206,19 @@ fn writer_properties(md: &parquet::file::metadata::ParquetMetaData) -> Result<Wr
         for c in md.row_group(0).columns() {
             b = b
                 .set_column_compression(c.column_path().clone(), c.compression())
-                .set_column_dictionary_enabled(
-                    c.column_path().clone(),
-                    c.dictionary_page_offset().is_some(),
-                );
+                .set_column_dictionary_enabled(c.column_path().clone(), dictionary_kept(c));
         }
     }
     Ok(b.build())
+}
+
+/// Whether the input's writer ended up dictionary-encoding a column: it has a dictionary
+/// page and its data pages did not fall back to PLAIN (as writers do when the dictionary
+/// grows too large, e.g. for float coordinates). Trying a dictionary on such a column again
+/// costs an encoding pass per page for nothing.
+fn dictionary_kept(c: &parquet::file::metadata::ColumnChunkMetaData) -> bool {
+    c.dictionary_page_offset().is_some()
+        && !c.page_encoding_stats_mask().is_some_and(|m| m.is_set(parquet::basic::Encoding::PLAIN))
 }
 
 /// What every task of one row group needs.
