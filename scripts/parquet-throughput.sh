@@ -72,7 +72,9 @@ PY
 best() { sort -n | head -1; }
 t() { local s e; s=$(date +%s.%N); "$@" >/dev/null 2>&1; e=$(date +%s.%N); echo "$e - $s" | bc; }
 time_best() { local r=(); for _ in $(seq "$runs"); do r+=("$(t "$@")"); done; printf '%s\n' "${r[@]}" | best; }
-rss() { /usr/bin/time -o "$w/rss.txt" -f %M "$@" >/dev/null 2>&1; tail -1 "$w/rss.txt"; }
+# Peak RSS (KiB) and CPU seconds (user + system) of one run: the CPU time is what a loaded
+# machine does not inflate.
+rss() { /usr/bin/time -o "$w/rss.txt" -f "%M %U %S" "$@" >/dev/null 2>&1; tail -1 "$w/rss.txt"; }
 
 cat "$in" >/dev/null
 size=$(echo "$(stat -c %s "$in") / 1000000" | bc -l)
@@ -81,8 +83,9 @@ c=$(time_best sh -c "cat '$in' > '$w/out.cat' && sync '$w/out.cat'")
 r=$(time_best "$bin" rotate "$in" "$w/out.parquet" --euler ZYX:30,20,10 --threads "$threads" --force)
 r1=$(time_best "$bin" rotate "$in" "$w/out.parquet" --euler ZYX:30,20,10 --threads 1 --force)
 p=$(time_best "$py" "$w/pyarrow_rot.py" "$in" "$w/py.parquet")
-rm_rss=$(rss "$bin" rotate "$in" "$w/out.parquet" --euler ZYX:30,20,10 --threads "$threads" --force)
-py_rss=$(rss "$py" "$w/pyarrow_rot.py" "$in" "$w/py.parquet")
+read -r rm_rss rm_u rm_s <<<"$(rss "$bin" rotate "$in" "$w/out.parquet" --euler ZYX:30,20,10 --threads "$threads" --force)"
+read -r py_rss py_u py_s <<<"$(rss "$py" "$w/pyarrow_rot.py" "$in" "$w/py.parquet")"
+rm_cpu=$(echo "$rm_u + $rm_s" | bc -l); py_cpu=$(echo "$py_u + $py_s" | bc -l)
 pyv=$("$py" -c "import pyarrow; print(pyarrow.__version__)")
 # The two outputs hold the same points (to f64 rounding): checked, not assumed.
 "$py" - "$w/out.parquet" "$w/py.parquet" <<'PY'
@@ -105,12 +108,12 @@ md=$w/parquet.md
         "$size" "$codec" "$runs" "$(date -u '+%Y-%m-%d %H:%M UTC')"
     echo "\`scripts/parquet-throughput.sh\` (load average at start: $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores)."
     echo
-    echo "| job | time | Mpoints/s | peak RSS | rotbatch is |"
-    echo "|---|---:|---:|---:|---:|"
-    printf '| `cat IN > OUT` | %.2f s | %.1f | – | – |\n' "$c" "$(echo "$n / $c / 1000000" | bc -l)"
-    printf '| rotbatch rotate, %s threads | %.2f s | %.1f | %d MiB | – |\n' "$threads" "$r" "$(echo "$n / $r / 1000000" | bc -l)" "$((rm_rss / 1024))"
-    printf '| rotbatch rotate, 1 thread | %.2f s | %.1f | – | – |\n' "$r1" "$(echo "$n / $r1 / 1000000" | bc -l)"
-    printf '| pyarrow %s + numpy (read, rotate, write) | %.2f s | %.1f | %d MiB | %.2f× faster |\n' "$pyv" "$p" "$(echo "$n / $p / 1000000" | bc -l)" "$((py_rss / 1024))" "$(echo "$p / $r" | bc -l)"
+    echo "| job | time | Mpoints/s | CPU time | peak RSS | rotbatch is |"
+    echo "|---|---:|---:|---:|---:|---:|"
+    printf '| `cat IN > OUT` | %.2f s | %.1f | – | – | – |\n' "$c" "$(echo "$n / $c / 1000000" | bc -l)"
+    printf '| rotbatch rotate, %s threads | %.2f s | %.1f | %.2f s | %d MiB | – |\n' "$threads" "$r" "$(echo "$n / $r / 1000000" | bc -l)" "$rm_cpu" "$((rm_rss / 1024))"
+    printf '| rotbatch rotate, 1 thread | %.2f s | %.1f | – | – | – |\n' "$r1" "$(echo "$n / $r1 / 1000000" | bc -l)"
+    printf '| pyarrow %s + numpy (read, rotate, write) | %.2f s | %.1f | %.2f s | %d MiB | %.2f× faster (%.2f× less CPU) |\n' "$pyv" "$p" "$(echo "$n / $p / 1000000" | bc -l)" "$py_cpu" "$((py_rss / 1024))" "$(echo "$p / $r" | bc -l)" "$(echo "$py_cpu / $rm_cpu" | bc -l)"
 } >"$md"
 if [[ ${ROTBATCH_WRITE_DOCS:-0} == 1 ]]; then
     python3 - docs/benchmarks.md "$md" <<'PY'
