@@ -48,10 +48,46 @@ struct Plan {
 /// Opens the input's footer (metadata, Arrow schema), guarded against decoder panics.
 pub(crate) fn open_metadata(path: &std::path::Path) -> Result<ArrowReaderMetadata> {
     let f = File::open(path).map_err(|e| Error::io("opening", e))?;
-    guarded("reading the footer", || {
+    let len = f.metadata().map_err(|e| Error::io("reading the size of", e))?.len();
+    let meta = guarded("reading the footer", || {
         ArrowReaderMetadata::load(&f, ArrowReaderOptions::new()).map_err(parquet_error)
     })
-    .map_err(not_parquet)
+    .map_err(not_parquet)?;
+    check_extents(&meta, len)?;
+    Ok(meta)
+}
+
+/// Every row count, column-chunk offset and size the footer states must fit the file: the
+/// `parquet` crate asserts on negative ones (found by fuzzing:
+/// `fuzz/regressions/parquet-negative-column-offset.parquet`) and would seek past the end on
+/// others. Checked before any column is read.
+fn check_extents(meta: &ArrowReaderMetadata, file_len: u64) -> Result<()> {
+    for (g, rg) in meta.metadata().row_groups().iter().enumerate() {
+        if rg.num_rows() < 0 {
+            return Err(Error::new(
+                ErrorKind::Parse,
+                format!("row group {g}: negative row count {}", rg.num_rows()),
+            ));
+        }
+        for (c, col) in rg.columns().iter().enumerate() {
+            let start = col.dictionary_page_offset().unwrap_or(col.data_page_offset());
+            let size = col.compressed_size();
+            let fits = start >= 0
+                && size >= 0
+                && col.data_page_offset() >= 0
+                && (start as u64).checked_add(size as u64).is_some_and(|end| end <= file_len);
+            if !fits {
+                return Err(Error::new(
+                    ErrorKind::Parse,
+                    format!(
+                        "row group {g}, column {c} (`{}`): the footer puts its {size} bytes at offset {start}, outside the file's {file_len} bytes",
+                        col.column_path()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A footer that does not parse usually means the file is not Parquet at all: say so.
