@@ -31,7 +31,8 @@
 //! | raw coefficient kernels, a forced tier, store policy | [`Engine`], [`Tier`] ([`dispatch`]) |
 //! | a different rotation for every point | [`batch`] |
 //! | the rotation (and translation, scale) that maps one point set onto another; many frames at once | [`align`] |
-//! | PLY, XYZ, CSV, LAS/LAZ files | [`io`] and the `rotbatch` command |
+//! | PLY, XYZ, CSV, LAS/LAZ, Parquet files | [`io`] and the `rotbatch` command |
+//! | Arrow `RecordBatch` columns (feature `arrow`) | `arrow` |
 //!
 //! # Conventions
 //!
@@ -82,6 +83,8 @@
 //!
 //! - `cli` (default): the `rotbatch` command-line tool (clap, indicatif).
 //! - `las` (default): LAS and LAZ files through the `las` crate.
+//! - `arrow`: zero-copy views and `RecordBatch` transforms over Arrow columns (module `arrow`).
+//! - `parquet` (implies `arrow`; enabled by `cli`): Parquet files in [`io`] and the command.
 
 pub mod error;
 pub mod real;
@@ -95,6 +98,8 @@ pub mod par;
 pub mod points;
 
 pub mod align;
+#[cfg(feature = "arrow")]
+pub mod arrow;
 pub mod batch;
 pub mod io;
 pub mod trajectory;
