@@ -35,8 +35,7 @@
 //! | `rotate_quat(x, y, z, qw, qx, qy, qz)` | a quaternion, scalar first | literals (one rotation) or columns (one per row) |
 //! | `transform_xyz(x, y, z, m00, …, m23)` | a 3×4 affine matrix, row by row | twelve literals |
 //!
-//! Each returns a struct `{x, y, z}`; take its fields with `get_field(p, 'x')`, or
-//! `p['x']` where the nested-expression planner is enabled. Euler sequences are spelled as
+//! Each returns a struct `{x, y, z}`; take its fields with `get_field(p, 'x')`. Euler sequences are spelled as
 //! [`rotbatch::EulerSeq`] parses them, as the `rotbatch` command takes them: upper case
 //! intrinsic (`'ZYX'`), lower case extrinsic (`'xyz'`), the first angle belonging to the
 //! first letter; the paper's yaw–pitch–roll is `'ZYX'` with (yaw, pitch, roll).

@@ -268,7 +268,11 @@ async fn planning_errors_name_the_argument() {
         ("rotate_xyz(x, y, z, 'ZYX', 0, 0)", "rotate_xyz takes 7 arguments"),
         ("rotate_xyz('a', y, z, 'ZYX', 0, 0, 0)", "argument 1 (x) must be a number, found Utf8"),
         ("rotate_xyz(x, y, z, 1, 0, 0, 0)", "argument 4 (Euler sequence) must be a string literal"),
-        ("rotate_xyz(x, y, z, 'ZYX', 'NaN'::double, 0, 0)", "NaN"),
+        // A cast is an expression, not a literal (SQL has no NaN literal).
+        (
+            "rotate_xyz(x, y, z, 'ZYX', 'NaN'::double, 0, 0)",
+            "argument 5 (a1, degrees) must be a literal number",
+        ),
         ("rotate_quat(x, y, z, 0, 0, 0, 0)", "rotate_quat: quaternion (qw, qx, qy, qz)"),
         (
             "transform_xyz(x, y, z, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, x)",
@@ -356,11 +360,13 @@ async fn rotate_quat_literal_and_per_row() {
     );
     assert_rows_equal(&rows, &direct_f64(&r.to_matrix3(), &src));
 
-    // A mix of literals and columns is per row.
-    let rows = rows_by_id(
-        &query(&ctx, &select_fields("rotate_quat(x, y, z, qw, 0, 0, qz)", "t")).await.unwrap(),
-    );
-    assert_eq!(rows.len(), n);
+    // A mix of literals and columns is per row, and each row is checked: dropping qx and qy
+    // leaves quaternions that are not unit, which Strict refuses, naming the first one.
+    let err = query(&ctx, &select_fields("rotate_quat(x, y, z, qw, 0, 0, qz)", "t"))
+        .await
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("not unit length") && err.contains("at row "), "{err}");
 }
 
 #[tokio::test]
