@@ -168,11 +168,16 @@ fn dir_bytes(dir: &Path) -> u64 {
     total
 }
 
-/// VmHWM, the peak resident set, in bytes.
-fn peak_rss() -> Option<u64> {
+/// A `Vm…:` line of /proc/self/status (VmHWM the peak resident set, VmRSS the current), in
+/// bytes.
+fn status_bytes(key: &str) -> Option<u64> {
     let s = fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let line = s.lines().find(|l| l.starts_with(key))?;
     line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb * 1024)
+}
+
+fn peak_rss() -> Option<u64> {
+    status_bytes("VmHWM:")
 }
 
 /// Resets VmHWM to the current resident set (Linux: `5` in /proc/self/clear_refs), so the
@@ -261,9 +266,15 @@ async fn main() -> Result<()> {
     }
     fs::create_dir_all(&output)?;
     let reset = reset_peak_rss();
+    let base_rss = status_bytes("VmRSS:");
 
     let runtime = RuntimeEnvBuilder::new().with_memory_limit(a.memory_limit, 1.0).build_arc()?;
-    let config = SessionConfig::new().with_target_partitions(a.partitions);
+    let mut config = SessionConfig::new().with_target_partitions(a.partitions);
+    // The Parquet sink holds each output row group in memory while it encodes it (and
+    // refuses to go over the pool), so the row groups are sized to the limit: a quarter of
+    // it per partition, at 32 bytes a row plus as much again for the encoders' buffers.
+    let row_group = (a.memory_limit / 4 / a.partitions / 64).clamp(4096, 1 << 20);
+    config.options_mut().execution.parquet.max_row_group_size = row_group;
     let ctx = SessionContext::new_with_config_rt(config, runtime);
     rotbatch_datafusion::register(&ctx)?;
     ctx.register_parquet("points", input.to_str().unwrap(), ParquetReadOptions::default()).await?;
@@ -289,7 +300,8 @@ async fn main() -> Result<()> {
     let check_s = t.elapsed().as_secs_f64();
 
     println!(
-        "query: SELECT rotate_xyz(...) to Parquet, {} partitions, memory limit {:.0} MiB: {:.2} s, {:.2} Mrows/s",
+        "query: SELECT rotate_xyz(...) to Parquet, {} partitions, memory limit {:.0} MiB \
+         (output row groups of {row_group} rows): {:.2} s, {:.2} Mrows/s",
         a.partitions,
         mib(a.memory_limit as u64),
         query_s,
