@@ -234,8 +234,12 @@ pub(crate) fn run(opts: &Options) -> Result<Outcome, String> {
 }
 
 /// Sections of the report that other tools write (the files section, by
-/// `scripts/file-throughput.sh`), carried over from the existing report to the end of the new.
-const CARRIED: [(&str, &str); 1] = [("<!-- files-section:begin -->", "<!-- files-section:end -->")];
+/// `scripts/file-throughput.sh`; scaling out, from `rotate_dataset` and `bench_dask.py`, see
+/// docs/scaling-out.md), carried over from the existing report to the end of the new.
+const CARRIED: [(&str, &str); 2] = [
+    ("<!-- files-section:begin -->", "<!-- files-section:end -->"),
+    ("<!-- scaleout-section:begin -->", "<!-- scaleout-section:end -->"),
+];
 
 fn carry_sections(new: &str, report: &Path) -> String {
     let old = std::fs::read_to_string(report).unwrap_or_default();

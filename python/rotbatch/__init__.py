@@ -52,7 +52,10 @@ def engine_info():
 
 
 def _as_f64(a):
-    return np.asarray(a, dtype=np.float64)
+    a = np.asarray(a, dtype=np.float64)
+    # Arrays read out of a byte buffer (Dask and pickle protocol 5 frames) can be contiguous
+    # yet unaligned, which the extension cannot borrow: those are copied once.
+    return a if a.flags.aligned else a.copy()
 
 
 def _soa(q_xyzw_rows):
@@ -400,12 +403,15 @@ class Rotation:
                     f"rotation, or a single vector, got {nrot} rotations and {npts} vectors."
                 )
         f = v2.flags
-        if f.c_contiguous:
+        if f.c_contiguous and f.aligned:
             aos = not soa
-        elif f.f_contiguous:
+        elif f.f_contiguous and f.aligned:
             aos = soa
+        elif out is v2 and not f.aligned:
+            raise ValueError(_UNALIGNED_OUT)
         else:
-            v2 = np.ascontiguousarray(v2)
+            # Strided views, and unaligned arrays (read from a byte buffer): copied once.
+            v2 = np.array(v2, order="C")
             aos = not soa
         if out is v2:
             # In place on the caller's array, which passed every check above.
@@ -549,7 +555,9 @@ class Rotation:
 
 
 def _restore(q, single):
-    return Rotation._raw(np.ascontiguousarray(q, dtype=np.float64), single)
+    # A fresh array: an unpickled one may lie unaligned inside the message it came in (a
+    # Rotation sent to Dask workers does), and the extension needs aligned float64.
+    return Rotation._raw(np.array(q, dtype=np.float64, order="C"), single)
 
 
 def _check_seq(seq):
@@ -576,6 +584,12 @@ def _same_buffer(a, b):
     )
 
 
+_UNALIGNED_OUT = (
+    "out is not aligned to its dtype (as arrays read from a byte buffer may be); "
+    "pass an aligned array"
+)
+
+
 def _check_out(out, v2):
     if type(out) is not np.ndarray:
         raise TypeError("out must be a numpy.ndarray")
@@ -587,6 +601,8 @@ def _check_out(out, v2):
         raise ValueError("out is read-only")
     if not (out.flags.c_contiguous or out.flags.f_contiguous):
         raise ValueError("out must be C- or Fortran-contiguous")
+    if not out.flags.aligned:
+        raise ValueError(_UNALIGNED_OUT)
     return out.reshape(v2.shape) if out.shape != v2.shape else out
 
 

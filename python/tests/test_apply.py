@@ -203,3 +203,35 @@ def test_one_soa_vector_broadcasts_to_every_rotation():
     r, s = pair(6)
     v = np.array([[1.0], [2.0], [3.0]])  # (3, 1): one vector as a structure of arrays
     np.testing.assert_allclose(r.apply(v), s.apply(v.ravel()), atol=1e-12)
+
+
+def _unaligned(a):
+    """A float64 copy of ``a`` one byte into a buffer, as arrays deserialized from a
+    message (Dask, pickle protocol 5) can be: contiguous but not aligned."""
+    a = np.asarray(a, dtype=np.float64)
+    buf = bytearray(a.nbytes + 1)
+    u = np.frombuffer(buf, dtype=np.float64, count=a.size, offset=1).reshape(a.shape)
+    u[...] = a
+    assert not u.flags.aligned and u.flags.c_contiguous
+    return u
+
+
+def test_unaligned_arrays_are_copied_not_refused():
+    import pickle
+
+    q = [0.1, 0.2, 0.3, 0.9]
+    r = R.from_quat(_unaligned(q))
+    np.testing.assert_allclose(r.as_quat(), np.array(q) / np.linalg.norm(q), atol=1e-15)
+    pts = np.random.default_rng(3).normal(size=(1000, 3))
+    want = r.apply(pts)
+    np.testing.assert_array_equal(r.apply(_unaligned(pts)), want)
+    # A rotation whose stored quaternions come back unaligned from a message.
+    back = pickle.loads(pickle.dumps(r, protocol=5))
+    restored = R._raw(_unaligned(back._q), True).__reduce__()
+    again = restored[0](*restored[1])
+    np.testing.assert_array_equal(again.apply(pts), want)
+    with pytest.raises(ValueError, match="out is not aligned"):
+        r.apply(pts, out=_unaligned(pts))
+    u = _unaligned(pts)
+    with pytest.raises(ValueError, match="out is not aligned"):
+        r.apply(u, out=u)

@@ -310,13 +310,15 @@ async fn main() -> Result<()> {
     println!("check: {checked} rows equal to the engine's direct result ({check_s:.2} s)");
     match (query_peak, peak_rss()) {
         (Some(q), Some(all)) => println!(
-            "peak RSS (VmHWM{}): {:.0} MiB during the query, {:.0} MiB with the check; dataset {:.0} MiB on disk, {:.0} MiB as f64 columns",
+            "peak RSS (VmHWM{}): {:.0} MiB during the query (from {:.0} MiB before it), {:.0} MiB \
+             with the check; dataset {:.0} MiB on disk, {:.0} MiB as f64 columns",
             if reset {
                 ", reset after writing the dataset"
             } else {
                 ", including the dataset's writing"
             },
             mib(q),
+            mib(base_rss.unwrap_or(0)),
             mib(all),
             mib(input_bytes),
             mib(a.rows as u64 * 32)
