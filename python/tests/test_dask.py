@@ -103,7 +103,7 @@ def test_map_partitions_over_a_multi_file_dataset(tmp_path, client, rotation):
     np.testing.assert_array_equal(got["intensity"].to_numpy(), serial["intensity"].to_numpy())
     assert got["intensity"].dtype == np.uint16
 
-    pts = serial[["x", "y", "z"]].to_numpy()
+    pts = serial[["x", "y", "z"]].to_numpy(copy=True)  # pandas 3 hands out read-only views
     ref = S.from_euler("ZYX", [30, 20, 10], degrees=True).apply(pts)
     np.testing.assert_allclose(got[["x", "y", "z"]].to_numpy(), ref, rtol=0, atol=1e-11)
     # The rotation moved the points (a no-op would pass the comparisons above only if the
