@@ -22,14 +22,19 @@ import sys
 import tempfile
 import time
 
-import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
+# The folder beside this script holds the package's source without its compiled extension;
+# import the installed package instead (worker processes inherit this path).
+_here = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _here]
 
-import dask.dataframe as dd
-import distributed
+import numpy as np  # noqa: E402
+import pyarrow as pa  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
 
-from rotbatch import Rotation
+import dask.dataframe as dd  # noqa: E402
+import distributed  # noqa: E402
+
+from rotbatch import Rotation  # noqa: E402
 
 
 def rotate_partition(df, rotation):

@@ -270,11 +270,16 @@ async fn main() -> Result<()> {
 
     let runtime = RuntimeEnvBuilder::new().with_memory_limit(a.memory_limit, 1.0).build_arc()?;
     let mut config = SessionConfig::new().with_target_partitions(a.partitions);
-    // The Parquet sink holds each output row group in memory while it encodes it (and
-    // refuses to go over the pool), so the row groups are sized to the limit: a quarter of
-    // it per partition, at 32 bytes a row plus as much again for the encoders' buffers.
-    let row_group = (a.memory_limit / 4 / a.partitions / 64).clamp(4096, 1 << 20);
-    config.options_mut().execution.parquet.max_row_group_size = row_group;
+    // The Parquet sink holds, in the pool, the row group it is encoding for each output file
+    // it writes in parallel (at least `minimum_parallel_output_files`, 4): the row groups
+    // are sized so that those fit in half the limit at 32 bytes a row. Dictionary encoding
+    // is off: it never pays on measured coordinates and its buffers (up to 1 MiB a column)
+    // would not fit in a small limit.
+    let parquet = &mut config.options_mut().execution;
+    let in_flight = usize::from(parquet.minimum_parallel_output_files).max(a.partitions);
+    let row_group = (a.memory_limit / 2 / in_flight / 32).clamp(1024, 1 << 20);
+    parquet.parquet.max_row_group_size = row_group;
+    parquet.parquet.dictionary_enabled = Some(false);
     let ctx = SessionContext::new_with_config_rt(config, runtime);
     rotbatch_datafusion::register(&ctx)?;
     ctx.register_parquet("points", input.to_str().unwrap(), ParquetReadOptions::default()).await?;
