@@ -44,7 +44,8 @@
 //!
 //! - **Types.** Float32 x, y, z give a Float32 struct (all three must be Float32); any other
 //!   numeric columns are cast to Float64 and give Float64. The rotation is built in f64
-//!   and its matrix rounded to the column type once per batch.
+//!   and its matrix rounded to the column type once per batch. `rotate_quat`'s quaternion
+//!   arguments take the points' type (so Float32 points read Float32 quaternion columns).
 //! - **Literals.** The Euler sequence, its angles and the affine coefficients must be
 //!   literals (a leading minus is part of a literal): a column or an expression there is a
 //!   planning error naming the argument, as are a bad sequence (`'ZXX'`), a NaN angle, a
