@@ -132,9 +132,7 @@ def align_points(source, target, weights=None, scale=False):
     if ds != dt:
         s = tuple(c.astype(np.float64) for c in s)
         t = tuple(c.astype(np.float64) for c in t)
-        ds = np.dtype(np.float64)
-    fn = _rb.align_points_f32 if ds == np.float32 else _rb.align_points_f64
-    q, tr, sc, rmsd, cond = fn(s, t, _weights(weights, s[0].shape[0]), bool(scale))
+    q, tr, sc, rmsd, cond = _rb.align_points(s, t, _weights(weights, s[0].shape[0]), bool(scale))
     return Alignment(Rotation._from_flat(q, True), np.array(tr), sc, rmsd, cond)
 
 
@@ -166,7 +164,5 @@ def align_frames(frames, reference, weights=None, scale=False):
     if df != dr:
         f = tuple(c.astype(np.float64) for c in f)
         r = tuple(c.astype(np.float64) for c in r)
-        df = np.dtype(np.float64)
-    fn = _rb.align_frames_f32 if df == np.float32 else _rb.align_frames_f64
-    q, tr, sc, rmsd, cond = fn(f, r, _weights(weights, r[0].shape[0]), bool(scale))
+    q, tr, sc, rmsd, cond = _rb.align_frames(f, r, _weights(weights, r[0].shape[0]), bool(scale))
     return FrameAlignments(Rotation._from_flat(q, False), tr.reshape(-1, 3), sc, rmsd, cond)

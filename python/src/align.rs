@@ -5,7 +5,7 @@
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use rotbatch::align::{AlignOptions, Alignment, align_frames, align_points};
+use rotbatch::align::{self as lib, AlignOptions, Alignment};
 use rotbatch::{SimdReal, SoaRef};
 
 use crate::{py_err, quats_out};
@@ -49,7 +49,7 @@ fn one<T: SimdReal>(
 ) -> PyResult<Alignment> {
     let src = SoaRef::new(s[0], s[1], s[2]).map_err(py_err)?;
     let tgt = SoaRef::new(t[0], t[1], t[2]).map_err(py_err)?;
-    py.detach(|| align_points(src, tgt, &options(weights, scale))).map_err(py_err)
+    py.detach(|| lib::align_points(src, tgt, &options(weights, scale))).map_err(py_err)
 }
 
 fn fit_out<'py>(py: Python<'py>, a: &Alignment) -> Fit<'py> {
@@ -57,37 +57,29 @@ fn fit_out<'py>(py: Python<'py>, a: &Alignment) -> Fit<'py> {
 }
 
 /// The similarity (rotation, translation, optional scale) best mapping `source` onto
-/// `target`, point i onto point i.
+/// `target`, point i onto point i; float32 or float64 columns (one dtype for both; the
+/// Python layer converts), sums in f64.
 #[pyfunction]
 #[pyo3(signature = (source, target, weights=None, scale=false))]
-fn align_points_f64<'py>(
+fn align_points<'py>(
     py: Python<'py>,
-    source: Xyz<'py, f64>,
-    target: Xyz<'py, f64>,
+    source: Bound<'py, PyAny>,
+    target: Bound<'py, PyAny>,
     weights: Option<PyReadonlyArray1<'py, f64>>,
     scale: bool,
 ) -> PyResult<Fit<'py>> {
     let w = weights.as_ref().map(|w| col(w, "weights")).transpose()?;
-    let a = one(py, columns(&source, "source")?, columns(&target, "target")?, w, scale)?;
+    let a = if let Ok(s) = source.extract::<Xyz<'py, f32>>() {
+        let t: Xyz<'py, f32> = target.extract()?;
+        one(py, columns(&s, "source")?, columns(&t, "target")?, w, scale)?
+    } else {
+        let (s, t): (Xyz<'py, f64>, Xyz<'py, f64>) = (source.extract()?, target.extract()?);
+        one(py, columns(&s, "source")?, columns(&t, "target")?, w, scale)?
+    };
     Ok(fit_out(py, &a))
 }
 
-/// [`align_points_f64`] on float32 coordinates (sums in f64).
-#[pyfunction]
-#[pyo3(signature = (source, target, weights=None, scale=false))]
-fn align_points_f32<'py>(
-    py: Python<'py>,
-    source: Xyz<'py, f32>,
-    target: Xyz<'py, f32>,
-    weights: Option<PyReadonlyArray1<'py, f64>>,
-    scale: bool,
-) -> PyResult<Fit<'py>> {
-    let w = weights.as_ref().map(|w| col(w, "weights")).transpose()?;
-    let a = one(py, columns(&source, "source")?, columns(&target, "target")?, w, scale)?;
-    Ok(fit_out(py, &a))
-}
-
-fn frames<'py, T: SimdReal>(
+fn fits<'py, T: SimdReal>(
     py: Python<'py>,
     f: [&[T]; 3],
     r: [&[T]; 3],
@@ -96,8 +88,9 @@ fn frames<'py, T: SimdReal>(
 ) -> PyResult<Fits<'py>> {
     let frames = SoaRef::new(f[0], f[1], f[2]).map_err(py_err)?;
     let reference = SoaRef::new(r[0], r[1], r[2]).map_err(py_err)?;
-    let fits =
-        py.detach(|| align_frames(frames, reference, &options(weights, scale))).map_err(py_err)?;
+    let fits = py
+        .detach(|| lib::align_frames(frames, reference, &options(weights, scale)))
+        .map_err(py_err)?;
     let n = fits.len();
     let mut t = Vec::with_capacity(3 * n);
     let (mut s, mut d, mut c) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::new());
@@ -117,38 +110,28 @@ fn frames<'py, T: SimdReal>(
 }
 
 /// Every frame (frames stored one after another, M points each) aligned onto the
-/// M-point reference.
+/// M-point reference; float32 or float64 columns, as [`align_points`].
 #[pyfunction]
 #[pyo3(signature = (frames, reference, weights=None, scale=false))]
-fn align_frames_f64<'py>(
+fn align_frames<'py>(
     py: Python<'py>,
-    frames: Xyz<'py, f64>,
-    reference: Xyz<'py, f64>,
+    frames: Bound<'py, PyAny>,
+    reference: Bound<'py, PyAny>,
     weights: Option<PyReadonlyArray1<'py, f64>>,
     scale: bool,
 ) -> PyResult<Fits<'py>> {
     let w = weights.as_ref().map(|w| col(w, "weights")).transpose()?;
-    self::frames(py, columns(&frames, "frames")?, columns(&reference, "reference")?, w, scale)
-}
-
-/// [`align_frames_f64`] on float32 coordinates (sums in f64).
-#[pyfunction]
-#[pyo3(signature = (frames, reference, weights=None, scale=false))]
-fn align_frames_f32<'py>(
-    py: Python<'py>,
-    frames: Xyz<'py, f32>,
-    reference: Xyz<'py, f32>,
-    weights: Option<PyReadonlyArray1<'py, f64>>,
-    scale: bool,
-) -> PyResult<Fits<'py>> {
-    let w = weights.as_ref().map(|w| col(w, "weights")).transpose()?;
-    self::frames(py, columns(&frames, "frames")?, columns(&reference, "reference")?, w, scale)
+    if let Ok(f) = frames.extract::<Xyz<'py, f32>>() {
+        let r: Xyz<'py, f32> = reference.extract()?;
+        fits(py, columns(&f, "frames")?, columns(&r, "reference")?, w, scale)
+    } else {
+        let (f, r): (Xyz<'py, f64>, Xyz<'py, f64>) = (frames.extract()?, reference.extract()?);
+        fits(py, columns(&f, "frames")?, columns(&r, "reference")?, w, scale)
+    }
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(align_points_f64, m)?)?;
-    m.add_function(wrap_pyfunction!(align_points_f32, m)?)?;
-    m.add_function(wrap_pyfunction!(align_frames_f64, m)?)?;
-    m.add_function(wrap_pyfunction!(align_frames_f32, m)?)?;
+    m.add_function(wrap_pyfunction!(align_points, m)?)?;
+    m.add_function(wrap_pyfunction!(align_frames, m)?)?;
     Ok(())
 }
