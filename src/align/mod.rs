@@ -266,13 +266,7 @@ fn residual_ssd<T: SimdReal>(
         }
         sum
     };
-    let blocks = n.div_ceil(PAR_BLOCK);
-    let parts: Vec<f64> = if n >= DEFAULT_PAR_THRESHOLD {
-        (0..blocks).into_par_iter().map(part).collect()
-    } else {
-        (0..blocks).map(part).collect()
-    };
-    parts.iter().sum()
+    blocks(n, part).iter().sum()
 }
 
 fn first<T: SimdReal>(p: &SoaRef<'_, T>) -> [T; 3] {
@@ -319,6 +313,18 @@ pub(crate) fn check_inputs(
     Ok(n_source)
 }
 
+/// `part(b)` for every [`PAR_BLOCK`] unit `b` of `n` points, in block order; on the rayon
+/// pool from [`DEFAULT_PAR_THRESHOLD`] points on. Callers add the parts in this order, so
+/// the result does not depend on the thread count.
+fn blocks<R: Send>(n: usize, part: impl Fn(usize) -> R + Sync + Send) -> Vec<R> {
+    let count = n.div_ceil(PAR_BLOCK);
+    if n >= DEFAULT_PAR_THRESHOLD {
+        (0..count).into_par_iter().map(part).collect()
+    } else {
+        (0..count).map(part).collect()
+    }
+}
+
 /// The covariance sums over all points, in [`PAR_BLOCK`] units (in parallel from
 /// [`DEFAULT_PAR_THRESHOLD`] points on), added in block order.
 fn par_sums<T: SimdReal>(
@@ -342,12 +348,7 @@ fn par_sums<T: SimdReal>(
         };
         dispatch::run(tier, k)
     };
-    let blocks = n.div_ceil(PAR_BLOCK);
-    let parts: Vec<CovSums> = if n >= DEFAULT_PAR_THRESHOLD {
-        (0..blocks).into_par_iter().map(part).collect::<Result<_>>()?
-    } else {
-        (0..blocks).map(part).collect::<Result<_>>()?
-    };
+    let parts = blocks(n, part).into_iter().collect::<Result<Vec<CovSums>>>()?;
     let mut total = CovSums::default();
     for p in &parts {
         total.add(p);
