@@ -6,7 +6,9 @@ For each size, every contender is timed once per round, the rounds interleaved (
 from other processes hits all of them alike), and the best round is kept. Prints Mpoints/s
 and the ratios the package's goals are stated in: rotbatch / scipy, rotbatch / numpy
 ``points @ R.T``, and Python call / the Rust library's own call on the same arrays
-(``library_seconds`` times only the library function, inside the extension).
+(``library_seconds`` times only the library function, inside the extension). A copy of
+the same float64 arrays by the engine (``par_copy``) is timed beside them: no rotation can
+move the data faster, so scipy's time over the copy's is the ceiling of any "× scipy" ratio.
 """
 
 from __future__ import annotations
@@ -104,6 +106,9 @@ def main():
             ("Rust Engine::par_aos_matrix_in_place, float32", lib("aos_in_place", qf, None, work32, inner)),
             ("Rust Engine::par_matrix, float32 SoA into", lib("soa_into", qf, soa32, so32, inner)),
             ("Rust Engine::par_matrix, float64 SoA into", lib("soa_into", qf, soa64, so64, inner)),
+            # The traffic roof: a copy of the same float64 arrays, same engine and threads.
+            # No apply can beat it, so scipy's time over it bounds any "× scipy" ratio.
+            ("Rust Engine::par_copy (roof), float64 SoA into", lib("copy_soa", qf, soa64, so64, inner)),
         ]
         if o3d is not None:
             pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(p64))
@@ -112,6 +117,7 @@ def main():
         show(f"\nN = {n:,}: one rotation", n, b, "scipy apply, float64")
         summary.append((n, "one rotation: rotbatch f64 / scipy", b["scipy apply, float64"] / b["rotbatch apply, float64"]))
         summary.append((n, "one rotation: rotbatch f32 / scipy", b["scipy apply, float64"] / b["rotbatch apply, float32"]))
+        summary.append((n, "one rotation: copy roof f64 / scipy (ceiling)", b["scipy apply, float64"] / b["Rust Engine::par_copy (roof), float64 SoA into"]))
         summary.append((n, "one rotation: rotbatch f64 / numpy @", b["numpy points @ R.T, float64"] / b["rotbatch apply, float64"]))
         summary.append((n, "Python / Rust, f32 (3, N) out= vs par_matrix", b["Rust Engine::par_matrix, float32 SoA into"] / b["rotbatch apply, float32, (3, N), out="]))
         summary.append((n, "Python / Rust, f32 (N, 3) in place vs par_aos", b["Rust Engine::par_aos_matrix_in_place, float32"] / b["rotbatch apply, float32, (N, 3) in place"]))
@@ -129,6 +135,7 @@ def main():
             ("rotbatch apply, float64, (3, N), out=", py(lambda: rs.apply(soa64, out=so64), inner)),
             ("rotbatch apply, float32, (3, N), out=", py(lambda: rs.apply(soa32, out=so32), inner)),
             ("Rust batch::par_sandwich_per_point, float64 SoA", lib("per_point_soa", rs._q.reshape(-1), soa64, so64, inner)),
+            ("Rust Engine::par_copy (points only), float64 SoA into", lib("copy_soa", qf, soa64, so64, inner)),
         ]
         b = race(c, rounds)
         show(f"N = {n:,}: one rotation per point", n, b, "scipy apply, float64")

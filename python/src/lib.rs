@@ -626,6 +626,13 @@ fn library_seconds<'py>(
                 t = std::time::Instant::now();
                 e.par_matrix(&m, s, d)?;
             }
+            // The traffic roof of "soa_into": a copy of the same arrays, same engine.
+            "copy_soa" => {
+                let (s, [dx, dy, dz]) = (SoaRef::new(sx, sy, sz)?, split3_mut(dst));
+                let d = SoaMut::new(dx, dy, dz)?;
+                t = std::time::Instant::now();
+                e.par_copy(s, d)?;
+            }
             "aos_in_place" => {
                 let d = dst.as_chunks_mut::<3>().0;
                 t = std::time::Instant::now();
