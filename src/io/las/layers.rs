@@ -88,6 +88,49 @@ pub(crate) fn check_chunk(chunk: &[u8], chunk_len: u64, items: &[LazItem], at: u
     Ok(())
 }
 
+/// The chunks of a layered LAZ stream that has no chunk table, found by walking it from the
+/// first chunk (at `start`, after the table offset): each chunk states its point count and
+/// the byte count of every layer, so its length is its directory plus their sum, and the
+/// next chunk begins there. Each directory is checked like a table's chunk
+/// ([`check_chunk`]) against the bytes left before `end`. `None` for sequential items, whose
+/// chunks do not state their length. The chunks must hold the header's `points`.
+pub(crate) fn walk_chunks(
+    f: &mut File,
+    items: &[LazItem],
+    start: u64,
+    end: u64,
+    points: u64,
+) -> Result<Option<Vec<(u64, ChunkTableEntry)>>> {
+    let Some((len, n_layers)) = directory_len(items) else { return Ok(None) };
+    let count_at = len - 4 - 4 * n_layers;
+    let mut buf = vec![0u8; len];
+    let (mut at, mut left, mut out) = (start, points, Vec::new());
+    while left > 0 {
+        let room = end.saturating_sub(at);
+        let n = (len as u64).min(room) as usize;
+        read_at(f, at, &mut buf[..n])?;
+        check_chunk(&buf[..n], room, items, at)?;
+        let word = |i: usize| u32::from_le_bytes(buf[i..i + 4].try_into().unwrap_or([0; 4]));
+        let count = u64::from(word(count_at));
+        if count == 0 || count > left {
+            return Err(Error::new(
+                ErrorKind::Parse,
+                format!(
+                    "byte {}: LAZ chunk at byte {at} holds {count} points, but {left} of the \
+                     header's {points} remain",
+                    at + count_at as u64
+                ),
+            ));
+        }
+        let layers: u64 = (0..n_layers).map(|k| u64::from(word(count_at + 4 + 4 * k))).sum();
+        let byte_count = len as u64 + layers;
+        out.push((at, ChunkTableEntry { point_count: count, byte_count }));
+        at += byte_count;
+        left -= count;
+    }
+    Ok(Some(out))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

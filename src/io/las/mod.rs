@@ -13,9 +13,9 @@ use super::job::Job;
 use super::model::{Chunk, Column, Field, Kind, Sink, Source, Stats};
 use super::output;
 use super::ply::header::Scalar;
-use super::transform::{ChunkTransform, apply_checked};
+
 use crate::{Error, ErrorKind, Result};
-use las::{Builder, PointDataBuilder, Reader, Transform, Vector, Writer};
+use las::{Builder, Reader, Transform, Vector, Writer};
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
@@ -160,18 +160,12 @@ pub(crate) fn transform(
     if let Some(name) = job.t.time_field() {
         return transform_timed(job, file, compress, name);
     }
-    let Some(input) = raw::Input::open(job)? else {
-        // LAZ without a chunk table: only the sequential decoder can walk it.
-        return transform_sequential(job, file, compress);
-    };
+    let input = raw::Input::open(job)?;
     let mut warnings = copc_warning(&input);
     let copy = file.try_clone().map_err(|e| Error::io("duplicating the output handle", e))?;
     match raw::rewrite(job, input, copy, compress, None) {
         Err(e) if e.message().contains(NO_FIT) => {
-            let reopen = || {
-                raw::Input::open(job)?
-                    .ok_or_else(|| Error::new(ErrorKind::Io, "input changed while being read"))
-            };
+            let reopen = || raw::Input::open(job);
             let bounds = raw::measure(job, reopen()?)?;
             file.set_len(0).map_err(|e| Error::io("truncating the output", e))?;
             file.seek(std::io::SeekFrom::Start(0))
@@ -220,15 +214,7 @@ fn transform_timed(
             ),
         ));
     }
-    let open = || {
-        raw::Input::open(job)?.ok_or_else(|| {
-            Error::new(
-                ErrorKind::Unsupported,
-                "deskew of LAZ without a chunk table is not supported; rewrite it first \
-                 (`rotbatch rotate IN.laz OUT.laz --quat 1,0,0,0` writes one)",
-            )
-        })
-    };
+    let open = || raw::Input::open(job);
     let bounds = raw::measure(job, open()?)?;
     let input = open()?;
     let warnings = copc_warning(&input);
@@ -240,130 +226,7 @@ fn stale_warning(e: &Error) -> String {
     format!("the header bounds do not contain the points ({e}); offsets computed from the points")
 }
 
-/// [`transform`] through the `las` crate's sequential reader and writer.
-fn transform_sequential(
-    job: &Job<'_>,
-    mut file: File,
-    compress: bool,
-) -> Result<(u64, Vec<String>)> {
-    let (input, t, chunk, progress) = (job.input, job.t, job.chunk, job.progress);
-    let header = open(input)?.header().clone();
-    let b = header.bounds();
-    let m = t.affine();
-    let (lo, hi) = transformed_box(&m, [b.min.x, b.min.y, b.min.z], [b.max.x, b.max.y, b.max.z]);
-    let copy = file.try_clone().map_err(|e| Error::io("duplicating the output handle", e))?;
-    match rewrite(input, copy, compress, t, chunk, progress, lo, hi) {
-        Err(e) if e.message().contains(NO_FIT) => {
-            let (lo, hi) = measure(input, t, chunk)?;
-            file.set_len(0).map_err(|e| Error::io("truncating the output", e))?;
-            file.seek(std::io::SeekFrom::Start(0))
-                .map_err(|e| Error::io("rewinding the output", e))?;
-            let n = rewrite(input, file, compress, t, chunk, progress, lo, hi)?;
-            Ok((n, vec![stale_warning(&e)]))
-        }
-        r => r.map(|n| (n, Vec::new())),
-    }
-}
-
 const NO_FIT: &str = "does not fit a 32-bit integer";
-
-/// The transformed bounds of the actual points.
-fn measure(input: &Path, t: &dyn ChunkTransform, chunk: usize) -> Result<([f64; 3], [f64; 3])> {
-    let mut src = LasSource::open(input)?;
-    let mut c = Chunk::for_fields(src.fields());
-    let mut stats = Stats::new();
-    loop {
-        if src.next_chunk(chunk, &mut c)? == 0 {
-            break;
-        }
-        let Chunk { x, y, z, .. } = &mut c;
-        apply_checked(t, false, stats.count, x, y, z)?;
-        stats.add(&c);
-    }
-    Ok((stats.min, stats.max))
-}
-
-#[allow(clippy::too_many_arguments)]
-fn rewrite(
-    input: &Path,
-    file: File,
-    compress: bool,
-    t: &dyn ChunkTransform,
-    chunk: usize,
-    progress: &(dyn Fn(u64) + Sync),
-    lo: [f64; 3],
-    hi: [f64; 3],
-) -> Result<u64> {
-    let mut reader = open(input)?;
-    let header = reader.header().clone();
-    let total = header.number_of_points();
-    let old = *header.transforms();
-    let new = Vector {
-        x: Transform { scale: old.x.scale, offset: offset_for('x', lo[0], hi[0], old.x.scale)? },
-        y: Transform { scale: old.y.scale, offset: offset_for('y', lo[1], hi[1], old.y.scale)? },
-        z: Transform { scale: old.z.scale, offset: offset_for('z', lo[2], hi[2], old.z.scale)? },
-    };
-    let mut builder = Builder::from(header);
-    builder.transforms = new;
-    builder.point_format.is_compressed = compress;
-    // The writer adds its own laszip VLR when compressing; a copied one would be stale.
-    builder.vlrs.retain(|v| !las::laz::is_laszip_vlr(v));
-    builder.evlrs.retain(|v| !las::laz::is_laszip_vlr(v));
-    let out_header = builder.into_header().map_err(werr)?;
-    let mut writer = Guard(Some(Writer::new(output::buffered(file), out_header).map_err(werr)?));
-    let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
-    let mut done = 0u64;
-    while done < total {
-        let want = (total - done).min(chunk as u64);
-        let pd = read_points(&mut reader, want, done)?;
-        let n = pd.len();
-        if n == 0 {
-            return Err(Error::new(
-                ErrorKind::Parse,
-                format!("file ends after {done} points; the header declares {total}"),
-            ));
-        }
-        x.clear();
-        y.clear();
-        z.clear();
-        x.extend(pd.x());
-        y.extend(pd.y());
-        z.extend(pd.z());
-        apply_checked(t, false, done, &mut x, &mut y, &mut z)?;
-        let rl = pd.record_len();
-        let mut bytes = pd.raw_bytes().to_vec();
-        for i in 0..n {
-            for (k, (v, tr)) in
-                [(x[i], new.x), (y[i], new.y), (z[i], new.z)].into_iter().enumerate()
-            {
-                let q = tr.inverse(v).map_err(|_| {
-                    Error::new(
-                        ErrorKind::OutOfRange,
-                        format!(
-                            "point {}: transformed {} = {v} {NO_FIT} at scale {} and offset {}",
-                            done + i as u64,
-                            ['x', 'y', 'z'][k],
-                            tr.scale,
-                            tr.offset
-                        ),
-                    )
-                })?;
-                let at = i * rl + 4 * k;
-                bytes[at..at + 4].copy_from_slice(&q.to_le_bytes());
-            }
-        }
-        let out = PointDataBuilder::new()
-            .with_format(*pd.format())
-            .with_transforms(new)
-            .build_from_bytes(bytes)
-            .map_err(werr)?;
-        writer.get().write_points(&out).map_err(werr)?;
-        done += n as u64;
-        progress(done);
-    }
-    writer.finish()?;
-    Ok(done)
-}
 
 /// The LAS point fields carried to other formats, by name and type.
 const FIELDS: &[(&str, Scalar)] = &[

@@ -94,6 +94,65 @@ enum Points {
     Las,
     /// LAZ chunks: (byte offset, entry) for each, with the VLR that decodes them.
     Laz { vlr: LazVlr, chunks: Vec<(u64, ChunkTableEntry)> },
+    /// LAZ without a chunk table, in fixed-size chunks of sequential (point format 0–5)
+    /// items: a chunk does not state its length, so only one decoder walking the stream from
+    /// the first chunk finds where the next begins. The records are decoded in order on the
+    /// reader thread; transforming and compressing still run on the workers.
+    LazStream { vlr: LazVlr },
+}
+
+/// A source the `laz` decoder cannot seek: told so, it skips the chunk-table offset and
+/// decodes the chunks in order (laz 0.13, `LasZipDecompressor::selective`; on a seekable
+/// file with no table it reads the last 8 bytes, finds no table and then fails at the end of
+/// the file).
+struct NoSeek<R>(R);
+
+impl<R: Read> Read for NoSeek<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.0.read(buf)
+    }
+}
+
+impl<R> Seek for NoSeek<R> {
+    fn seek(&mut self, _: SeekFrom) -> std::io::Result<u64> {
+        Err(std::io::Error::new(std::io::ErrorKind::Unsupported, "sequential LAZ stream"))
+    }
+}
+
+type StreamDecoder = laz::LasZipDecompressor<'static, NoSeek<std::io::BufReader<File>>>;
+
+/// The sequential decoder of a [`Points::LazStream`] input, at its first point.
+fn stream_decoder(path: &std::path::Path, l: &Layout, vlr: &LazVlr) -> Result<StreamDecoder> {
+    let mut f = File::open(path).map_err(|e| Error::io("opening", e))?;
+    f.seek(SeekFrom::Start(l.offset_to_points)).map_err(|e| Error::io("seeking", e))?;
+    // The point data only: a decoder reading past it meets the end of the stream.
+    let f = std::io::BufReader::with_capacity(1 << 20, f);
+    let src = NoSeek(f);
+    let bad = |e: String| Error::new(ErrorKind::Parse, format!("LAZ stream: {e}"));
+    guarded(|| laz::LasZipDecompressor::new(src, vlr.clone()))
+        .map_err(|_| bad("corrupt start of the point data".into()))?
+        .map_err(|e| bad(e.to_string()))
+}
+
+/// Decodes the next `n` records (points `first..first + n`) of a stream into `b`.
+fn stream_into(
+    dec: &mut StreamDecoder,
+    n: u64,
+    rl: u64,
+    first: u64,
+    b: &mut Vec<u8>,
+) -> Result<()> {
+    b.clear();
+    b.resize((n * rl) as usize, 0);
+    let corrupt = || {
+        Error::new(
+            ErrorKind::Parse,
+            format!("points {first}–{}: corrupt compressed point data", first + n.max(1) - 1),
+        )
+    };
+    guarded(|| laz::LazDecompressor::decompress_many(dec, b))
+        .map_err(|_| corrupt())?
+        .map_err(|e| corrupt().context(format_args!("{e}")))
 }
 
 /// The input as read by the record-buffer path.
@@ -110,9 +169,11 @@ impl Input {
         self.layout.vlrs.iter().chain(&self.layout.evlrs).any(Vlr::is_copc)
     }
 
-    /// Opens the input; `None` for a LAZ file without a chunk table (only the sequential
-    /// decoder can read it).
-    pub(crate) fn open(job: &Job<'_>) -> Result<Option<Self>> {
+    /// Opens the input. A LAZ file without a chunk table is walked chunk by chunk when its
+    /// chunks state their lengths (layered items, point formats 6–10), else decoded as one
+    /// stream ([`Points::LazStream`]); variable-size chunks of sequential items cannot be
+    /// read without the table, which alone holds their point counts.
+    pub(crate) fn open(job: &Job<'_>) -> Result<Self> {
         let (layout, mut file) = Layout::open(job.input)?;
         let points = if layout.compressed {
             let vlr = LazVlr::from_buffer(layout.laszip_payload(&mut file)?)
@@ -127,16 +188,33 @@ impl Input {
                     ),
                 ));
             }
-            let Some(at) = header::check_chunk_table(&layout, &mut file)? else {
-                return Ok(None);
-            };
-            let chunks = read_chunk_table(&layout, &mut file, &vlr, at)?;
-            super::layers::check_chunks(&mut file, vlr.items(), &chunks)?;
-            Points::Laz { vlr, chunks }
+            match header::check_chunk_table(&layout, &mut file)? {
+                Some(at) => {
+                    let chunks = read_chunk_table(&layout, &mut file, &vlr, at)?;
+                    super::layers::check_chunks(&mut file, vlr.items(), &chunks)?;
+                    Points::Laz { vlr, chunks }
+                }
+                None => {
+                    let (start, end) = (layout.offset_to_points + 8, layout.end_of_points);
+                    let walk = super::layers::walk_chunks;
+                    match walk(&mut file, vlr.items(), start, end, layout.points)? {
+                        Some(chunks) => Points::Laz { vlr, chunks },
+                        None if vlr.uses_variable_size_chunks() => {
+                            return Err(Error::new(
+                                ErrorKind::Unsupported,
+                                "LAZ without a chunk table in variable-size chunks of point \
+                                 format 0–5 items: only the missing table says how many points \
+                                 each chunk holds, so the chunks cannot be told apart",
+                            ));
+                        }
+                        None => Points::LazStream { vlr },
+                    }
+                }
+            }
         } else {
             Points::Las
         };
-        Ok(Some(Self { layout, file, points }))
+        Ok(Self { layout, file, points })
     }
 }
 
@@ -238,7 +316,7 @@ pub(crate) fn rewrite(
     let out_vlr = match (&points, compress) {
         (_, false) => None,
         (Points::Laz { vlr, .. }, true) => Some(vlr.clone()),
-        (Points::Las, true) => {
+        (Points::Las | Points::LazStream { .. }, true) => {
             let extra = l.record_len - min_len(l.format);
             let b = laz::LazVlrBuilder::default()
                 .with_point_format(l.format, extra)
@@ -303,7 +381,7 @@ pub(crate) fn rewrite(
         let reader = s.spawn(move || {
             let send = |u| to_work.send(u).is_ok();
             match points_ref {
-                Points::Las => {
+                Points::Las | Points::LazStream { .. } => {
                     // Uncompressed → LAZ: parts of one LAZ chunk each, four per worker (so a worker
                     // the OS holds up does not leave the others idle at the join). To LAS:
                     // a chunk per unit, split between the workers (decoding and encoding
@@ -314,6 +392,16 @@ pub(crate) fn rewrite(
                         (chunk.div_ceil(threads as u64).max(1), threads as u64)
                     };
                     let mut at = l_ref.offset_to_points;
+                    let mut dec = match points_ref {
+                        Points::LazStream { vlr } => match stream_decoder(job.input, l_ref, vlr) {
+                            Ok(d) => Some(d),
+                            Err(e) => {
+                                send(Err(e));
+                                return;
+                            }
+                        },
+                        _ => None,
+                    };
                     let mut first = 0u64;
                     while first < l_ref.points {
                         let mut u = Unit { first, parts: Vec::new() };
@@ -321,7 +409,11 @@ pub(crate) fn rewrite(
                         while next < l_ref.points && (u.parts.len() as u64) < parts {
                             let n = per_part.min(l_ref.points - next);
                             let mut b = free_rx.try_recv().unwrap_or_default();
-                            if let Err(e) = read_into(&mut fin, at, n * rl, &mut b) {
+                            let got = match &mut dec {
+                                Some(d) => stream_into(d, n, rl, next, &mut b),
+                                None => read_into(&mut fin, at, n * rl, &mut b),
+                            };
+                            if let Err(e) = got {
                                 send(Err(e));
                                 return;
                             }
@@ -379,7 +471,7 @@ pub(crate) fn rewrite(
                 }
                 let one = |((b, n), first): ((Vec<u8>, u64), u64)| -> Result<Done> {
                     let mut rec = match &points {
-                        Points::Las => b,
+                        Points::Las | Points::LazStream { .. } => b,
                         Points::Laz { vlr, .. } => decompress(&b, n, vlr, rl, first)?,
                     };
                     let bb =
@@ -684,6 +776,18 @@ pub(crate) fn measure(job: &Job<'_>, input: Input) -> Result<([f64; 3], [f64; 3]
                 let n = chunk.min(l.points - first);
                 let mut rec = vec![0u8; (n * rl) as usize];
                 read_at(&mut fin, l.offset_to_points + first * rl, &mut rec)?;
+                part(rec, first)?;
+                first += n;
+            }
+        }
+        Points::LazStream { vlr } => {
+            let mut dec = stream_decoder(job.input, &l, vlr)?;
+            let chunk = job.chunk.max(1) as u64;
+            let mut first = 0;
+            while first < l.points {
+                let n = chunk.min(l.points - first);
+                let mut rec = Vec::new();
+                stream_into(&mut dec, n, rl, first, &mut rec)?;
                 part(rec, first)?;
                 first += n;
             }

@@ -372,6 +372,64 @@ fn las_deskew_refuses_bad_trajectories_and_points_and_writes_nothing() {
     assert!(e.contains("`timestamp`") && e.contains("gps_time"), "{e}");
 }
 
+/// `laz` without its chunk table, as a writer that cannot seek back leaves it: the table
+/// offset at the start of the point data and the last 8 bytes both -1, the table gone.
+fn strip_chunk_table(laz: &Path, to: &Path) {
+    let mut b = std::fs::read(laz).unwrap();
+    let at = u32::from_le_bytes(b[96..100].try_into().unwrap()) as usize;
+    let table = i64::from_le_bytes(b[at..at + 8].try_into().unwrap()) as usize;
+    assert!(table > at && table < b.len(), "{} has a chunk table", laz.display());
+    b[at..at + 8].copy_from_slice(&(-1i64).to_le_bytes());
+    b.truncate(table);
+    b.extend_from_slice(&(-1i64).to_le_bytes());
+    std::fs::write(to, b).unwrap();
+}
+
+/// A LAZ file without a chunk table deskews (and rotates) to the same bytes as the same file
+/// with one: sequential chunks (point format 3) decoded as one stream, layered ones (point
+/// format 6) found by walking their stated lengths.
+#[test]
+fn laz_without_a_chunk_table_deskews_like_one_with_it() {
+    let Some(simple) = simple_las() else { return };
+    let d = dir();
+    let f6 = d.path().join("f6.las");
+    write_las14(&simple, &f6, 6);
+    let (t0, t1) = time_range(&read_las(&simple));
+    let traj = d.path().join("traj.csv");
+    write_traj(&traj, &poses(t0 - 0.5, t1 + 0.5));
+    for (name, las) in [("f3", simple.as_path()), ("f6", f6.as_path())] {
+        let (with, without) =
+            (d.path().join(format!("{name}.laz")), d.path().join(format!("{name}-nt.laz")));
+        ok(&["rotate", s(las), s(&with), "--quat", "1,0,0,0"]);
+        strip_chunk_table(&with, &without);
+        for ext in ["laz", "las"] {
+            let (a, b) = (d.path().join(format!("a.{ext}")), d.path().join(format!("b.{ext}")));
+            ok(&["deskew", s(&with), s(&a), "--trajectory", s(&traj), "--threads", "2", "--force"]);
+            ok(&[
+                "deskew",
+                s(&without),
+                s(&b),
+                "--trajectory",
+                s(&traj),
+                "--threads",
+                "2",
+                "--force",
+            ]);
+            assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "{name} → {ext}");
+            ok(&["rotate", s(&without), s(&b), "--euler", "ZYX:10,0,0", "--force"]);
+            ok(&["rotate", s(&with), s(&a), "--euler", "ZYX:10,0,0", "--force"]);
+            assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "{name} → {ext}");
+        }
+        // Cut short, the stream is an error naming the points, and nothing is written.
+        let mut cut = std::fs::read(&without).unwrap();
+        cut.truncate(cut.len() * 2 / 3);
+        let short = d.path().join(format!("{name}-short.laz"));
+        std::fs::write(&short, cut).unwrap();
+        let e = refused(&short, &std::fs::read_to_string(&traj).unwrap(), &[]);
+        assert!(e.contains("LAZ") || e.contains("point"), "{name}: {e}");
+    }
+}
+
 #[test]
 fn deskew_refuses_a_las_point_format_without_times_and_xyz() {
     let d = dir();
