@@ -126,6 +126,26 @@ pub(crate) fn prefetch_distance<T>(n: usize, streams: usize) -> Option<usize> {
         .then_some(CHECKED_PREFETCH_BYTES / size)
 }
 
+/// Prefetches every stream `at` elements on. Indexed loops over the fixed-size arrays, so
+/// they unroll into one `prefetcht0` a stream: the `ins.iter().chain(src.iter())` this
+/// replaces stayed a run-time iterator, ~9 instructions a stream and vector (callgrind,
+/// `examples/per_point_ir.rs`: the out-of-place traffic roof 14.4 → 5.6 instructions a
+/// point, AVX2, f32).
+#[inline(always)]
+pub(crate) fn prefetch_streams<T: Real, S: Simd<T>, const K: usize>(
+    s: S,
+    ins: &[&[T]; K],
+    src: &[&[T]; 3],
+    at: usize,
+) {
+    for a in ins {
+        s.prefetch(a.as_ptr().wrapping_add(at));
+    }
+    for a in src {
+        s.prefetch(a.as_ptr().wrapping_add(at));
+    }
+}
+
 /// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
 /// count): each vector is tested and rotated in the same pass over the inputs, so they are
 /// read once from memory; a partial last vector goes through masked loads and stores and
@@ -169,9 +189,7 @@ where
         let mut i = a;
         while i + S::LANES <= b {
             if let Some(pf) = pf {
-                for a in ins.iter().chain(src.iter()) {
-                    s.prefetch(a.as_ptr().wrapping_add(i + pf));
-                }
+                prefetch_streams(s, &ins, &src, i + pf);
             }
             let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
             acc = accumulate(s, &check, acc, v, p);

@@ -9,7 +9,9 @@
 //! Arithmetic order is part of the specification: the FMA tiers differ from Scalar only by
 //! fusing `mul_add`/`neg_mul_add`.
 
-use super::checked::{Check, checked_drive, checked_drive_in_place, prefetch_distance};
+use super::checked::{
+    Check, checked_drive, checked_drive_in_place, prefetch_distance, prefetch_streams,
+};
 use super::simd::{Kernel, Simd};
 use super::trig::{sin_cos, trig_limit};
 use crate::Real;
@@ -306,9 +308,7 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
         // The same prefetch as the checked driver, so the raw kernels and the traffic roofs
         // (which run this loop) are timed like the validated path.
         if let Some(pf) = pf {
-            for a in ins.iter().chain(src.iter()) {
-                s.prefetch(a.as_ptr().wrapping_add(i + pf));
-            }
+            prefetch_streams(s, &ins, &src, i + pf);
         }
         let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
         store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
