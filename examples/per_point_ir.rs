@@ -8,13 +8,13 @@
 //!   target/release/examples/per_point_ir euler 100000 $c; done
 //! ```
 //!
-//! Methods: raw, roof, inplace-strict, inplace-normalize, inplace-roof, euler, euler-roof,
+//! Methods: raw, strict, roof, inplace-strict, inplace-normalize, inplace-roof, euler, euler-roof,
 //! deskew, deskew-roof.
 
 use rotbatch::batch::{
     AngleUnit, QuatBatch, Validation, deskew_points, par_euler_roof, par_quat_roof,
-    par_quat_roof_in_place, par_sandwich_per_point, par_time_roof, rotate_points_euler,
-    rotate_points_in_place,
+    par_quat_roof_in_place, par_sandwich_per_point, par_time_roof, rotate_points,
+    rotate_points_euler, rotate_points_in_place,
 };
 use rotbatch::dispatch::Engine;
 use rotbatch::points::PointCloud;
@@ -53,6 +53,7 @@ fn main() {
     for _ in 0..calls {
         match method {
             "raw" => par_sandwich_per_point(&engine, quats.as_ref(), &src, &mut dst).map(drop),
+            "strict" => rotate_points(&engine, quats.as_ref(), &src, &mut dst, strict).map(drop),
             "roof" => par_quat_roof(&engine, quats.as_ref(), &src, &mut dst),
             "inplace-strict" => {
                 rotate_points_in_place(&engine, quats.as_ref(), &mut pts, strict).map(drop)

@@ -349,6 +349,7 @@ impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for SpanCheck<'_, T, C, 
         let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
         let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
         let mut suspects = Vec::new();
+        let pf = prefetch_distance::<T>(n, K + 3);
         let (mut a, mut c) = (0, 0);
         while a < n {
             let b = (a + self.chunk).min(n);
@@ -356,6 +357,9 @@ impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for SpanCheck<'_, T, C, 
             let mut acc = (zero, zero);
             let mut i = a;
             while i + S::LANES <= b {
+                if let Some(pf) = pf {
+                    prefetch_streams(s, &ins, &src, i + pf);
+                }
                 acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));
                 i += S::LANES;
             }

@@ -72,13 +72,20 @@ pub(crate) fn sin_cos<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S::V) {
         -1.0 / 87_178_291_200.0,
         1.0 / 20_922_789_888_000.0,
     ];
-    let (ns, nc) = if is_f32::<T>() { (4, 5) } else { (7, 8) };
-    let sr = s.mul_add(s.mul(r, r2), poly(&SIN[..ns]), r);
-    let cr = s.mul_add(r2, poly(&COS[..nc]), f(1.0));
+    // f32: the minimax coefficients of Cephes `sinf.c` (S. L. Moshier) on [−π/4, π/4], one
+    // term fewer each than Taylor's for the same accuracy.
+    const SIN32: [f64; 3] = [-1.666_665_461_1e-1, 8.332_160_873_6e-3, -1.951_529_589_1e-4];
+    const COS32: [f64; 4] =
+        [-0.5, 4.166_664_568_298_827e-2, -1.388_731_625_493_765e-3, 2.443_315_711_809_948e-5];
+    let (sin, cos) = if is_f32::<T>() { (&SIN32[..], &COS32[..]) } else { (&SIN[..], &COS[..]) };
+    let sr = s.mul_add(s.mul(r, r2), poly(sin), r);
+    let cr = s.mul_add(r2, poly(cos), f(1.0));
     let q = s.neg_mul_add(f(4.0), round_magic(s, s.mul(k, f(0.25))), k);
     let q2 = s.mul(q, q);
     let a = s.mul(s.mul_add(q2, s.sub(q2, f(7.0)), f(6.0)), f(1.0 / 6.0));
-    let b = s.mul(s.mul(q, s.sub(f(4.0), q2)), f(1.0 / 3.0));
+    // B = q·(4/3 − q²/3): one multiply-add and a multiply, exact at q² ∈ {0, 1, 4} (4·⌊1/3⌉
+    // is exactly ⌊4/3⌉ in f32 and f64, and 4/3 − 1/3 rounds to 1).
+    let b = s.mul(q, s.mul_add(q2, f(-1.0 / 3.0), f(4.0 / 3.0)));
     // sin(r + qπ/2) = sin r·A + cos r·B; cos(r + qπ/2) = cos r·A − sin r·B.
     (s.mul_add(cr, b, s.mul(sr, a)), s.neg_mul_add(sr, b, s.mul(cr, a)))
 }
