@@ -1,5 +1,7 @@
-//! Batched alignment of F frames of M points to one reference (`rotbatch::align::align_frames`),
-//! timed, and optionally written out for the Python peers (`scripts/align-peers.py`).
+//! Batched alignment of F frames of M points to one reference, timed on one thread and on
+//! all: `rotbatch::align::align_frames` (rotation, translation, RMSD per frame) and
+//! `align_frames_rmsd` (the RMSDs alone, as MDTraj's `md.rmsd`); optionally written out for
+//! the Python peers (`scripts/align-peers.py`).
 //!
 //! ```text
 //! cargo run --release --example align_frames -- [--frames F] [--points M] [--repeat R] [--out DIR]
@@ -18,7 +20,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use rotbatch::SoaRef;
-use rotbatch::align::{AlignOptions, align_frames};
+use rotbatch::align::{AlignOptions, align_frames, align_frames_rmsd};
 
 fn arg(args: &[String], name: &str) -> Option<String> {
     args.iter().position(|a| a == name).and_then(|i| args.get(i + 1).cloned())
@@ -52,22 +54,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let fr = SoaRef::new(&d.frames[0], &d.frames[1], &d.frames[2])?;
     let rf = SoaRef::new(&d.reference[0], &d.reference[1], &d.reference[2])?;
     let opts = AlignOptions::default();
-    let mut fits = align_frames(fr, rf, &opts)?;
+    let fits = align_frames(fr, rf, &opts)?;
+    let r = fits.rmsds();
+    let only = align_frames_rmsd(fr, rf, &opts)?;
+    // The two modes agree (the same λ₁ up to Newton's last step).
+    let diff = r.iter().zip(&only).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    println!("max |rmsd(align_frames) − align_frames_rmsd| = {diff:.1e}");
     for threads in [1, rayon::current_num_threads()] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-        let mut best = f64::INFINITY;
+        // The two modes interleaved, best of `repeat` each.
+        let (mut full, mut rmsd) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..repeat.max(1) {
             let t = Instant::now();
-            fits = pool.install(|| align_frames(fr, rf, &opts))?;
-            best = best.min(t.elapsed().as_secs_f64());
+            pool.install(|| align_frames(fr, rf, &opts))?;
+            full = full.min(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            pool.install(|| align_frames_rmsd(fr, rf, &opts))?;
+            rmsd = rmsd.min(t.elapsed().as_secs_f64());
         }
-        println!(
-            "rotbatch align_frames F={f} M={m} threads={threads}: {:.0} frames/s (best of {repeat}: {:.3} ms)",
-            f as f64 / best,
-            best * 1e3
-        );
+        for (name, best) in [("align_frames", full), ("align_frames_rmsd", rmsd)] {
+            println!(
+                "rotbatch {name} F={f} M={m} threads={threads}: {:.0} frames/s (best of {repeat}: {:.3} ms)",
+                f as f64 / best,
+                best * 1e3
+            );
+        }
     }
-    let r = fits.rmsds();
     let mean = r.iter().sum::<f64>() / r.len().max(1) as f64;
     println!("mean RMSD {mean:.6} over {} frames", r.len());
     if let Some(dir) = out {

@@ -2,8 +2,10 @@
 """Batched alignment against its Python peers, on identical data.
 
 For every (F frames, M points) case, `examples/align_frames.rs` generates the benchmark's
-frames, times rotbatch's `align_frames` (1 thread and all), and writes the frames, the
-reference and rotbatch's RMSDs as .npy files. This script then times, on those same arrays:
+frames, times rotbatch's `align_frames` (rotation, translation and RMSD per frame) and
+`align_frames_rmsd` (the RMSDs alone, like `md.rmsd`), each on 1 thread and all, and writes
+the frames, the reference and rotbatch's RMSDs as .npy files. This script then times, on
+those same arrays:
 
 - MDTraj `md.rmsd(traj, ref)` (Theobald's QCP, float32, OpenMP across frames), as called
   and with `precentered=True` (coordinates centred once, outside the timing); MDTraj
@@ -11,7 +13,11 @@ reference and rotbatch's RMSDs as .npy files. This script then times, on those s
 - scipy `Rotation.align_vectors` in a loop over frames (centred first, as it does not
   translate); a subset of the frames when F is large, stated in the output;
 
-checks that both agree with rotbatch's RMSDs, and prints frames per second.
+checks that both agree with rotbatch's RMSDs, and prints frames per second. Like with like:
+`align_frames_rmsd` against `md.rmsd(..., precentered=True)` (both RMSD only; MDTraj's
+per-frame centring and inner products are done before its timing, rotbatch's centroid and
+inner product of every frame are inside its own), and `align_frames` against `superpose`
+(both give the rotation; `superpose` also applies it to the coordinates).
 
     python3 -m venv /tmp/align-venv && /tmp/align-venv/bin/pip install mdtraj scipy numpy
     /tmp/align-venv/bin/python scripts/align-peers.py [--cases 10000x100,100000x100,...]
@@ -45,7 +51,9 @@ def rotbatch_case(f, m, repeat, out):
     cmd = ["cargo", "run", "--release", "--quiet", "--example", "align_frames", "--",
            "--frames", str(f), "--points", str(m), "--repeat", str(repeat), "--out", out]
     text = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
-    rates = {int(t): float(r) for t, r in re.findall(r"threads=(\d+): (\d+) frames/s", text)}
+    rates = {}
+    for name, t, r in re.findall(r"rotbatch (\w+) F=\d+ M=\d+ threads=(\d+): (\d+) frames/s", text):
+        rates[(name, int(t))] = float(r)
     return rates
 
 
@@ -97,10 +105,11 @@ def write_svg(path, rows):
     """A grouped bar chart of frames/s (log scale), one group per (F, M), as plain SVG."""
     import math
 
-    series = [("rotbatch (all cores)", "#1f77b4"), ("MDTraj rmsd precentered", "#ff7f0e"),
+    series = [("rotbatch align_frames", "#1f77b4"), ("rotbatch RMSD only", "#17becf"),
+              ("MDTraj rmsd precentered", "#ff7f0e"),
               ("MDTraj rmsd", "#ffbb78"), ("MDTraj superpose", "#2ca02c"),
               ("scipy align_vectors loop", "#d62728")]
-    w, h, left, bottom, top = 760, 380, 70, 60, 40
+    w, h, left, bottom, top = 800, 380, 70, 60, 40
     lo, hi = 3, 7  # 10³ .. 10⁷ frames/s
     gw = (w - left - 20) / len(rows)
     bw = gw / (len(series) + 1)
@@ -122,7 +131,7 @@ def write_svg(path, rows):
         out.append(f'<text x="{x0 + bw * len(series) / 2:.1f}" y="{h - bottom + 16}" '
                    f'text-anchor="middle">{label}</text>')
     for k, (name, color) in enumerate(series):
-        lx = left + k * 140
+        lx = left + k * 118
         out.append(f'<rect x="{lx}" y="{h - 22}" width="10" height="10" fill="{color}"/>'
                    f'<text x="{lx + 14}" y="{h - 13}">{name}</text>')
     out.append("</svg>")
@@ -142,12 +151,14 @@ def main():
 
     print(f"# numpy {np.__version__}, scipy {scipy.__version__}, mdtraj {mdtraj.__version__}, "
           f"{os.cpu_count()} cores")
-    print("frames/s; rotbatch ÷ MDTraj on all cores against MDTraj's precentered call")
+    print("frames/s, all cores unless 1t; ratios: rotbatch RMSD only ÷ MDTraj rmsd precentered, "
+          "rotbatch align_frames ÷ MDTraj superpose")
     print()
-    print("| F | M | rotbatch 1t | rotbatch all | MDTraj rmsd | MDTraj precentered "
-          "| MDTraj superpose | scipy align_vectors (loop) | rotbatch ÷ MDTraj | "
-          "max Δrmsd MDTraj | max Δrmsd scipy |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| F | M | align_frames 1t | align_frames | RMSD only 1t | RMSD only | MDTraj rmsd "
+          "| MDTraj precentered | MDTraj superpose | scipy align_vectors (loop) "
+          "| RMSD only ÷ precentered | align_frames ÷ superpose | max Δrmsd MDTraj "
+          "| max Δrmsd scipy |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for case in a.cases.split(","):
         f, m = (int(v) for v in case.lower().split("x"))
@@ -161,12 +172,16 @@ def main():
         sp_rate, sp_r = scipy_case(frames, reference, n)
         d_md = float(np.max(np.abs(md_r - ours)))
         d_sp = float(np.max(np.abs(sp_r - ours[:n])))
-        one, allt = rates.get(1, float("nan")), max(rates.values())
-        print(f"| {f} | {m} | {one:.0f} | {allt:.0f} | {md_rate:.0f} | {md_pre:.0f} "
-              f"| {md_sup:.0f} | {sp_rate:.0f} (first {n} frames) | {allt / md_pre:.1f} | {d_md:.1e} "
-              f"| {d_sp:.1e} |")
+        nan = float("nan")
+        full1 = rates.get(("align_frames", 1), nan)
+        fullall = max(v for (k, _), v in rates.items() if k == "align_frames")
+        only1 = rates.get(("align_frames_rmsd", 1), nan)
+        onlyall = max(v for (k, _), v in rates.items() if k == "align_frames_rmsd")
+        print(f"| {f} | {m} | {full1:.0f} | {fullall:.0f} | {only1:.0f} | {onlyall:.0f} "
+              f"| {md_rate:.0f} | {md_pre:.0f} | {md_sup:.0f} | {sp_rate:.0f} (first {n} frames) "
+              f"| {onlyall / md_pre:.2f} | {fullall / md_sup:.1f} | {d_md:.1e} | {d_sp:.1e} |")
         sys.stdout.flush()
-        rows.append((f"F={f}, M={m}", [allt, md_pre, md_rate, md_sup, sp_rate]))
+        rows.append((f"F={f}, M={m}", [fullall, onlyall, md_pre, md_rate, md_sup, sp_rate]))
     if a.svg:
         write_svg(a.svg, rows)
         print(f"wrote {a.svg}")

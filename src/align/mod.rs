@@ -82,7 +82,7 @@ mod batch;
 pub mod icp;
 pub mod qcp;
 
-pub use batch::{FrameAlignments, align_frames};
+pub use batch::{FrameAlignments, align_frames, align_frames_rmsd};
 pub use icp::{Evaluation, IcpMethod, IcpOptions, IcpTarget, Registration, register_icp};
 
 use glam::DVec3;
@@ -90,6 +90,7 @@ use rayon::prelude::*;
 
 use crate::dispatch::{self, DEFAULT_PAR_THRESHOLD, Tier};
 use crate::kernel::covariance::{BLOCK, CovSums, Covariance, TERMS_PER_LANE};
+use crate::kernel::residual::Residual;
 use crate::rotation::estimate::sym_eigen;
 use crate::{DRotation, DTransform, Error, ErrorKind, Result, SimdReal, SoaRef};
 
@@ -223,20 +224,61 @@ pub fn align_points<T: SimdReal>(
     // The residual from the eigenvalue, s²·var_s + var_t − 2·s·λ, is a difference of sums
     // carrying T's rounding over a lane's run (TERMS_PER_LANE terms in T before f64): a close fit
     // cancels most of it. Where the estimate lies within a few thousand times that noise,
-    // the residual is summed again, point by point, in f64 (a second read of the points).
+    // the residual is summed again point by point (a second read of the points), by the
+    // residual kernel in T about the same shifts, or in f64 where T overflows.
     let spread = a.scale * a.scale * m.var_s + m.var_t;
     let noise = TERMS_PER_LANE as f64 * eps * spread;
     if a.rmsd * a.rmsd * m.w <= 1e4 * noise {
-        let ssd = residual_ssd(source, target, options.weights, &a, shift_s, shift_t);
+        let mut ssd = residual_ssd(tier, source, target, options.weights, &a, shift_s, shift_t)?;
+        if !ssd.is_finite() {
+            ssd = residual_ssd_f64(source, target, options.weights, &a, shift_s, shift_t);
+        }
         a.rmsd = (ssd / m.w).sqrt();
     }
     Ok(a)
 }
 
-/// Σ wᵢ‖tᵢ − (s·R·pᵢ + τ)‖² in f64, about the shifts (so LiDAR offsets cancel exactly
-/// before any product), in [`PAR_BLOCK`] units added in block order: bit-identical
-/// whatever the thread count.
+/// τ′ = t̄ − shift_t − s·R·(s̄ − shift_s): target − shift_t ≈ s·R·(source − shift_s) + τ′.
+fn shifted_offset(a: &Alignment, ss: DVec3, st: DVec3) -> DVec3 {
+    a.target_centroid - st - a.scale * a.rotation.transform_vector3(a.source_centroid - ss)
+}
+
+/// Σ wᵢ‖tᵢ − (s·R·pᵢ + τ)‖² by the residual kernel on `tier` ([`Residual`]: residuals in
+/// `T` about the shifts, so LiDAR offsets cancel exactly before any product, lane sums
+/// promoted to f64 every 64 terms), in [`PAR_BLOCK`] units added in block order:
+/// bit-identical whatever the thread count.
 fn residual_ssd<T: SimdReal>(
+    tier: Tier,
+    source: SoaRef<'_, T>,
+    target: SoaRef<'_, T>,
+    weights: Option<&[f64]>,
+    a: &Alignment,
+    shift_s: [T; 3],
+    shift_t: [T; 3],
+) -> Result<f64> {
+    let matrix = a.rotation.to_matrix_coeffs().map(|v| T::from_f64(v * a.scale));
+    let tau = shifted_offset(a, to_dvec(shift_s), to_dvec(shift_t));
+    let offset = [T::from_f64(tau.x), T::from_f64(tau.y), T::from_f64(tau.z)];
+    let n = source.len();
+    let part = |b: usize| {
+        let r = b * PAR_BLOCK..((b + 1) * PAR_BLOCK).min(n);
+        let k = Residual {
+            source: source.slices().map(|a| &a[r.clone()]),
+            target: target.slices().map(|a| &a[r.clone()]),
+            weights: weights.map(|w| &w[r.clone()]),
+            shift_s,
+            shift_t,
+            matrix,
+            offset,
+        };
+        dispatch::run(tier, k)
+    };
+    let parts = blocks(n, part).into_iter().collect::<Result<Vec<f64>>>()?;
+    Ok(parts.iter().sum())
+}
+
+/// [`residual_ssd`] in f64 scalar arithmetic: the fallback when `T` overflows.
+fn residual_ssd_f64<T: SimdReal>(
     source: SoaRef<'_, T>,
     target: SoaRef<'_, T>,
     weights: Option<&[f64]>,
@@ -246,9 +288,7 @@ fn residual_ssd<T: SimdReal>(
 ) -> f64 {
     let (ss, st) = (to_dvec(shift_s), to_dvec(shift_t));
     let r = a.rotation.to_matrix_coeffs().map(|v| v * a.scale);
-    // t − shift_t ≈ s·R·(p − shift_s) + τ′, τ′ = ct − shift_t − s·R·(cs − shift_s).
-    let tau =
-        a.target_centroid - st - a.scale * a.rotation.transform_vector3(a.source_centroid - ss);
+    let tau = shifted_offset(a, ss, st);
     let n = source.len();
     let [sx, sy, sz] = source.slices();
     let [tx, ty, tz] = target.slices();
@@ -427,6 +467,7 @@ pub(crate) struct Moments {
 
 // Index loops spell the 3×3 product as H[3j + k].
 #[allow(clippy::needless_range_loop)]
+#[inline]
 pub(crate) fn moments(s: &CovSums, w: f64, shift_s: DVec3, shift_t: DVec3) -> Moments {
     let d = DVec3::from_array(s.sd) / w;
     let e = DVec3::from_array(s.se) / w;
@@ -483,15 +524,10 @@ pub(crate) fn horn_matrix(h: &[f64; 9]) -> [[f64; 4]; 4] {
     ]
 }
 
-/// The rotation, scale, residual and conditioning from the centred moments.
-pub(crate) fn solve(
-    what: &str,
-    m: &Moments,
-    scale: bool,
-    eps: f64,
-    solver: Solver,
-    raw: &CovSums,
-) -> Result<Alignment> {
+/// The checks every solve makes on the centred moments (positive weight, no coincident
+/// sets, a non-zero cross-covariance); returns ‖H‖²_F.
+#[inline]
+fn check_moments(what: &str, m: &Moments, eps: f64, raw: &CovSums) -> Result<f64> {
     if m.w.is_nan() || m.w <= 0.0 {
         return Err(Error::new(
             ErrorKind::InvalidArgument,
@@ -523,6 +559,40 @@ pub(crate) fn solve(
             format!("{what}: the cross-covariance is zero; no rotation is preferred"),
         ));
     }
+    Ok(hh)
+}
+
+/// The residual Σw‖e‖² from λ₁ and the spreads: σ_t² + σ_s² − 2λ₁ (s = 1), or
+/// σ_t² − λ₁²/σ_s² with scale.
+fn ssd_of(m: &Moments, scale: bool, l1: f64) -> f64 {
+    if scale { m.var_t - l1 * l1 / m.var_s } else { m.var_s + m.var_t - 2.0 * l1 }
+}
+
+/// The RMSD alone from the centred moments: [`solve`]'s checks and QCP's λ₁ (same start,
+/// same fallback), no eigenvector.
+#[inline]
+pub(crate) fn solve_rmsd(
+    what: &str,
+    m: &Moments,
+    scale: bool,
+    eps: f64,
+    raw: &CovSums,
+) -> Result<f64> {
+    check_moments(what, m, eps, raw)?;
+    let l1 = qcp::largest_eigenvalue(&m.h, 0.5 * (m.var_s + m.var_t));
+    Ok((ssd_of(m, scale, l1).max(0.0) / m.w).sqrt())
+}
+
+/// The rotation, scale, residual and conditioning from the centred moments.
+pub(crate) fn solve(
+    what: &str,
+    m: &Moments,
+    scale: bool,
+    eps: f64,
+    solver: Solver,
+    raw: &CovSums,
+) -> Result<Alignment> {
+    let hh = check_moments(what, m, eps, raw)?;
     let n4 = horn_matrix(&m.h);
     let (q, l1, l2) = match solver {
         Solver::Jacobi => {
@@ -536,7 +606,7 @@ pub(crate) fn solve(
     };
     let rotation = DRotation::try_from_wxyz(q[0], q[1], q[2], q[3])?;
     let s = if scale { l1 / m.var_s } else { 1.0 };
-    let ssd = if scale { m.var_t - l1 * l1 / m.var_s } else { m.var_s + m.var_t - 2.0 * l1 };
+    let ssd = ssd_of(m, scale, l1);
     let gap = if l1 > 0.0 { (l1 - l2) / l1 } else { 0.0 };
     let tol = eps.sqrt();
     let conditioning = if gap > tol {

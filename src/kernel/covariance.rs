@@ -64,11 +64,16 @@ impl CovSums {
         self.see += o.see;
     }
 
-    /// Whether every sum is finite.
+    /// Whether every sum is finite (tested on their total: an infinity or NaN among them
+    /// makes it non-finite; finite sums so large that the total overflows are reported
+    /// non-finite too, which callers treat as overflow and sum again in f64).
+    #[inline]
     pub fn is_finite(&self) -> bool {
-        self.sd.iter().chain(&self.se).chain(&self.sde).all(|v| v.is_finite())
-            && self.sdd.is_finite()
-            && self.see.is_finite()
+        let mut t = self.sdd + self.see;
+        for v in self.sd.iter().chain(&self.se).chain(&self.sde) {
+            t += v;
+        }
+        t.is_finite()
     }
 }
 
@@ -96,7 +101,7 @@ pub struct Covariance<'a, T> {
 /// i + LANES/2, halving): short dependency chains, which matter for small point sets where
 /// a block is a few vectors, and vectorizable conversions and adds.
 #[inline(always)]
-fn hsum<T: Real, S: Simd<T>>(s: S, v: S::V) -> f64 {
+pub(crate) fn hsum<T: Real, S: Simd<T>>(s: S, v: S::V) -> f64 {
     let mut b = [T::ZERO; MAX_LANES];
     s.store(&mut b, v);
     let mut d = [0.0f64; MAX_LANES];
@@ -308,4 +313,126 @@ fn accumulate<T: Real, S: Simd<T>, const TGT: bool>(
     for k in 0..3 {
         a.sdd[k] = s.mul_add(wd[k], d[k], a.sdd[k]);
     }
+}
+
+/// The covariance sums of consecutive frames of M points against one reference that is
+/// already centred (its shift is 0): per frame, the sums of [`Covariance`] with the frame's
+/// first point as `shift_s`, `shift_t` = 0 and `target_sums` off, bit for bit, in the same
+/// blocks of [`TERMS_PER_LANE`] × lanes points (so the 64ε bound per lane holds for any M),
+/// without the per-call costs that dominate a 100-point frame: one kernel call for many
+/// frames, no subtraction of a zero shift, no prefetch (a frame's streams are short and
+/// contiguous), weights rounded to `T` once by the caller, and the fifteen lane sums of a
+/// block reduced together.
+#[derive(Debug)]
+pub struct FrameCovariance<'a, T> {
+    /// x, y, z of the frames, frame after frame (`out.len()` · M points).
+    pub frames: [&'a [T]; 3],
+    /// x, y, z of the centred reference (M points).
+    pub target: [&'a [T]; 3],
+    /// One weight per point of a frame, already in `T`, or `None` for weight 1.
+    pub weights: Option<&'a [T]>,
+    /// One result per frame: Σw·d, Σw·d·eᵀ and Σw·|d|² (`se`, `see` left 0).
+    pub out: &'a mut [CovSums],
+}
+
+impl<T: Real> Kernel<T> for FrameCovariance<'_, T> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<S: Simd<T>>(self, s: S) {
+        let m = self.target[0].len().min(self.target[1].len()).min(self.target[2].len());
+        let m = self.weights.map_or(m, |w| m.min(w.len()));
+        if m == 0 {
+            return;
+        }
+        let tgt = self.target.map(|t| &t[..m]);
+        let len = TERMS_PER_LANE * S::LANES;
+        for (f, out) in self.out.iter_mut().enumerate() {
+            let Some(src) = frame_of(self.frames, f, m) else {
+                return;
+            };
+            let shift = [src[0][0], src[1][0], src[2][0]];
+            let mut sums = CovSums::default();
+            let mut start = 0;
+            while start < m {
+                let end = (start + len).min(m);
+                let (bs, bt) = (range3(src, start, end), range3(tgt, start, end));
+                let b = match self.weights {
+                    Some(w) => frame_block::<T, S, true>(s, bs, bt, &w[start..end], shift),
+                    None => frame_block::<T, S, false>(s, bs, bt, &[], shift),
+                };
+                sums.add(&b);
+                start = end;
+            }
+            *out = sums;
+        }
+    }
+}
+
+/// Elements `start..end` of three slices.
+#[inline(always)]
+fn range3<T>(a: [&[T]; 3], start: usize, end: usize) -> [&[T]; 3] {
+    [&a[0][start..end], &a[1][start..end], &a[2][start..end]]
+}
+
+/// Frame `f` (points f·m .. (f+1)·m) of three coordinate slices, if they hold it.
+#[inline(always)]
+fn frame_of<T>(a: [&[T]; 3], f: usize, m: usize) -> Option<[&[T]; 3]> {
+    let r = f * m..(f + 1) * m;
+    Some([a[0].get(r.clone())?, a[1].get(r.clone())?, a[2].get(r)?])
+}
+
+/// One block of a frame ([`block`] with `shift_t` = 0, without target sums or prefetch);
+/// `W` says whether `w` holds weights (a separate loop without the test).
+// Index loops keep the three axes side by side.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn frame_block<T: Real, S: Simd<T>, const W: bool>(
+    s: S,
+    src: [&[T]; 3],
+    dst: [&[T]; 3],
+    w: &[T],
+    shift: [T; 3],
+) -> CovSums {
+    let z = s.splat(T::ZERO);
+    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: [z; 3], see: [z; 3] };
+    let hs = [s.splat(shift[0]), s.splat(shift[1]), s.splat(shift[2])];
+    let n = src[0].len();
+    let full = n - n % S::LANES;
+    // Exact chunks: the loads need no length test.
+    let mut it = src[0][..full]
+        .chunks_exact(S::LANES)
+        .zip(src[1][..full].chunks_exact(S::LANES))
+        .zip(src[2][..full].chunks_exact(S::LANES))
+        .zip(dst[0][..full].chunks_exact(S::LANES))
+        .zip(dst[1][..full].chunks_exact(S::LANES))
+        .zip(dst[2][..full].chunks_exact(S::LANES));
+    let mut wi = w.chunks_exact(S::LANES);
+    for (((((x, y), zz), u), v), t) in &mut it {
+        let d = [s.sub(s.load(x), hs[0]), s.sub(s.load(y), hs[1]), s.sub(s.load(zz), hs[2])];
+        let e = [s.load(u), s.load(v), s.load(t)];
+        let wv = if W { wi.next().map(|c| s.load(c)) } else { None };
+        accumulate::<T, S, false>(s, &mut a, d, e, wv);
+    }
+    if full < n {
+        let m = n - full;
+        let mut d = [z; 3];
+        let mut e = [z; 3];
+        for k in 0..3 {
+            let bs = [shift[k]; MAX_LANES];
+            d[k] = s.sub(s.load_partial(&src[k][full..]), s.load_partial(&bs[..m]));
+            e[k] = s.load_partial(&dst[k][full..]);
+        }
+        let wv = if W { Some(s.load_partial(&w[full.min(w.len())..])) } else { None };
+        accumulate::<T, S, false>(s, &mut a, d, e, wv);
+    }
+    let mut out = CovSums::default();
+    for k in 0..3 {
+        out.sd[k] = hsum(s, a.sd[k]);
+    }
+    for k in 0..9 {
+        out.sde[k] = hsum(s, a.sde[k]);
+    }
+    out.sdd = hsum(s, a.sdd[0]) + hsum(s, a.sdd[1]) + hsum(s, a.sdd[2]);
+    out
 }

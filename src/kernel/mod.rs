@@ -54,6 +54,7 @@ pub mod covariance;
 pub mod drive;
 pub mod ops;
 pub(crate) mod per_point;
+pub mod residual;
 pub(crate) mod simd;
 pub(crate) mod trig;
 

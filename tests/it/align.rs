@@ -5,7 +5,11 @@
 use glam::DVec3;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
-use rotbatch::align::{AlignOptions, Conditioning, align_frames, align_points, qcp};
+use rotbatch::align::{
+    AlignOptions, Conditioning, align_frames, align_frames_rmsd, align_points, qcp,
+};
+use rotbatch::kernel::covariance::{CovSums, Covariance, FrameCovariance};
+use rotbatch::kernel::residual::Residual;
 use rotbatch::{DRotation, ErrorKind, Real, SoaRef, Tier};
 
 /// Deterministic uniform numbers in [0, 1) (xorshift), for data shared by many tests.
@@ -474,6 +478,196 @@ fn frames_match_single_alignments_on_every_tier() {
         align_frames(short.soa(), rf.soa(), &opts).unwrap_err().kind(),
         ErrorKind::LengthMismatch
     );
+}
+
+#[test]
+fn frames_rmsd_only_matches_the_full_fit_on_every_tier() {
+    let (m, f) = (101, 300);
+    let mut g = Rng::new(21);
+    let reference: Vec<DVec3> =
+        (0..m).map(|_| DVec3::new(g.normal(), g.normal(), g.normal()) * 2.0).collect();
+    let mut frames = Vec::new();
+    for k in 0..f {
+        let r = g.rotation();
+        let t = DVec3::new(g.normal(), g.normal(), g.normal()) * 50.0;
+        // Noise from none to large, so close and loose fits both occur.
+        let noise = [0.0, 1e-3, 0.05, 1.0][k % 4];
+        for p in &reference {
+            let e = DVec3::new(g.normal(), g.normal(), g.normal()) * noise;
+            frames.push(r.transform_point3(*p) + t + e);
+        }
+    }
+    let w: Vec<f64> = (0..m).map(|_| 0.2 + g.next()).collect();
+    let (fr, rf) = (Cols::<f64>::from(&frames), Cols::<f64>::from(&reference));
+    let (fr32, rf32) = (Cols::<f32>::from(&frames), Cols::<f32>::from(&reference));
+    for tier in tiers() {
+        for (weights, scale) in [(None, false), (Some(&w[..]), false), (Some(&w[..]), true)] {
+            let opts = AlignOptions { weights, scale, tier: Some(tier) };
+            let full = align_frames(fr.soa(), rf.soa(), &opts).unwrap().rmsds();
+            let only = align_frames_rmsd(fr.soa(), rf.soa(), &opts).unwrap();
+            let full32 = align_frames(fr32.soa(), rf32.soa(), &opts).unwrap().rmsds();
+            let only32 = align_frames_rmsd(fr32.soa(), rf32.soa(), &opts).unwrap();
+            assert_eq!(only.len(), f);
+            for k in 0..f {
+                // The same λ₁ (Newton from the same start, or Jacobi by the same rule).
+                let tol = 1e-12 * full[k].max(1.0);
+                assert!(
+                    (only[k] - full[k]).abs() <= tol,
+                    "{tier} frame {k}: {} vs {}",
+                    only[k],
+                    full[k]
+                );
+                assert!((only32[k] - full32[k]).abs() <= 1e-9 * full32[k].max(1.0));
+                // And f32 against f64 within the documented bound on RMSD².
+                let bound = rmsd_sq_bound(&fr32.dvec()[k * m..(k + 1) * m], &rf32.dvec());
+                assert!((only32[k].powi(2) - only[k].powi(2)).abs() < bound, "{tier} frame {k}");
+            }
+            // Against a single alignment's residual, summed point by point (the eigenvalue
+            // form's RMSD² is good to ~4·64·ε·spread: ~3·10⁻¹² here).
+            for k in (0..f).step_by(37) {
+                let (_, b) = fr.soa().split_at(k * m);
+                let one = align_points(b.split_at(m).0, rf.soa(), &opts).unwrap();
+                let err = (one.rmsd.powi(2) - only[k].powi(2)).abs();
+                assert!(err < 1e-10, "{tier} frame {k}: {} vs {}", one.rmsd, only[k]);
+            }
+        }
+    }
+    // Threads do not change a bit; errors name the frame, as align_frames's do.
+    let opts = AlignOptions::default();
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let a = one.install(|| align_frames_rmsd(fr32.soa(), rf32.soa(), &opts).unwrap());
+    assert_eq!(a, align_frames_rmsd(fr32.soa(), rf32.soa(), &opts).unwrap());
+    let mut bad = frames.clone();
+    bad[7 * m + 2].z = f64::INFINITY;
+    let bad = Cols::<f64>::from(&bad);
+    let e = align_frames_rmsd(bad.soa(), rf.soa(), &opts).unwrap_err();
+    assert_eq!((e.kind(), e.index()), (ErrorKind::NonFinite, Some(7)));
+    assert!(e.to_string().contains("frame 7") && e.to_string().contains("point 2"), "{e}");
+    // A frame of coincident points is the same error in both modes.
+    let mut flat = frames.clone();
+    for p in &mut flat[3 * m..4 * m] {
+        *p = DVec3::new(1.0, 2.0, 3.0);
+    }
+    let flat = Cols::<f64>::from(&flat);
+    let e1 = align_frames(flat.soa(), rf.soa(), &opts).unwrap_err();
+    let e2 = align_frames_rmsd(flat.soa(), rf.soa(), &opts).unwrap_err();
+    assert_eq!((e1.kind(), e1.index(), e1.to_string()), (e2.kind(), e2.index(), e2.to_string()));
+    assert_eq!(
+        align_frames_rmsd(fr.soa().split_at(m * 2 + 5).0, rf.soa(), &opts).unwrap_err().kind(),
+        ErrorKind::LengthMismatch
+    );
+    // Nearly repeated λ₁ (collinear frames): Jacobi in both modes, the same RMSD.
+    let line: Vec<DVec3> = (0..m).map(|i| DVec3::new(i as f64 * 0.1, 0.0, 0.0)).collect();
+    let moved: Vec<DVec3> = line.iter().map(|p| *p + DVec3::new(0.0, 0.0, 1e-3)).collect();
+    let (lf, lr) = (Cols::<f64>::from(&moved), Cols::<f64>::from(&line));
+    let full = align_frames(lf.soa(), lr.soa(), &opts).unwrap();
+    let only = align_frames_rmsd(lf.soa(), lr.soa(), &opts).unwrap();
+    assert_eq!(full.frames[0].conditioning, Conditioning::Collinear);
+    assert!((full.frames[0].rmsd - only[0]).abs() < 1e-12 && only[0] < 1e-6, "{}", only[0]);
+}
+
+#[test]
+fn frame_covariance_gives_the_covariance_kernels_bits() {
+    // M = 1500 spans several 64-term blocks on every tier, with a ragged tail.
+    let (m, f) = (1500, 3);
+    let mut g = Rng::new(24);
+    let pts = |n: usize, g: &mut Rng| -> Vec<DVec3> {
+        (0..n).map(|_| DVec3::new(g.normal(), g.normal(), g.normal()) * 4.0).collect()
+    };
+    let (fr, rf) = (Cols::<f32>::from(&pts(f * m, &mut g)), Cols::<f32>::from(&pts(m, &mut g)));
+    let w: Vec<f64> = (0..m).map(|_| g.next()).collect();
+    let w32: Vec<f32> = w.iter().map(|&v| v as f32).collect();
+    for tier in tiers() {
+        for weighted in [false, true] {
+            let mut out = vec![CovSums::default(); f];
+            let k = FrameCovariance {
+                frames: [&fr.x[..], &fr.y, &fr.z],
+                target: [&rf.x[..], &rf.y, &rf.z],
+                weights: weighted.then_some(&w32[..]),
+                out: &mut out,
+            };
+            rotbatch::dispatch::run(tier, k).unwrap();
+            for (k, got) in out.iter().enumerate() {
+                let r = k * m..(k + 1) * m;
+                let want = rotbatch::dispatch::run(
+                    tier,
+                    Covariance {
+                        source: [&fr.x[r.clone()], &fr.y[r.clone()], &fr.z[r.clone()]],
+                        target: [&rf.x[..], &rf.y, &rf.z],
+                        weights: weighted.then_some(&w[..]),
+                        shift_s: [fr.x[r.start], fr.y[r.start], fr.z[r.start]],
+                        shift_t: [0.0; 3],
+                        target_sums: false,
+                    },
+                )
+                .unwrap();
+                assert_eq!(*got, want, "{tier} frame {k} weighted {weighted}");
+            }
+        }
+    }
+}
+
+/// Σ w‖e − (A·d + τ)‖² in f64, point by point: the reference of the residual kernel.
+fn residual_f64(s: &[DVec3], t: &[DVec3], w: Option<&[f64]>, a: [f64; 9], tau: DVec3) -> f64 {
+    let (s0, t0) = (s[0], t[0]);
+    let mut sum = 0.0;
+    for i in 0..s.len() {
+        let d = s[i] - s0;
+        let e = t[i] - t0;
+        let f = DVec3::new(
+            a[0] * d.x + a[1] * d.y + a[2] * d.z + tau.x,
+            a[3] * d.x + a[4] * d.y + a[5] * d.z + tau.y,
+            a[6] * d.x + a[7] * d.y + a[8] * d.z + tau.z,
+        );
+        sum += w.map_or(1.0, |w| w[i]) * (e - f).length_squared();
+    }
+    sum
+}
+
+#[test]
+fn residual_kernel_matches_f64_and_the_scalar_tier() {
+    // A LiDAR tile in f32 with a ragged length (tails on every tier), with and without
+    // weights: every tier within 1e-5 of the f64 sum over the same rounded inputs, and of
+    // the scalar tier.
+    let off = DVec3::new(650_000.0, 5_300_000.0, 300.0);
+    let c = case(10_007, 22, off, 200.0, 1.0, 0.05);
+    let (s, d) = (Cols::<f32>::from(&c.src), Cols::<f32>::from(&c.dst));
+    let (s64, d64) = (s.dvec(), d.dvec());
+    let mut g = Rng::new(23);
+    let w: &'static [f64] = (0..c.src.len()).map(|_| g.next() * 2.0).collect::<Vec<_>>().leak();
+    let a = c.r.to_matrix_coeffs();
+    // t − t₀ = R(s − s₀) + τ with τ = R·s₀ + t − t₀.
+    let tau = c.r.transform_point3(s64[0]) + c.t - d64[0];
+    let kernel = |weights: Option<&'static [f64]>| Residual {
+        source: [&s.x[..], &s.y, &s.z],
+        target: [&d.x[..], &d.y, &d.z],
+        weights,
+        shift_s: [s.x[0], s.y[0], s.z[0]],
+        shift_t: [d.x[0], d.y[0], d.z[0]],
+        matrix: a.map(|v| v as f32),
+        offset: [tau.x as f32, tau.y as f32, tau.z as f32],
+    };
+    for weights in [None, Some(w)] {
+        let want = residual_f64(&s64, &d64, weights, a, tau);
+        let scalar = rotbatch::dispatch::run(Tier::Scalar, kernel(weights)).unwrap();
+        for tier in tiers() {
+            let got = rotbatch::dispatch::run(tier, kernel(weights)).unwrap();
+            let (e64, es) = ((got - want).abs() / want, (got - scalar).abs() / want);
+            println!(
+                "{tier}: residual {got:.6} vs f64 {want:.6}: {e64:.1e} off, {es:.1e} from scalar"
+            );
+            assert!(e64 < 1e-5, "{tier}: {got} vs {want}");
+            assert!(es < 1e-5, "{tier}: {got} vs scalar {scalar}");
+        }
+    }
+    // And align_points' RMSD on a close fit (this residual path) against SVD's, every tier.
+    let (rr, _, _, rmsd) = svd_reference(&s64, &d64, Some(w), false);
+    for tier in tiers() {
+        let opts = AlignOptions { weights: Some(w), tier: Some(tier), ..Default::default() };
+        let fit = align_points(s.soa(), d.soa(), &opts).unwrap();
+        assert!((mat_of(fit.rotation) - rr).abs().max() < 1e-6);
+        assert!((fit.rmsd - rmsd).abs() < 1e-5 * rmsd, "{tier}: {} vs {rmsd}", fit.rmsd);
+    }
 }
 
 proptest! {
