@@ -3,9 +3,11 @@
 //! and batched frames (`align_frames`) in frames per second.
 //!
 //! Groups: `align_covariance` (ids `roof_read/{1t,2t}`, `covariance/{tier}/{1t,2t}`,
-//! `align_points/{1t,2t}`) at N = 1k, 100k, 10M points (f32, a LiDAR-sized offset);
-//! `align_frames` (ids `F{frames}xM{points}/{1t,2t}`, throughput in frames) at
-//! F = 10⁴, 10⁵ and M = 100, 1000. `ROTBATCH_BENCH_QUICK=1` runs the smallest sizes only.
+//! `residual/{tier}/{1t,2t}` (the residual pass a close fit adds), `align_points/{1t,2t}`)
+//! at N = 1k, 100k, 10M points (f32, a LiDAR-sized offset); `align_frames` (ids
+//! `F{frames}xM{points}/{1t,2t}` for `align_frames`, `F{frames}xM{points}/rmsd/{1t,2t}` for
+//! `align_frames_rmsd`, throughput in frames) at F = 10⁴, 10⁵ and M = 100, 1000.
+//! `ROTBATCH_BENCH_QUICK=1` runs the smallest sizes only.
 
 mod common;
 #[path = "align/frames.rs"]
@@ -15,8 +17,9 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
-use rotbatch::align::{AlignOptions, PAR_BLOCK, align_frames, align_points};
+use rotbatch::align::{AlignOptions, PAR_BLOCK, align_frames, align_frames_rmsd, align_points};
 use rotbatch::kernel::covariance::Covariance;
+use rotbatch::kernel::residual::Residual;
 use rotbatch::kernel::{Kernel, MAX_LANES, Simd};
 use rotbatch::{SoaRef, Tier};
 
@@ -100,6 +103,33 @@ fn covariance(tier: Tier, a: [&[f32]; 6], parallel: bool) -> f64 {
     }
 }
 
+/// The residual pass alone (`align_points` on a close fit), split as `align_points` splits
+/// it, with the rotation of [`clouds`].
+fn residual(tier: Tier, a: [&[f32]; 6], parallel: bool) -> f64 {
+    let n = a[0].len();
+    let (s, c) = 0.3f32.sin_cos();
+    let part = |b: usize| {
+        let r = b * PAR_BLOCK..((b + 1) * PAR_BLOCK).min(n);
+        let v = a.map(|v| &v[r.clone()]);
+        let k = Residual {
+            source: [v[0], v[1], v[2]],
+            target: [v[3], v[4], v[5]],
+            weights: None,
+            shift_s: [a[0][0], a[1][0], a[2][0]],
+            shift_t: [a[3][0], a[4][0], a[5][0]],
+            matrix: [c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0],
+            offset: [0.0; 3],
+        };
+        rotbatch::dispatch::run(tier, k).unwrap()
+    };
+    let blocks = n.div_ceil(PAR_BLOCK);
+    if parallel {
+        (0..blocks).into_par_iter().map(part).collect::<Vec<_>>().iter().sum()
+    } else {
+        (0..blocks).map(part).sum()
+    }
+}
+
 /// Two point sets of `n` points at a UTM-sized offset, the second a rotated, moved copy.
 fn clouds(n: usize) -> [Vec<f32>; 6] {
     let mut g = SplitMix(0x0a11_9000_0000_0001);
@@ -155,6 +185,10 @@ fn bench_covariance(c: &mut Criterion) {
                 g.bench_function(id, |b| {
                     pool.install(|| b.iter(|| covariance(tier, black_box(a), threads == 2)))
                 });
+                let id = BenchmarkId::new(format!("residual/{tier}/{threads}t"), n);
+                g.bench_function(id, |b| {
+                    pool.install(|| b.iter(|| residual(tier, black_box(a), threads == 2)))
+                });
                 let id = BenchmarkId::new(format!("align_points/{tier}/{threads}t"), n);
                 g.bench_function(id, |b| {
                     pool.install(|| {
@@ -196,6 +230,10 @@ fn bench_frames(c: &mut Criterion) {
             let id = BenchmarkId::new(format!("F{f}xM{m}/{threads}t"), f);
             g.bench_function(id, |b| {
                 pool.install(|| b.iter(|| align_frames(black_box(fr), black_box(rf), &opts)))
+            });
+            let id = BenchmarkId::new(format!("F{f}xM{m}/rmsd/{threads}t"), f);
+            g.bench_function(id, |b| {
+                pool.install(|| b.iter(|| align_frames_rmsd(black_box(fr), black_box(rf), &opts)))
             });
         }
     }
