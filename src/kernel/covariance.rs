@@ -320,9 +320,8 @@ fn accumulate<T: Real, S: Simd<T>, const TGT: bool>(
 /// first point as `shift_s`, `shift_t` = 0 and `target_sums` off, bit for bit, in the same
 /// blocks of [`TERMS_PER_LANE`] × lanes points (so the 64ε bound per lane holds for any M),
 /// without the per-call costs that dominate a 100-point frame: one kernel call for many
-/// frames, no subtraction of a zero shift, no prefetch (a frame's streams are short and
-/// contiguous), weights rounded to `T` once by the caller, and the fifteen lane sums of a
-/// block reduced together.
+/// frames, no subtraction of a zero shift, no prefetch of the reference (it stays in L1),
+/// weights rounded to `T` once by the caller, no length test per load.
 #[derive(Debug)]
 pub struct FrameCovariance<'a, T> {
     /// x, y, z of the frames, frame after frame (`out.len()` · M points).
@@ -382,7 +381,8 @@ fn frame_of<T>(a: [&[T]; 3], f: usize, m: usize) -> Option<[&[T]; 3]> {
     Some([a[0].get(r.clone())?, a[1].get(r.clone())?, a[2].get(r)?])
 }
 
-/// One block of a frame ([`block`] with `shift_t` = 0, without target sums or prefetch);
+/// One block of a frame ([`block`] with `shift_t` = 0, without target sums, prefetching
+/// the frame's streams only);
 /// `W` says whether `w` holds weights (a separate loop without the test).
 // Index loops keep the three axes side by side.
 #[allow(clippy::needless_range_loop)]
@@ -408,7 +408,18 @@ fn frame_block<T: Real, S: Simd<T>, const W: bool>(
         .zip(dst[1][..full].chunks_exact(S::LANES))
         .zip(dst[2][..full].chunks_exact(S::LANES));
     let mut wi = w.chunks_exact(S::LANES);
+    let line = 64 / std::mem::size_of::<T>();
+    let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
+    let mut i = 0;
     for (((((x, y), zz), u), v), t) in &mut it {
+        if i % line == 0 {
+            // The frames stream from memory (the reference stays in L1): their three
+            // streams are prefetched as in the covariance pass, into the next frames.
+            for k in 0..3 {
+                s.prefetch(src[k].as_ptr().wrapping_add(i + ahead));
+            }
+        }
+        i += S::LANES;
         let d = [s.sub(s.load(x), hs[0]), s.sub(s.load(y), hs[1]), s.sub(s.load(zz), hs[2])];
         let e = [s.load(u), s.load(v), s.load(t)];
         let wv = if W { wi.next().map(|c| s.load(c)) } else { None };
