@@ -8,7 +8,8 @@ the frames, the reference and rotbatch's RMSDs as .npy files. This script then t
 those same arrays:
 
 - MDTraj `md.rmsd(traj, ref)` (Theobald's QCP, float32, OpenMP across frames), as called
-  and with `precentered=True` (coordinates centred once, outside the timing); MDTraj
+  and with `precentered=True` (coordinates centred once, outside the timing), the latter
+  also on one thread (`parallel=False`); MDTraj
   `Trajectory.superpose` (rotations too, applied to the coordinates: timed once), and
 - scipy `Rotation.align_vectors` in a loop over frames (centred first, as it does not
   translate); a subset of the frames when F is large, stated in the output;
@@ -75,6 +76,9 @@ def mdtraj_case(frames, reference, repeat):
     ref.center_coordinates()
     tc, rc = best_time(lambda: md.rmsd(traj, ref, 0, precentered=True), repeat)
     assert np.allclose(r, rc, atol=1e-5)
+    # The same on one thread (parallel=False): the per-core comparison, which a shared
+    # machine disturbs less than it does two OpenMP threads.
+    t1, _ = best_time(lambda: md.rmsd(traj, ref, 0, precentered=True, parallel=False), repeat)
     # superpose: the rotations too (what align_frames returns), applied to the coordinates;
     # in place, so once, on a copy made outside the timing.
     moving = md.Trajectory(frames.copy(), top)
@@ -82,7 +86,7 @@ def mdtraj_case(frames, reference, repeat):
     moving.superpose(ref, 0)
     ts = time.perf_counter() - t0
     n = frames.shape[0]
-    return n / t, n / tc, n / ts, np.asarray(r, dtype=np.float64)
+    return n / t, n / tc, n / t1, n / ts, np.asarray(r, dtype=np.float64)
 
 
 def scipy_case(frames, reference, n):
@@ -151,14 +155,14 @@ def main():
 
     print(f"# numpy {np.__version__}, scipy {scipy.__version__}, mdtraj {mdtraj.__version__}, "
           f"{os.cpu_count()} cores")
-    print("frames/s, all cores unless 1t; ratios: rotbatch RMSD only ÷ MDTraj rmsd precentered, "
-          "rotbatch align_frames ÷ MDTraj superpose")
+    print("frames/s, all cores unless 1t; ratios: rotbatch RMSD only ÷ MDTraj rmsd precentered "
+          "(all cores, and 1t ÷ 1t), rotbatch align_frames ÷ MDTraj superpose")
     print()
     print("| F | M | align_frames 1t | align_frames | RMSD only 1t | RMSD only | MDTraj rmsd "
-          "| MDTraj precentered | MDTraj superpose | scipy align_vectors (loop) "
-          "| RMSD only ÷ precentered | align_frames ÷ superpose | max Δrmsd MDTraj "
-          "| max Δrmsd scipy |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| MDTraj precentered 1t | MDTraj precentered | MDTraj superpose "
+          "| scipy align_vectors (loop) | RMSD only ÷ precentered | 1t ÷ 1t "
+          "| align_frames ÷ superpose | max Δrmsd MDTraj | max Δrmsd scipy |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for case in a.cases.split(","):
         f, m = (int(v) for v in case.lower().split("x"))
@@ -167,7 +171,7 @@ def main():
             frames = np.load(os.path.join(d, "frames.npy"))
             reference = np.load(os.path.join(d, "reference.npy"))
             ours = np.load(os.path.join(d, "rmsd.npy"))
-        md_rate, md_pre, md_sup, md_r = mdtraj_case(frames, reference, a.repeat)
+        md_rate, md_pre, md_pre1, md_sup, md_r = mdtraj_case(frames, reference, a.repeat)
         n = min(f, a.scipy_frames)
         sp_rate, sp_r = scipy_case(frames, reference, n)
         d_md = float(np.max(np.abs(md_r - ours)))
@@ -178,8 +182,9 @@ def main():
         only1 = rates.get(("align_frames_rmsd", 1), nan)
         onlyall = max(v for (k, _), v in rates.items() if k == "align_frames_rmsd")
         print(f"| {f} | {m} | {full1:.0f} | {fullall:.0f} | {only1:.0f} | {onlyall:.0f} "
-              f"| {md_rate:.0f} | {md_pre:.0f} | {md_sup:.0f} | {sp_rate:.0f} (first {n} frames) "
-              f"| {onlyall / md_pre:.2f} | {fullall / md_sup:.1f} | {d_md:.1e} | {d_sp:.1e} |")
+              f"| {md_rate:.0f} | {md_pre1:.0f} | {md_pre:.0f} | {md_sup:.0f} "
+              f"| {sp_rate:.0f} (first {n} frames) | {onlyall / md_pre:.2f} | {only1 / md_pre1:.2f} "
+              f"| {fullall / md_sup:.1f} | {d_md:.1e} | {d_sp:.1e} |")
         sys.stdout.flush()
         rows.append((f"F={f}, M={m}", [fullall, onlyall, md_pre, md_rate, md_sup, sp_rate]))
     if a.svg:

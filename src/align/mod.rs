@@ -154,7 +154,9 @@ pub struct Alignment {
     pub scale: f64,
     /// The weighted root-mean-square residual √(Σwᵢ‖targetᵢ − (s·R·sourceᵢ + t)‖² / Σwᵢ),
     /// from the eigenvalue where that is accurate, else ([`align_points`] on a close fit)
-    /// summed again point by point in f64. [`align_frames`] keeps the eigenvalue form, whose
+    /// summed again point by point (residuals in the input type about the shift points,
+    /// sums promoted to f64 every 64 terms). [`align_frames`] and [`align_frames_rmsd`] keep
+    /// the eigenvalue form, whose
     /// square is accurate to about 4·64·ε·(Σwᵢ‖sourceᵢ − source₀‖² + Σwᵢ‖targetᵢ −
     /// target₀‖²)/Σwᵢ, ε the input type's epsilon (see `docs/conventions.md`).
     pub rmsd: f64,
