@@ -69,10 +69,14 @@ impl CovSums {
     /// non-finite too, which callers treat as overflow and sum again in f64).
     #[inline]
     pub fn is_finite(&self) -> bool {
-        let mut t = self.sdd + self.see;
-        for v in self.sd.iter().chain(&self.se).chain(&self.sde) {
-            t += v;
-        }
+        // Spelled out: the chained iterator compiled to a loop of ~60 instructions a frame.
+        let ([a, b, c], [d, e, f], h) = (self.sd, self.se, self.sde);
+        let t = (a + b + c)
+            + (d + e + f)
+            + (h[0] + h[1] + h[2])
+            + (h[3] + h[4] + h[5])
+            + (h[6] + h[7] + h[8])
+            + (self.sdd + self.see);
         t.is_finite()
     }
 }
