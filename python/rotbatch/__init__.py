@@ -41,6 +41,7 @@ __all__ = [
     "engine_info",
     "align_points",
     "align_frames",
+    "align_frames_rmsd",
     "Alignment",
     "FrameAlignments",
 ]
@@ -663,5 +664,11 @@ class Slerp:
         return result
 
 
-from ._align import Alignment, FrameAlignments, align_frames, align_points  # noqa: E402
+from ._align import (  # noqa: E402
+    Alignment,
+    FrameAlignments,
+    align_frames,
+    align_frames_rmsd,
+    align_points,
+)
 from ._files import read_points, transform_file, write_points  # noqa: E402

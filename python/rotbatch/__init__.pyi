@@ -115,3 +115,9 @@ def align_frames(
     weights: npt.ArrayLike | None = None,
     scale: bool = False,
 ) -> FrameAlignments: ...
+def align_frames_rmsd(
+    frames: npt.ArrayLike,
+    reference: npt.ArrayLike,
+    weights: npt.ArrayLike | None = None,
+    scale: bool = False,
+) -> npt.NDArray[np.float64]: ...

@@ -166,3 +166,31 @@ def align_frames(frames, reference, weights=None, scale=False):
         r = tuple(c.astype(np.float64) for c in r)
     q, tr, sc, rmsd, cond = _rb.align_frames(f, r, _weights(weights, r[0].shape[0]), bool(scale))
     return FrameAlignments(Rotation._from_flat(q, False), tr.reshape(-1, 3), sc, rmsd, cond)
+
+
+def align_frames_rmsd(frames, reference, weights=None, scale=False):
+    """The RMSD of every frame of ``frames`` (F, M, 3) after its best fit onto
+    ``reference`` (M, 3), as an (F,) float64 array, without computing the rotations: QCP's
+    largest eigenvalue only, as MDTraj's ``rmsd``. Equal to ``align_frames(...).rmsd`` up
+    to the last bits of Newton's final step, and faster.
+
+    >>> import numpy as np
+    >>> from rotbatch import Rotation, align_frames_rmsd
+    >>> ref = np.random.default_rng(1).normal(size=(20, 3))
+    >>> frames = np.stack([Rotation.from_euler("z", a, degrees=True).apply(ref) for a in (0, 30)])
+    >>> frames[1, 0] += 0.5
+    >>> d = align_frames_rmsd(frames, ref)
+    >>> bool(d[0] < 1e-7 and 0.01 < d[1] < 0.2)
+    True
+    """
+    f, df = _columns(frames, "frames", 3)
+    r, dr = _columns(reference, "reference", 2)
+    fr = np.asarray(frames)
+    if fr.shape[1] != r[0].shape[0]:
+        raise ValueError(
+            f"Expected frames of {r[0].shape[0]} points like `reference`, got {fr.shape}"
+        )
+    if df != dr:
+        f = tuple(c.astype(np.float64) for c in f)
+        r = tuple(c.astype(np.float64) for c in r)
+    return _rb.align_frames_rmsd(f, r, _weights(weights, r[0].shape[0]), bool(scale))

@@ -130,8 +130,45 @@ fn align_frames<'py>(
     }
 }
 
+fn rmsds<'py, T: SimdReal>(
+    py: Python<'py>,
+    f: [&[T]; 3],
+    r: [&[T]; 3],
+    weights: Option<&[f64]>,
+    scale: bool,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let frames = SoaRef::new(f[0], f[1], f[2]).map_err(py_err)?;
+    let reference = SoaRef::new(r[0], r[1], r[2]).map_err(py_err)?;
+    let d = py
+        .detach(|| lib::align_frames_rmsd(frames, reference, &options(weights, scale)))
+        .map_err(py_err)?;
+    Ok(PyArray1::from_vec(py, d))
+}
+
+/// The RMSD of every frame after its best fit onto the reference, without the rotations
+/// (the library's `align_frames_rmsd`); float32 or float64 columns.
+#[pyfunction]
+#[pyo3(signature = (frames, reference, weights=None, scale=false))]
+fn align_frames_rmsd<'py>(
+    py: Python<'py>,
+    frames: Bound<'py, PyAny>,
+    reference: Bound<'py, PyAny>,
+    weights: Option<PyReadonlyArray1<'py, f64>>,
+    scale: bool,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let w = weights.as_ref().map(|w| col(w, "weights")).transpose()?;
+    if let Ok(f) = frames.extract::<Xyz<'py, f32>>() {
+        let r: Xyz<'py, f32> = reference.extract()?;
+        rmsds(py, columns(&f, "frames")?, columns(&r, "reference")?, w, scale)
+    } else {
+        let (f, r): (Xyz<'py, f64>, Xyz<'py, f64>) = (frames.extract()?, reference.extract()?);
+        rmsds(py, columns(&f, "frames")?, columns(&r, "reference")?, w, scale)
+    }
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(align_points, m)?)?;
     m.add_function(wrap_pyfunction!(align_frames, m)?)?;
+    m.add_function(wrap_pyfunction!(align_frames_rmsd, m)?)?;
     Ok(())
 }

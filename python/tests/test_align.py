@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial.transform import Rotation as S
 
 import rotbatch
-from rotbatch import Rotation, align_frames, align_points
+from rotbatch import Rotation, align_frames, align_frames_rmsd, align_points
 
 
 def kabsch(src, tgt, w=None, scale=False):
@@ -134,6 +134,24 @@ def test_frames_rmsd_is_mdtraj_rmsd():
         assert fits.rmsd[i] == pytest.approx(d, rel=1e-9)
 
 
+def test_frames_rmsd_only_matches_the_full_fit():
+    rng = np.random.default_rng(5)
+    ref = rng.normal(size=(100, 3))
+    frames = ref[None] + rng.normal(scale=0.05, size=(40, 100, 3))
+    w = rng.uniform(0.5, 2.0, size=100)
+    for dtype in (np.float64, np.float32):
+        f, r = frames.astype(dtype), ref.astype(dtype)
+        for kw in ({}, {"weights": w}, {"scale": True}):
+            d = align_frames_rmsd(f, r, **kw)
+            assert d.shape == (40,) and d.dtype == np.float64
+            np.testing.assert_allclose(d, align_frames(f, r, **kw).rmsd, rtol=1e-9)
+    for i in (0, 39):
+        *_, want = kabsch(frames[i], ref)
+        assert align_frames_rmsd(frames, ref)[i] == pytest.approx(want, rel=1e-9)
+    with pytest.raises(ValueError, match="3 points"):
+        align_frames_rmsd(np.zeros((2, 4, 3)), ref[:3])
+
+
 def test_frames_bad_shapes():
     ref = np.eye(3)
     with pytest.raises(ValueError, match=r"\(F, M, 3\)"):
@@ -143,5 +161,5 @@ def test_frames_bad_shapes():
 
 
 def test_align_names_are_exported():
-    for name in ("align_points", "align_frames", "Alignment", "FrameAlignments"):
+    for name in ("align_points", "align_frames", "align_frames_rmsd", "Alignment", "FrameAlignments"):
         assert name in rotbatch.__all__

@@ -154,8 +154,9 @@ pub struct Alignment {
     pub scale: f64,
     /// The weighted root-mean-square residual √(Σwᵢ‖targetᵢ − (s·R·sourceᵢ + t)‖² / Σwᵢ),
     /// from the eigenvalue where that is accurate, else ([`align_points`] on a close fit)
-    /// summed again point by point (residuals in the input type about the shift points,
-    /// sums promoted to f64 every 64 terms). [`align_frames`] and [`align_frames_rmsd`] keep
+    /// summed again point by point about the shift points (f64 input: residuals in f64
+    /// lanes, sums of 64 terms; f32 input: in f64 throughout, so the RMSD is that of the
+    /// returned map on the stored points). [`align_frames`] and [`align_frames_rmsd`] keep
     /// the eigenvalue form, whose
     /// square is accurate to about 4·64·ε·(Σwᵢ‖sourceᵢ − source₀‖² + Σwᵢ‖targetᵢ −
     /// target₀‖²)/Σwᵢ, ε the input type's epsilon (see `docs/conventions.md`).
@@ -227,11 +228,18 @@ pub fn align_points<T: SimdReal>(
     // carrying T's rounding over a lane's run (TERMS_PER_LANE terms in T before f64): a close fit
     // cancels most of it. Where the estimate lies within a few thousand times that noise,
     // the residual is summed again point by point (a second read of the points), by the
-    // residual kernel in T about the same shifts, or in f64 where T overflows.
+    // residual kernel in T about the same shifts, or in f64 where T overflows. For f32
+    // input the pass stays in f64: the map itself rounded to f32 (s·R, τ) moves each point
+    // by ~ε₃₂·extent, as much as the residual of a fit exact to f32 precision, and the RMSD
+    // reported is that of the returned f64 map on the stored points.
     let spread = a.scale * a.scale * m.var_s + m.var_t;
     let noise = TERMS_PER_LANE as f64 * eps * spread;
     if a.rmsd * a.rmsd * m.w <= 1e4 * noise {
-        let mut ssd = residual_ssd(tier, source, target, options.weights, &a, shift_s, shift_t)?;
+        let mut ssd = if size_of::<T>() < size_of::<f64>() {
+            f64::NAN
+        } else {
+            residual_ssd(tier, source, target, options.weights, &a, shift_s, shift_t)?
+        };
         if !ssd.is_finite() {
             ssd = residual_ssd_f64(source, target, options.weights, &a, shift_s, shift_t);
         }
@@ -279,7 +287,8 @@ fn residual_ssd<T: SimdReal>(
     Ok(parts.iter().sum())
 }
 
-/// [`residual_ssd`] in f64 scalar arithmetic: the fallback when `T` overflows.
+/// [`residual_ssd`] in f64 scalar arithmetic: the pass for f32 input, and the fallback
+/// when `T` overflows.
 fn residual_ssd_f64<T: SimdReal>(
     source: SoaRef<'_, T>,
     target: SoaRef<'_, T>,
