@@ -52,8 +52,10 @@
 //! ```
 
 use glam::{DMat3, DVec3};
-use kiddo::{KdTree, SquaredEuclidean};
 use rayon::prelude::*;
+
+mod kdtree;
+use kdtree::{Best, KdTree, NONE, Stack};
 
 use super::{AlignOptions, Conditioning, align_points};
 use crate::apply::ToAffine3;
@@ -161,19 +163,12 @@ const MAX_COORD: f64 = 1e150;
 /// Fixed, so the sums are added in the same order whatever the thread count.
 const CHUNK: usize = 2048;
 
-/// Points per k-d tree leaf: 16 searched the autzen scan ~20% faster than kiddo's default
-/// 32 and 8 (benches/icp.rs, `nearest/`, one run on a loaded machine).
-const LEAF: usize = 16;
-
-/// kiddo's immutable layout (`ImmutableKdTree`) with leaves of [`LEAF`] points.
-type Tree = KdTree<f64, u32, kiddo::Eytzinger, kiddo::VecOfArenas<f64, u32, 3, LEAF>, 3, LEAF>;
-
 /// A target cloud prepared for registration: its points (f64), optional normals and the
 /// k-d tree over them. Build it once and register any number of sources against it.
 pub struct IcpTarget {
     points: Vec<[f64; 3]>,
     normals: Option<Vec<[f64; 3]>>,
-    tree: Tree,
+    tree: KdTree,
 }
 
 impl std::fmt::Debug for IcpTarget {
@@ -236,16 +231,14 @@ impl IcpTarget {
         let mut kept = Vec::with_capacity(points.len());
         check_points("target", points, |v| kept.push(v))?;
         let points = kept;
-        // kiddo sizes its item type (u32) from the point count.
-        if u32::try_from(points.len()).is_err() {
+        // The tree indexes points by u32, u32::MAX meaning none.
+        if points.len() >= NONE as usize {
             return Err(Error::new(
                 ErrorKind::OutOfRange,
-                format!("ICP: {} target points, at most {} are supported", points.len(), u32::MAX),
+                format!("ICP: {} target points, at most {} are supported", points.len(), NONE - 1),
             ));
         }
-        let tree = Tree::new_from_slice(&points).map_err(|e| {
-            Error::new(ErrorKind::InvalidArgument, format!("ICP: building the k-d tree: {e}"))
-        })?;
+        let tree = KdTree::new(&points);
         Ok(Self { points, normals: None, tree })
     }
 
@@ -302,16 +295,16 @@ impl IcpTarget {
 
     /// The index of the target point nearest to `p` and its squared distance.
     pub fn nearest(&self, p: [f64; 3]) -> (usize, f64) {
-        let n = self.tree.query(&p).nearest_one::<SquaredEuclidean<f64>>().execute();
-        (n.item as usize, n.distance)
+        let mut best = Best { d2: f64::INFINITY, pos: NONE };
+        self.tree.nearest(p, &mut best, &mut kdtree::stack());
+        (self.tree.index(best.pos) as usize, best.d2)
     }
 
     /// The `k` target points nearest to `p` (fewer when the target has fewer), nearest
     /// first, as (index, squared distance).
     pub fn nearest_k(&self, p: [f64; 3], k: usize) -> Vec<(usize, f64)> {
-        let Some(k) = std::num::NonZeroUsize::new(k) else { return Vec::new() };
-        let found = self.tree.query(&p).nearest_n::<SquaredEuclidean<f64>>(k).execute();
-        found.into_iter().map(|n| (n.item as usize, n.distance)).collect()
+        let found = self.tree.nearest_k(p, k);
+        found.into_iter().map(|(pos, d2)| (self.tree.index(pos) as usize, d2)).collect()
     }
 
     /// Fitness and inlier RMSE of `source` moved by `transform` (Open3D's
@@ -332,7 +325,7 @@ impl IcpTarget {
         let engine = Engine::new()?;
         let mut moved = PointCloud::<T>::zeros(source.len());
         engine.par_transform_into(&Coeffs::from(transform), source, &mut moved)?;
-        let mut hint = vec![u32::MAX; source.len()];
+        let mut hint = vec![NONE; source.len()];
         let m = self.match_points(moved.as_soa(), max_correspondence_distance, &mut hint);
         Ok(m.evaluation(source.len()))
     }
@@ -381,7 +374,7 @@ impl IcpTarget {
         let mut transform = options.init;
         let mut moved = PointCloud::<T>::zeros(n);
         engine.par_transform_into(&Coeffs::from(&transform), source, &mut moved)?;
-        let mut hint = vec![u32::MAX; n];
+        let mut hint = vec![NONE; n];
         let mut pairs = self.match_points(moved.as_soa(), max_d, &mut hint);
         if pairs.source.is_empty() {
             return Err(Error::new(
@@ -437,14 +430,12 @@ impl IcpTarget {
     }
 
     /// Nearest target point of every moved source point; pairs closer than `max_d` kept.
-    /// `hint` holds each source point's nearest target point of the previous iteration
-    /// (`u32::MAX` for none) and is updated: the distance to it bounds the search, which is
-    /// still exact (the bound is inclusive and the old neighbour lies on it) and lets
-    /// iterations where points move little skip most of the tree: ten iterations on the
-    /// autzen scan (benches/icp.rs) took 2.07 s instead of 3.02 point-to-point and 1.58
-    /// instead of 1.72 point-to-plane, one A/B run on a loaded machine. Chunks are searched
-    /// in parallel and joined in order, so the pairs and the sum are the same whatever the
-    /// thread count.
+    /// `hint` holds each source point's nearest target point of the previous iteration (a
+    /// tree position, [`NONE`] for none) and is updated: the distance to it bounds the
+    /// search, which is still exact (the old neighbour is kept unless a point is strictly
+    /// closer) and lets iterations where points move little skip most of the tree. Chunks
+    /// are searched in parallel and joined in order, so the pairs and the sum are the same
+    /// whatever the thread count.
     fn match_points<T: Real>(&self, moved: SoaRef<'_, T>, max_d: f64, hint: &mut [u32]) -> Pairs {
         let max_d2 = max_d * max_d;
         let (x, y, z) = (moved.x(), moved.y(), moved.z());
@@ -453,16 +444,20 @@ impl IcpTarget {
             .enumerate()
             .map(|(c, hint)| {
                 let (mut src, mut tgt, mut err2) = (Vec::new(), Vec::new(), 0.0);
+                let stack = &mut kdtree::stack();
                 for (k, h) in hint.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
                     let p = [x[i].to_f64(), y[i].to_f64(), z[i].to_f64()];
-                    let Some((j, d2)) = self.nearest_bounded(p, *h, max_d2) else { continue };
-                    *h = j as u32;
+                    let best = self.nearest_bounded(p, *h, max_d2, stack);
+                    if best.pos == NONE {
+                        continue;
+                    }
+                    *h = best.pos;
                     // Open3D's hybrid search keeps a neighbour when d² < r² (strictly).
-                    if d2 < max_d2 {
+                    if best.d2 < max_d2 {
                         src.push(i as u32);
-                        tgt.push(j as u32);
-                        err2 += d2;
+                        tgt.push(self.tree.index(best.pos));
+                        err2 += best.d2;
                     }
                 }
                 (src, tgt, err2)
@@ -482,23 +477,22 @@ impl IcpTarget {
         pairs
     }
 
-    /// The nearest target point to `p` if it lies within `max_d2` (squared, inclusive) or
-    /// no farther than target point `hint`; `None` only when nothing is within `max_d2`.
-    fn nearest_bounded(&self, p: [f64; 3], hint: u32, max_d2: f64) -> Option<(usize, f64)> {
-        let Some(q) = self.points.get(hint as usize) else { return Some(self.nearest(p)) };
-        let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-        let bound = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        if bound == 0.0 {
-            return Some((hint as usize, 0.0));
+    /// The nearest target point to `p` no farther than tree position `hint` (when that is
+    /// within `max_d2`), or else strictly within `max_d2`; `pos` is [`NONE`] only when no
+    /// point is within `max_d2`.
+    fn nearest_bounded(&self, p: [f64; 3], hint: u32, max_d2: f64, stack: &mut Stack) -> Best {
+        let mut best = Best { d2: max_d2, pos: NONE };
+        if hint != NONE {
+            let d2 = self.tree.dist2_to(p, hint);
+            if d2 == 0.0 {
+                return Best { d2, pos: hint };
+            }
+            if d2 <= max_d2 {
+                best = Best { d2, pos: hint };
+            }
         }
-        let one = std::num::NonZeroUsize::MIN;
-        let found = self
-            .tree
-            .query(&p)
-            .nearest_n::<SquaredEuclidean<f64>>(one)
-            .within(bound.min(max_d2))
-            .execute();
-        found.first().map(|n| (n.item as usize, n.distance))
+        self.tree.nearest(p, &mut best, stack);
+        best
     }
 }
 
