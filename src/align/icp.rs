@@ -59,7 +59,8 @@ use kdtree::{Best, KdTree, NONE, Stack};
 
 use super::{AlignOptions, Conditioning, align_points};
 use crate::apply::ToAffine3;
-use crate::dispatch::{Engine, SimdReal};
+use crate::dispatch::{self, Engine, SimdReal, Tier};
+use crate::kernel::{Kernel, Simd};
 use crate::points::{PointCloud, SoaRef};
 use crate::real::Real;
 use crate::{DRotation, DTransform, Error, ErrorKind, Result};
@@ -326,7 +327,12 @@ impl IcpTarget {
         let mut moved = PointCloud::<T>::zeros(source.len());
         engine.par_transform_into(&Coeffs::from(transform), source, &mut moved)?;
         let mut hint = vec![NONE; source.len()];
-        let m = self.match_points(moved.as_soa(), max_correspondence_distance, &mut hint);
+        let m = self.match_points(
+            moved.as_soa(),
+            max_correspondence_distance,
+            &mut hint,
+            engine.tier(),
+        )?;
         Ok(m.evaluation(source.len()))
     }
 
@@ -375,7 +381,7 @@ impl IcpTarget {
         let mut moved = PointCloud::<T>::zeros(n);
         engine.par_transform_into(&Coeffs::from(&transform), source, &mut moved)?;
         let mut hint = vec![NONE; n];
-        let mut pairs = self.match_points(moved.as_soa(), max_d, &mut hint);
+        let mut pairs = self.match_points(moved.as_soa(), max_d, &mut hint, engine.tier())?;
         if pairs.source.is_empty() {
             return Err(Error::new(
                 ErrorKind::InvalidArgument,
@@ -400,7 +406,7 @@ impl IcpTarget {
             transform = update * transform;
             engine.par_transform_into(&Coeffs::from(&transform), source, &mut moved)?;
             iterations += 1;
-            pairs = self.match_points(moved.as_soa(), max_d, &mut hint);
+            pairs = self.match_points(moved.as_soa(), max_d, &mut hint, engine.tier())?;
             let prev = eval;
             eval = pairs.evaluation(n);
             if pairs.source.is_empty() {
@@ -434,66 +440,114 @@ impl IcpTarget {
     /// tree position, [`NONE`] for none) and is updated: the distance to it bounds the
     /// search, which is still exact (the old neighbour is kept unless a point is strictly
     /// closer) and lets iterations where points move little skip most of the tree. Chunks
-    /// are searched in parallel and joined in order, so the pairs and the sum are the same
-    /// whatever the thread count.
-    fn match_points<T: Real>(&self, moved: SoaRef<'_, T>, max_d: f64, hint: &mut [u32]) -> Pairs {
+    /// are searched in parallel, each inside `tier`'s entry point ([`MatchChunk`]), and
+    /// joined in order, so the pairs and the sum are the same whatever the thread count
+    /// and tier.
+    fn match_points<T: Real>(
+        &self,
+        moved: SoaRef<'_, T>,
+        max_d: f64,
+        hint: &mut [u32],
+        tier: Tier,
+    ) -> Result<Pairs> {
         let max_d2 = max_d * max_d;
         let (x, y, z) = (moved.x(), moved.y(), moved.z());
-        let parts: Vec<(Vec<u32>, Vec<u32>, f64)> = hint
+        let parts: Vec<Part> = hint
             .par_chunks_mut(CHUNK)
             .enumerate()
             .map(|(c, hint)| {
-                let (mut src, mut tgt, mut err2) = (Vec::new(), Vec::new(), 0.0);
-                let stack = &mut kdtree::stack();
-                for (k, h) in hint.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let p = [x[i].to_f64(), y[i].to_f64(), z[i].to_f64()];
-                    let best = self.nearest_bounded(p, *h, max_d2, stack);
-                    if best.pos == NONE {
-                        continue;
-                    }
-                    *h = best.pos;
-                    // Open3D's hybrid search keeps a neighbour when d² < r² (strictly).
-                    if best.d2 < max_d2 {
-                        src.push(i as u32);
-                        tgt.push(self.tree.index(best.pos));
-                        err2 += best.d2;
-                    }
-                }
-                (src, tgt, err2)
+                let r = c * CHUNK..c * CHUNK + hint.len();
+                let (x, y, z) = (&x[r.clone()], &y[r.clone()], &z[r]);
+                let first = (c * CHUNK) as u32;
+                dispatch::run::<f64, _>(
+                    tier,
+                    MatchChunk { tree: &self.tree, x, y, z, hint, first, max_d2 },
+                )
             })
-            .collect();
-        let total: usize = parts.iter().map(|p| p.0.len()).sum();
+            .collect::<Result<_>>()?;
+        let total: usize = parts.iter().map(|p| p.source.len()).sum();
         let mut pairs = Pairs {
             source: Vec::with_capacity(total),
             target: Vec::with_capacity(total),
             err2: 0.0,
         };
-        for (s, t, e) in parts {
-            pairs.source.extend_from_slice(&s);
-            pairs.target.extend_from_slice(&t);
-            pairs.err2 += e;
+        for p in parts {
+            pairs.source.extend_from_slice(&p.source);
+            pairs.target.extend_from_slice(&p.target);
+            pairs.err2 += p.err2;
         }
-        pairs
+        Ok(pairs)
     }
+}
 
-    /// The nearest target point to `p` no farther than tree position `hint` (when that is
-    /// within `max_d2`), or else strictly within `max_d2`; `pos` is [`NONE`] only when no
-    /// point is within `max_d2`.
-    fn nearest_bounded(&self, p: [f64; 3], hint: u32, max_d2: f64, stack: &mut Stack) -> Best {
-        let mut best = Best { d2: max_d2, pos: NONE };
-        if hint != NONE {
-            let d2 = self.tree.dist2_to(p, hint);
-            if d2 == 0.0 {
-                return Best { d2, pos: hint };
+/// The pairs of one chunk of source points.
+struct Part {
+    source: Vec<u32>,
+    target: Vec<u32>,
+    err2: f64,
+}
+
+/// The correspondence search of one chunk of moved source points as a SIMD kernel: run
+/// through [`dispatch::run`], the whole search (explicit stack, no recursion, all inlined)
+/// is compiled inside the tier's `#[target_feature]` entry point, so the leaf scans of the
+/// k-d tree, written as four-lane f64 arrays, become that tier's vectors. The arithmetic is
+/// plain, unfused f64 on every tier, so every tier finds the same neighbours and distances
+/// bit for bit.
+struct MatchChunk<'a, T> {
+    tree: &'a KdTree,
+    x: &'a [T],
+    y: &'a [T],
+    z: &'a [T],
+    /// Each point's previous neighbour (tree position), updated.
+    hint: &'a mut [u32],
+    /// The source index of the chunk's first point.
+    first: u32,
+    max_d2: f64,
+}
+
+impl<T: Real> Kernel<f64> for MatchChunk<'_, T> {
+    type Output = Part;
+
+    #[inline(always)]
+    fn run<S: Simd<f64>>(self, _: S) -> Part {
+        let Self { tree, x, y, z, hint, first, max_d2 } = self;
+        let mut part = Part { source: Vec::new(), target: Vec::new(), err2: 0.0 };
+        let stack = &mut kdtree::stack();
+        for (k, h) in hint.iter_mut().enumerate() {
+            let p = [x[k].to_f64(), y[k].to_f64(), z[k].to_f64()];
+            let best = nearest_bounded(tree, p, *h, max_d2, stack);
+            if best.pos == NONE {
+                continue;
             }
-            if d2 <= max_d2 {
-                best = Best { d2, pos: hint };
+            *h = best.pos;
+            // Open3D's hybrid search keeps a neighbour when d² < r² (strictly).
+            if best.d2 < max_d2 {
+                part.source.push(first + k as u32);
+                part.target.push(tree.index(best.pos));
+                part.err2 += best.d2;
             }
         }
-        self.tree.nearest(p, &mut best, stack);
-        best
+        part
     }
+}
+
+/// The nearest target point to `p` no farther than tree position `hint` (when that is
+/// within `max_d2`), or else strictly within `max_d2`; `pos` is [`NONE`] only when no point
+/// is within `max_d2`.
+#[inline(always)]
+fn nearest_bounded(tree: &KdTree, p: [f64; 3], hint: u32, max_d2: f64, stack: &mut Stack) -> Best {
+    let mut best = Best { d2: max_d2, pos: NONE };
+    if hint != NONE {
+        let d2 = tree.dist2_to(p, hint);
+        if d2 == 0.0 {
+            return Best { d2, pos: hint };
+        }
+        if d2 <= max_d2 {
+            best = Best { d2, pos: hint };
+        }
+    }
+    tree.nearest(p, &mut best, stack);
+    best
 }
 
 /// Builds the target (with normals when given) and registers `source` to it: the one-call
@@ -723,6 +777,64 @@ fn solve_spd6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The search on every tier gives the pairs and the sum of the scalar tier, bit for
+    /// bit, and both agree with a brute-force f64 search; a second pass with the hints of
+    /// the first finds the same again.
+    #[test]
+    fn every_tier_finds_the_same_pairs_as_brute_force() {
+        let target = PointCloud::<f64>::from_fn(5000, |i| {
+            let (u, v) = ((i % 71) as f64 * 0.13, (i / 71) as f64 * 0.11);
+            [u, v, 0.4 * (1.7 * u).sin() * (2.3 * v).cos()]
+        });
+        let moved = PointCloud::<f32>::from_fn(3000, |i| {
+            let f = i as f64;
+            [(f * 0.37).sin() * 5.0 + 4.5, (f * 0.11).cos() * 4.0 + 3.8, (f * 0.05).sin()]
+                .map(|v| v as f32)
+        });
+        let tree = IcpTarget::try_new(&target).unwrap();
+        let max_d = 0.3;
+        let mut want = (Vec::new(), Vec::new(), 0.0);
+        for i in 0..moved.len() {
+            let q = moved.get(i).unwrap().map(f64::from);
+            let (_, d2) = (0..target.len())
+                .map(|j| {
+                    let p = target.get(j).unwrap();
+                    let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+                    (j, d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+                })
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            if d2 < max_d * max_d {
+                want.0.push(i as u32);
+                want.1.push(d2);
+                want.2 += d2;
+            }
+        }
+        assert!(want.0.len() > 200 && want.0.len() < moved.len(), "{}", want.0.len());
+        let mut scalar = None;
+        for tier in Tier::available() {
+            let mut hint = vec![NONE; moved.len()];
+            for pass in 0..2 {
+                let p = tree.match_points(moved.as_soa(), max_d, &mut hint, tier).unwrap();
+                assert_eq!(p.source, want.0, "{tier} pass {pass}");
+                let d2: Vec<f64> = p
+                    .source
+                    .iter()
+                    .zip(&p.target)
+                    .map(|(&i, &j)| {
+                        let q = moved.get(i as usize).unwrap().map(f64::from);
+                        let t = target.get(j as usize).unwrap();
+                        let d = [q[0] - t[0], q[1] - t[1], q[2] - t[2]];
+                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+                    })
+                    .collect();
+                assert_eq!(d2, want.1, "{tier} pass {pass}");
+                assert!((p.err2 - want.2).abs() <= 1e-12 * want.2);
+                let s = scalar.get_or_insert_with(|| (p.source.clone(), p.target.clone(), p.err2));
+                assert_eq!((&s.0, &s.1, s.2), (&p.source, &p.target, p.err2), "{tier}");
+            }
+        }
+    }
 
     #[test]
     #[allow(clippy::needless_range_loop)]

@@ -1,9 +1,10 @@
 //! The k-d tree behind ICP's nearest-neighbour search: 3D, f64, exact, built once per target
 //! and queried with a bound.
 //!
-//! Layout: the points are reordered so every leaf is a contiguous run of at most [`LEAF`]
-//! points, held as three coordinate arrays (the leaf scan reads them in order) beside the
-//! original index of each. The tree is implicit and complete: node `i` has children `2i + 1`
+//! Layout: the points are reordered so every leaf is a run of at most [`LEAF`] points in
+//! three coordinate arrays (the leaf scan reads them in order), padded to a fixed number of
+//! slots, a multiple of four, with infinitely far points; beside them the original index of
+//! each. The tree is implicit and complete: node `i` has children `2i + 1`
 //! and `2i + 2`, every leaf lies at the same depth, and a node splits its points at their
 //! middle by the median along the widest axis of its box, so the halves differ by at most
 //! one point and a node needs no child or range fields, only its axis and the gap along it:
@@ -17,25 +18,32 @@
 //! offset, rounding is monotonic, and both sums are evaluated in the same order, unfused),
 //! so the answer is the true nearest neighbour in f64, not an approximation.
 
-/// Points per leaf at most. 16 and 8 were measured on the three test scans
-/// (benches/icp.rs, `nearest/`); see `docs/benchmarks.md`, "ICP registration".
-pub(super) const LEAF: usize = 16;
+/// Points per leaf at most. Measured on the three icp-peers clouds (whole registrations,
+/// one A/B run, load average 7–11): 64 was fastest on autzen (1.04–1.09 s against 1.14–1.20
+/// for 32 and 128, 0.92–1.29 for 16, 1.2–1.5 for 8) and about even on the small clouds;
+/// callgrind counts about the same instructions for 32 and 64, so larger leaves win on
+/// fewer mispredicted branches of the descent.
+pub(super) const LEAF: usize = 64;
 
 /// No point: the position returned when nothing lies within the bound.
 pub(super) const NONE: u32 = u32::MAX;
 
 /// A k-d tree over f64 points (see the module documentation).
 pub(super) struct KdTree {
-    /// Coordinates in tree order, then [`PAD`] infinite ones.
+    /// Coordinates in tree order: leaf `l` (node `nodes.len() + l`) in the positions
+    /// `l * slots..(l + 1) * slots`, its unused slots infinitely far.
     x: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
-    /// `index[pos]`: the caller's index of the point at tree position `pos`.
+    /// `index[pos]`: the caller's index of the point at tree position `pos` ([`NONE`] for an
+    /// unused slot).
     index: Vec<u32>,
     /// The inner nodes, `nodes[i]` for node i of the implicit layout: 2^depth − 1 of them.
     nodes: Vec<Node>,
-    /// Leaf `l` (node `nodes.len() + l`) holds the positions `start[l]..start[l + 1]`.
-    start: Vec<u32>,
+    /// Slots per leaf: the largest leaf rounded up to a multiple of four.
+    slots: usize,
+    /// The number of points.
+    len: usize,
 }
 
 /// An inner node: its split axis and the gap along it.
@@ -69,10 +77,6 @@ pub(super) fn stack() -> Stack {
     [Pending { node: 0, off: [0.0; 3] }; STACK]
 }
 
-/// Coordinates past the last point, so the leaf scan can read four at a time: infinitely
-/// far, never a nearest neighbour.
-const PAD: usize = 3;
-
 /// The best point found so far: its squared distance and tree position.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Best {
@@ -99,9 +103,10 @@ impl KdTree {
         while n.div_ceil(1 << depth) > LEAF {
             depth += 1;
         }
+        let leaves = 1usize << depth;
         let mut order: Vec<u32> = (0..n as u32).collect();
-        let mut nodes = vec![Node::default(); (1 << depth) - 1];
-        let mut start = vec![0u32; (1 << depth) + 1];
+        let mut nodes = vec![Node::default(); leaves - 1];
+        let mut start = vec![0u32; leaves + 1];
         if n > 0 {
             let mut lo = points[0];
             let mut hi = points[0];
@@ -114,18 +119,26 @@ impl KdTree {
             let mut b = Build { points, nodes: &mut nodes, start: &mut start };
             b.split(&mut order, 0, 0, [lo, hi]);
         }
-        start[1 << depth] = n as u32;
-        let pick = |a: usize| {
-            let mut v: Vec<f64> = order.iter().map(|&i| points[i as usize][a]).collect();
-            v.extend([f64::INFINITY; PAD]);
-            v
-        };
-        Self { x: pick(0), y: pick(1), z: pick(2), index: order, nodes, start }
+        start[leaves] = n as u32;
+        let slots = n.div_ceil(leaves).div_ceil(4).max(1) * 4;
+        let mut index = vec![NONE; leaves * slots];
+        let mut coords = [(); 3].map(|_| vec![f64::INFINITY; leaves * slots]);
+        for l in 0..leaves {
+            let run = &order[start[l] as usize..start[l + 1] as usize];
+            for (k, &i) in run.iter().enumerate() {
+                index[l * slots + k] = i;
+                for a in 0..3 {
+                    coords[a][l * slots + k] = points[i as usize][a];
+                }
+            }
+        }
+        let [x, y, z] = coords;
+        Self { x, y, z, index, nodes, slots, len: n }
     }
 
     /// The number of points.
     pub(super) fn len(&self) -> usize {
-        self.index.len()
+        self.len
     }
 
     /// The caller's index of the point at tree position `pos`.
@@ -173,7 +186,7 @@ impl KdTree {
     /// space, reused across calls.
     #[inline(always)]
     pub(super) fn nearest(&self, q: [f64; 3], best: &mut Best, stack: &mut Stack) {
-        if self.index.is_empty() {
+        if self.len == 0 {
             return;
         }
         let inner = self.nodes.len();
@@ -193,17 +206,16 @@ impl KdTree {
                 }
                 node = near;
             }
-            let leaf = node - inner;
-            self.scan(self.start[leaf] as usize, self.start[leaf + 1] as usize, &q, best);
+            self.scan(node - inner, &q, best);
         }
     }
 
-    /// The leaf `lo..hi`: four points at a time (the lanes compile to one vector each on
-    /// AVX2), reading up to three points past `hi` (the next leaf's, or the padding), which
-    /// are real candidates too and cannot make the answer wrong.
+    /// The slots of leaf `leaf`, four at a time (the lanes compile to one vector each on
+    /// AVX2); unused slots are infinitely far and never chosen.
     #[inline(always)]
-    fn scan(&self, lo: usize, hi: usize, q: &[f64; 3], best: &mut Best) {
-        let end = lo + (hi - lo).div_ceil(4) * 4;
+    fn scan(&self, leaf: usize, q: &[f64; 3], best: &mut Best) {
+        let lo = leaf * self.slots;
+        let end = lo + self.slots;
         let (x, y, z) = (&self.x[lo..end], &self.y[lo..end], &self.z[lo..end]);
         let mut m = [best.d2; 4];
         for ((x, y), z) in x.chunks_exact(4).zip(y.chunks_exact(4)).zip(z.chunks_exact(4)) {
@@ -227,7 +239,7 @@ impl KdTree {
     /// tests), so recursive and plain.
     pub(super) fn nearest_k(&self, q: [f64; 3], k: usize) -> Vec<(u32, f64)> {
         let mut found = Vec::with_capacity(k.min(self.len()) + 1);
-        if k > 0 && !self.index.is_empty() {
+        if k > 0 && self.len > 0 {
             self.search_k(0, &q, [0.0; 3], k, &mut found);
         }
         found
@@ -246,7 +258,10 @@ impl KdTree {
         let inner = self.nodes.len();
         if node >= inner {
             let leaf = node - inner;
-            for pos in self.start[leaf] as usize..self.start[leaf + 1] as usize {
+            for pos in leaf * self.slots..(leaf + 1) * self.slots {
+                if self.index[pos] == NONE {
+                    continue;
+                }
                 let d2 = self.dist2_to(*q, pos as u32);
                 if found.len() == k && d2 >= found[k - 1].1 {
                     continue;
@@ -343,14 +358,23 @@ mod tests {
     #[test]
     fn leaves_are_small_and_cover_every_point_once() {
         for n in [1, 2, 15, 16, 17, 33, 100, 1000, 4099] {
-            let tree = KdTree::new(&cloud(n));
+            let pts = cloud(n);
+            let tree = KdTree::new(&pts);
             assert_eq!(tree.len(), n);
-            let mut seen: Vec<u32> = tree.index.clone();
+            let leaves = tree.nodes.len() + 1;
+            assert!(tree.slots.is_multiple_of(4) && tree.slots <= LEAF.div_ceil(4) * 4, "n = {n}");
+            assert_eq!(tree.index.len(), leaves * tree.slots);
+            let mut seen: Vec<u32> = tree.index.iter().copied().filter(|&i| i != NONE).collect();
             seen.sort_unstable();
             assert!(seen.iter().enumerate().all(|(i, &v)| v == i as u32), "n = {n}");
-            assert_eq!(tree.start.len(), tree.nodes.len() + 2);
-            assert!(tree.start.windows(2).all(|w| w[0] <= w[1] && w[1] - w[0] <= LEAF as u32));
-            assert_eq!(*tree.start.last().unwrap() as usize, n);
+            for (pos, &i) in tree.index.iter().enumerate() {
+                let stored = [tree.x[pos], tree.y[pos], tree.z[pos]];
+                if i == NONE {
+                    assert!(stored.iter().all(|c| *c == f64::INFINITY));
+                } else {
+                    assert_eq!(stored, pts[i as usize]);
+                }
+            }
         }
     }
 
