@@ -18,11 +18,12 @@
 //! offset, rounding is monotonic, and both sums are evaluated in the same order, unfused),
 //! so the answer is the true nearest neighbour in f64, not an approximation.
 
-/// Points per leaf at most. Measured on the three icp-peers clouds (whole registrations,
-/// one A/B run, load average 7–11): 64 was fastest on autzen (1.04–1.09 s against 1.14–1.20
-/// for 32 and 128, 0.92–1.29 for 16, 1.2–1.5 for 8) and about even on the small clouds;
-/// callgrind counts about the same instructions for 32 and 64, so larger leaves win on
-/// fewer mispredicted branches of the descent.
+/// Points per leaf at most. Measured on the icp-peers clouds (whole registrations, A/B in
+/// one run, load average 7–11; docs/benchmarks.md, "ICP registration"): on autzen 64 took
+/// 0.80 / 0.75 s (point-to-point / point-to-plane) where 16 took 1.29 / 0.92 and 8 took
+/// 1.53 / 1.20; in another run 32 and 128 took 1.14 / 1.20 and 1.19 / 1.09 against 1.09 /
+/// 1.04 for 64; about even on the small clouds. Callgrind counts about the same
+/// instructions for 32 and 64: the larger leaves win on fewer mispredicted branches.
 pub(super) const LEAF: usize = 64;
 
 /// No point: the position returned when nothing lies within the bound.
