@@ -8,7 +8,8 @@
 #   DIR      where the generated files go (default /dev/shm, else /tmp); never committed
 #   RUNS     repetitions, best taken (default 3)
 #   THREADS  --threads for rotbatch and the Python pools (default: all cores)
-# The Python packages go to a venv under .cache/venv (created on first use). With
+# The Python packages go to a venv under .cache/venv (created on first use; ROTBATCH_VENV
+# names another). With
 # ROTBATCH_WRITE_DOCS=1 the table replaces the "files" block of docs/benchmarks.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,7 +19,7 @@ threads=${3:-$(nproc)}
 data=.cache/testdata
 [[ -f $data/laspy/autzen_trim.laz && -f $data/potree/stanford_bunny_reduced.ply ]] || {
     echo "no test data in $data: run scripts/fetch-test-data.sh first" >&2; exit 1; }
-venv=.cache/venv
+venv=${ROTBATCH_VENV:-.cache/venv}
 if [[ ! -x $venv/bin/python ]]; then
     python3 -m venv "$venv"
     "$venv/bin/pip" install -q laspy lazrs plyfile numpy

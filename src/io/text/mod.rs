@@ -4,6 +4,7 @@
 //! columns, comment lines and line endings are copied verbatim. Coordinates are read as f64
 //! and printed in the shortest form that reads back to the same f64.
 
+mod number;
 mod rewrite;
 mod tokens;
 
@@ -81,6 +82,10 @@ fn body(line: &str) -> &str {
 
 /// Comment and blank lines are carried through and hold no point.
 fn is_comment(line: &str) -> bool {
+    // A line starting with a digit, sign or point (most data lines) is no comment.
+    if line.as_bytes().first().is_some_and(|c| c.is_ascii_digit() || b"+-.".contains(c)) {
+        return false;
+    }
     let t = line.trim_start();
     t.is_empty() || t.starts_with('#') || t.starts_with("//")
 }
@@ -183,7 +188,7 @@ impl rewrite::LineParser for XyzParser {
                 ));
             };
             let tok = &b[a..e];
-            *slot = tok.parse::<f64>().map_err(|_| {
+            *slot = number::parse(tok).ok_or_else(|| {
                 parse_err(
                     ln,
                     format!(
@@ -423,7 +428,7 @@ fn parse_coord_fast(tok: &str) -> Option<f64> {
     let plain = |c: &u8| c.is_ascii() && !c.is_ascii_whitespace() && *c != b'"';
     let b = tok.as_bytes();
     if b.first().is_some_and(plain) && b.last().is_some_and(plain) {
-        return tok.parse().ok();
+        return number::parse(tok);
     }
     let t = tok.trim();
     let t = t.strip_prefix('"').and_then(|t| t.strip_suffix('"')).unwrap_or(t);

@@ -87,7 +87,12 @@ fn parse_piece(p: &dyn LineParser, text: &[u8], first_line: u64) -> Result<Piece
         let raw = &text[start..end];
         start = end;
         let local = local as u32;
-        let body = raw.trim_end_matches(['\n', '\r']);
+        // The terminator, without a per-character pattern: "\n", "\r\n" (and any "\r"s).
+        let mut blen = raw.len();
+        while blen > 0 && matches!(raw.as_bytes()[blen - 1], b'\n' | b'\r') {
+            blen -= 1;
+        }
+        let body = &raw[..blen];
         let before = out.reps.len();
         let ln = first_line + u64::from(local);
         if p.parse(ln, body, &mut out.reps, &mut vals, &mut out.wide)? {
@@ -114,12 +119,14 @@ fn put(out: &mut Vec<u8>, v: f64, precision: Option<u8>, buf: &mut zmij::Buffer)
     }
     let a = v.abs();
     if a == 0.0 || (1e-5..1e16).contains(&a) {
-        let s = buf.format_finite(v);
-        if !s.as_bytes().contains(&b'e') {
-            // zmij writes "11.0" where std writes "11".
-            out.extend_from_slice(s.strip_suffix(".0").unwrap_or(s).as_bytes());
-            return;
-        }
+        // zmij writes fixed notation exactly when the first digit's decimal exponent is in
+        // -5..=15 (its `FIXED_DEC_EXP` for f64), which for shortest digits is this range of
+        // values: no scan for an 'e' is needed.
+        let s = buf.format_finite(v).as_bytes();
+        debug_assert!(!s.contains(&b'e'), "{v}");
+        // zmij writes "11.0" where std writes "11".
+        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
+        return;
     }
     let mut s = String::new();
     super::push_f64(&mut s, v);

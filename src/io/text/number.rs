@@ -1,0 +1,270 @@
+//! A fast path for reading plain decimal numbers, exact, with std's parser behind it.
+//!
+//! A number `[+-]digits[.digits][(e|E)[+-]digits]` with at most 19 digits has a decimal
+//! significand `w` that fits a u64 and a value `w · 10^e`. When `w ≤ 2^53` and
+//! `|e| ≤ 22`, both `w` and `10^|e|` are exact doubles, so one IEEE multiply or divide,
+//! which rounds once, gives the correctly rounded value: Clinger's fast path ("How to read
+//! floating point numbers accurately", PLDI 1990), the first step of std's own `dec2flt`.
+//! Anything else (more digits, larger exponents, `inf`, `nan`, malformed text) returns
+//! `None` and the caller asks `str::parse`, so every result is the one std gives.
+
+/// The exact powers of ten a double holds: 10^0 ..= 10^22.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// Parses the number at the start of `b`; returns its value and where it ends, or `None`
+/// when the fast path does not apply (the caller then parses the whole token with std). The
+/// caller checks that the number ends where the token does.
+#[inline]
+pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
+    let mut i = 0;
+    let neg = match b.first() {
+        Some(b'-') => {
+            i = 1;
+            true
+        }
+        Some(b'+') => {
+            i = 1;
+            false
+        }
+        _ => false,
+    };
+    let mut w = 0u64;
+    let start = i;
+    while let Some(&c) = b.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        w = w.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
+    }
+    let mut digits = i - start;
+    let mut e = 0i32;
+    if b.get(i) == Some(&b'.') {
+        i += 1;
+        let f = i;
+        // Eight digits at a time while they last (most fractions are 6–9 digits).
+        while let Some(eight) = b.get(i..i + 8) {
+            let Some(d) = eight_digits(u64::from_le_bytes(eight.try_into().unwrap_or_default()))
+            else {
+                break;
+            };
+            w = w.wrapping_mul(100_000_000).wrapping_add(d);
+            i += 8;
+        }
+        while let Some(&c) = b.get(i) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            w = w.wrapping_mul(10).wrapping_add(u64::from(d));
+            i += 1;
+        }
+        digits += i - f;
+        e = -((i - f).min(64) as i32);
+    }
+    // More than 19 digits may have wrapped; none is not a number.
+    if digits == 0 || digits > 19 {
+        return None;
+    }
+    if let Some(&c) = b.get(i)
+        && c | 0x20 == b'e'
+    {
+        i += 1;
+        let eneg = match b.get(i) {
+            Some(b'-') => {
+                i += 1;
+                true
+            }
+            Some(b'+') => {
+                i += 1;
+                false
+            }
+            _ => false,
+        };
+        let s = i;
+        let mut x = 0i32;
+        while let Some(&c) = b.get(i) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 || i - s == 4 {
+                break;
+            }
+            x = x * 10 + i32::from(d);
+            i += 1;
+        }
+        // No exponent digits, or five or more: std decides.
+        if i == s || b.get(i).is_some_and(u8::is_ascii_digit) {
+            return None;
+        }
+        e += if eneg { -x } else { x };
+    }
+    if w > 1 << 53 {
+        return None;
+    }
+    let v = w as f64;
+    let v = if w == 0 {
+        0.0
+    } else if e >= 0 {
+        v * *POW10.get(e as usize)?
+    } else {
+        v / *POW10.get(e.unsigned_abs() as usize)?
+    };
+    Some((if neg { -v } else { v }, i))
+}
+
+/// The value of eight ASCII digits read as a little-endian word (the first digit in the
+/// low byte), or `None` when any byte is not a digit. The SWAR steps of Lemire's "Fast
+/// float parsing in practice" (2021): pairs, then quadruples, then the whole.
+#[inline(always)]
+fn eight_digits(v: u64) -> Option<u64> {
+    let x = v.wrapping_sub(0x3030_3030_3030_3030);
+    let y = v.wrapping_add(0x4646_4646_4646_4646);
+    // A byte below '0' borrows into its top bit; one above '9' carries into it.
+    if (x | y) & 0x8080_8080_8080_8080 != 0 {
+        return None;
+    }
+    let x = (x.wrapping_mul(10)).wrapping_add(x >> 8) & 0x00ff_00ff_00ff_00ff;
+    let x = (x.wrapping_mul(100)).wrapping_add(x >> 16) & 0x0000_ffff_0000_ffff;
+    Some((x.wrapping_mul(10_000)).wrapping_add(x >> 32) & 0xffff_ffff)
+}
+
+/// The value of a whole token: the fast path when it covers the token, std's parser
+/// otherwise (`None` for what std refuses).
+#[inline]
+pub(crate) fn parse(tok: &str) -> Option<f64> {
+    match parse_prefix(tok.as_bytes()) {
+        Some((v, end)) if end == tok.len() => Some(v),
+        _ => tok.parse().ok(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn same(tok: &str) {
+        let want = tok.parse::<f64>().ok();
+        let got = parse(tok);
+        assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{tok:?}: {got:?} vs {want:?}");
+    }
+
+    #[test]
+    fn agrees_with_std_on_edge_cases() {
+        for t in [
+            "0",
+            "-0",
+            "+0",
+            "-0.0",
+            "0.0",
+            "00000",
+            "-0e5",
+            "0e-999",
+            "1",
+            "-1",
+            "+1",
+            "1.",
+            ".5",
+            "-.5",
+            ".",
+            "-",
+            "+",
+            "",
+            "e5",
+            "1e",
+            "1e+",
+            "1e-",
+            "1E5",
+            "1e22",
+            "1e23",
+            "1e-22",
+            "1e-23",
+            "123.456e-3",
+            "9007199254740992",
+            "9007199254740993",
+            "9007199254740991.5",
+            "1234567890123456789",
+            "12345678901234567890",
+            "0.1234567890123456789",
+            "0.12345678901234567",
+            "-0.026014637",
+            "0.11257821",
+            "1.7976931348623157e308",
+            "1.8e308",
+            "4.9e-324",
+            "2.2250738585072011e-308",
+            "2.2250738585072014e-308",
+            "1e-400",
+            "1e0400",
+            "1e00022",
+            "1.5x",
+            "1.5.3",
+            "1e5x",
+            "inf",
+            "-inf",
+            "NaN",
+            "infinity",
+            "0x10",
+            " 1",
+            "1 ",
+            "1_000",
+            "٣",
+            "1e+0022",
+            "123456789012345678e-22",
+            "0.000000000000000000001",
+            "9999999999999999999",
+            "99999999999999999999e-5",
+            "3.0e-1",
+            "1e-7",
+            "-1E-05",
+            "5e-324",
+            "1e-320",
+        ] {
+            same(t);
+        }
+    }
+
+    #[test]
+    fn agrees_with_std_on_shortest_and_fixed_digits() {
+        // Round trips of pseudo-random doubles of every magnitude, as std prints them
+        // (shortest digits, plain and scientific) and with fixed decimals.
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for i in 0..200_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let v = f64::from_bits(s);
+            if !v.is_finite() {
+                continue;
+            }
+            let small = (s >> 11) as f64 / (1u64 << 53) as f64 * 10f64.powi((i % 40) - 20);
+            for x in [v, small, -small, small as f32 as f64] {
+                same(&format!("{x}"));
+                same(&format!("{x:e}"));
+                same(&format!("{x:.6}"));
+                same(&format!("{:.3}", x * 1e3));
+            }
+        }
+    }
+
+    #[test]
+    fn eight_digits_at_once() {
+        assert_eq!(eight_digits(u64::from_le_bytes(*b"12345678")), Some(12_345_678));
+        assert_eq!(eight_digits(u64::from_le_bytes(*b"00000009")), Some(9));
+        assert_eq!(eight_digits(u64::from_le_bytes(*b"99999999")), Some(99_999_999));
+        for bad in [*b"1234567/", *b"1234567:", *b"123 5678", *b"\xb02345678", *b"1234567\xff"] {
+            assert_eq!(eight_digits(u64::from_le_bytes(bad)), None, "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn prefix_stops_at_the_first_byte_after_the_number() {
+        assert_eq!(parse_prefix(b"1.25 2"), Some((1.25, 4)));
+        assert_eq!(parse_prefix(b"-3,4"), Some((-3.0, 2)));
+        assert_eq!(parse_prefix(b"2e3\n"), Some((2000.0, 3)));
+        assert_eq!(parse_prefix(b"x"), None);
+        assert!(parse_prefix(b"-0").unwrap().0.is_sign_negative());
+    }
+}
