@@ -13,7 +13,9 @@
 use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, Vlr, read_at};
 use super::{NO_FIT, guarded, offset_for, transformed_box};
 use crate::io::job::Job;
-use crate::io::transform::{apply_checked, apply_checked_timed, apply_timed_finite_input};
+use crate::io::transform::{
+    apply_checked, apply_checked_timed, apply_timed_finite_input, renumber,
+};
 use crate::{Error, ErrorKind, Result};
 use laz::LazVlr;
 use laz::laszip::{ChunkTable, ChunkTableEntry};
@@ -475,14 +477,22 @@ pub(crate) fn rewrite(
     Ok(done)
 }
 
-/// Replaces `b`'s contents with the `len` bytes at `at`, reusing its allocation (no zeroing:
-/// `read_to_end` fills the spare capacity directly).
+/// Replaces `b`'s contents with the `len` bytes at `at`, reusing its allocation: one
+/// `read` call for the whole part (`read_to_end` reads in growing steps from 8 KiB, nine
+/// calls for a 1 MiB part), and no zeroing when the recycled buffer has the length already.
 fn read_into(f: &mut File, at: u64, len: u64, b: &mut Vec<u8>) -> Result<()> {
-    b.clear();
-    let got = f
-        .seek(SeekFrom::Start(at))
-        .and_then(|_| f.take(len).read_to_end(b))
-        .map_err(|e| Error::io(format!("reading {len} bytes at byte {at}"), e))?;
+    let err = |e| Error::io(format!("reading {len} bytes at byte {at}"), e);
+    b.resize(len as usize, 0);
+    f.seek(SeekFrom::Start(at)).map_err(err)?;
+    let mut got = 0;
+    while got < b.len() {
+        match f.read(&mut b[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(err(e)),
+        }
+    }
     if (got as u64) < len {
         return Err(Error::new(
             ErrorKind::Parse,
@@ -552,6 +562,11 @@ fn transform_records(
     })
 }
 
+/// Records decoded, transformed and encoded per block: the block's coordinates stay in L1
+/// between the three steps, and the record bytes are walked twice (decode, encode) while
+/// they are in L1 or L2 instead of six times over the whole part.
+const BLOCK: usize = 1024;
+
 #[allow(clippy::too_many_arguments)]
 fn encode_records(
     job: &Job<'_>,
@@ -564,63 +579,79 @@ fn encode_records(
     q: &mut Vec<f64>,
     times: Option<&[f64]>,
 ) -> Result<Bounds> {
-    let n = rec.len() / rl;
     let [x, y, z] = xyz;
-    for v in [&mut *x, &mut *y, &mut *z, &mut *q] {
-        v.resize(n, 0.0);
+    for v in [&mut *x, &mut *y, &mut *z] {
+        v.resize(BLOCK, 0.0);
     }
-    let mut xyz = [&mut x[..n], &mut y[..n], &mut z[..n]];
-    // One axis at a time: the strided gather stays simple and the arithmetic runs over
-    // plain arrays, where it vectorizes.
-    for (k, axis) in xyz.iter_mut().enumerate() {
-        for (r, v) in rec.chunks_exact(rl).zip(axis.iter_mut()) {
-            *v =
-                f64::from(i32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]));
+    q.resize(3 * BLOCK, 0.0);
+    // Bounds of the quantized integers, per axis.
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for (bi, recs) in rec.chunks_mut(BLOCK * rl).enumerate() {
+        let m = recs.len() / rl;
+        let at = bi * BLOCK;
+        let (x, y, z) = (&mut x[..m], &mut y[..m], &mut z[..m]);
+        let o = old;
+        for (((r, x), y), z) in recs.chunks_exact(rl).zip(&mut *x).zip(&mut *y).zip(&mut *z) {
+            let i = |k: usize| f64::from(i32::from_le_bytes([r[k], r[k + 1], r[k + 2], r[k + 3]]));
+            *x = i(0) * o[0].scale + o[0].offset;
+            *y = i(4) * o[1].scale + o[1].offset;
+            *z = i(8) * o[2].scale + o[2].offset;
         }
-        let (sc, off) = (old[k].scale, old[k].offset);
-        axis.iter_mut().for_each(|v| *v = *v * sc + off);
-    }
-    let [x, y, z] = &mut xyz;
-    // Decoded integers are finite by construction, and the encoder below rejects whatever
-    // is not (inf/NaN fail its range test), so the seam is called without the finite scans.
-    // A timed transform gets each record's gps_time beside its coordinates.
-    match times {
-        None => job.t.apply_f64(x, y, z)?,
-        Some(t) => apply_timed_finite_input(job.t, false, first, t, x, y, z)?,
+        // Decoded integers are finite by construction, and the encoder below rejects
+        // whatever is not (inf/NaN fail its range test), so the seam is called without the
+        // finite scans. A timed transform gets each record's gps_time beside its
+        // coordinates.
+        let base = first + at as u64;
+        match times {
+            None => job.t.apply_f64(x, y, z).map_err(|e| renumber(e, base))?,
+            Some(t) => apply_timed_finite_input(job.t, false, base, &t[at..at + m], x, y, z)?,
+        }
+        let (qx, rest) = q.split_at_mut(BLOCK);
+        let (qy, qz) = rest.split_at_mut(BLOCK);
+        for (k, (axis, q)) in [&*x, &*y, &*z].into_iter().zip([qx, qy, qz]).enumerate() {
+            let (sc, off) = (new[k].scale, new[k].offset);
+            let q = &mut q[..m];
+            let (mut l, mut h, mut ok) = (lo[k], hi[k], true);
+            for (q, &v) in q.iter_mut().zip(axis) {
+                let r = round_half_away((v - off) / sc);
+                // Also false for NaN (and for inf, which rounds to NaN).
+                ok &= r >= f64::from(i32::MIN) && r <= f64::from(i32::MAX);
+                // Compare-and-select (not f64::min): no NaN gets here once `ok` holds.
+                l = if r < l { r } else { l };
+                h = if r > h { r } else { h };
+                *q = r;
+            }
+            if !ok {
+                let i = q
+                    .iter()
+                    .position(|r| !(*r >= f64::from(i32::MIN) && *r <= f64::from(i32::MAX)))
+                    .unwrap_or(0);
+                return Err(Error::new(
+                    ErrorKind::OutOfRange,
+                    format!(
+                        "point {}: transformed {} = {} {NO_FIT} at scale {sc} and offset {off}",
+                        base + i as u64,
+                        ['x', 'y', 'z'][k],
+                        axis[i],
+                    ),
+                ));
+            }
+            (lo[k], hi[k]) = (l, h);
+        }
+        let (qx, rest) = q.split_at(BLOCK);
+        let (qy, qz) = rest.split_at(BLOCK);
+        for (((r, &a), &b), &c) in recs.chunks_exact_mut(rl).zip(qx).zip(qy).zip(qz) {
+            // In range and integral: the casts are exact.
+            r[0..4].copy_from_slice(&(a as i32).to_le_bytes());
+            r[4..8].copy_from_slice(&(b as i32).to_le_bytes());
+            r[8..12].copy_from_slice(&(c as i32).to_le_bytes());
+        }
     }
     let mut b = Bounds::empty();
-    let q = &mut q[..n];
-    for (k, axis) in xyz.iter().enumerate() {
-        let (sc, off) = (new[k].scale, new[k].offset);
-        let (mut lo, mut hi, mut ok) = (f64::INFINITY, f64::NEG_INFINITY, true);
-        for (q, &v) in q.iter_mut().zip(axis.iter()) {
-            let r = round_half_away((v - off) / sc);
-            // Also false for NaN (and for inf, which rounds to NaN).
-            ok &= r >= f64::from(i32::MIN) && r <= f64::from(i32::MAX);
-            lo = lo.min(r);
-            hi = hi.max(r);
-            *q = r;
-        }
-        if !ok {
-            let i =
-                q.iter().position(|r| !(*r >= f64::from(i32::MIN) && *r <= f64::from(i32::MAX)));
-            let i = i.unwrap_or(0);
-            return Err(Error::new(
-                ErrorKind::OutOfRange,
-                format!(
-                    "point {}: transformed {} = {} {NO_FIT} at scale {sc} and offset {off}",
-                    first + i as u64,
-                    ['x', 'y', 'z'][k],
-                    axis[i],
-                ),
-            ));
-        }
-        for (r, &v) in rec.chunks_exact_mut(rl).zip(q.iter()) {
-            // In range and integral: the cast is exact.
-            r[4 * k..4 * k + 4].copy_from_slice(&(v as i32).to_le_bytes());
-        }
-        if n > 0 {
-            let (a, c) = (lo * sc + off, hi * sc + off);
+    if !rec.is_empty() {
+        for k in 0..3 {
+            let (sc, off) = (new[k].scale, new[k].offset);
+            let (a, c) = (lo[k] * sc + off, hi[k] * sc + off);
             b.min[k] = a.min(c);
             b.max[k] = a.max(c);
         }
