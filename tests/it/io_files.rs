@@ -63,6 +63,24 @@ fn text_errors_deep_in_a_big_file_name_the_right_line() {
 }
 
 #[test]
+fn text_seam_errors_deep_in_a_big_file_name_the_file_wide_point_and_line() {
+    // The pieces of a block are transformed in parallel, each numbering its own points; the
+    // error must still name the point and the line in the file.
+    let d = dir();
+    let (a, b) = (d.path().join("a.xyz"), d.path().join("b.xyz"));
+    let mut s = big_xyz(120_000);
+    // After 100 000 points and the 100 comment lines before them: line 100 101.
+    let at = s.match_indices('\n').nth(100_099).unwrap().0 + 1;
+    s.insert_str(at, "1 inf 3\n");
+    std::fs::write(&a, s).unwrap();
+    let e = transform_file(&a, &b, &tf(), &TransformOptions { chunk_points: 7000, ..opts() })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("line 100101") && e.contains("point 100000"), "{e}");
+    assert!(!b.exists());
+}
+
+#[test]
 fn precision_sets_the_decimals_of_text_coordinates_only() {
     let d = dir();
     let (a, b) = (d.path().join("a.xyz"), d.path().join("b.csv"));

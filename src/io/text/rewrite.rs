@@ -133,47 +133,65 @@ fn put(out: &mut Vec<u8>, v: f64, precision: Option<u8>, buf: &mut zmij::Buffer)
     out.extend_from_slice(s.as_bytes());
 }
 
-/// Transforms a parsed piece (its first point is point `base`) and formats it.
+/// A piece's error: the error (its point numbered within the piece) and the line of that
+/// point, made file-wide by [`file_error`] once the points before the piece are counted.
+type PieceError = (Error, Option<u64>);
+
+/// Transforms a parsed piece and formats it into `out` (cleared first).
 fn finish_piece(
     job: &Job<'_>,
     p: &mut Piece,
     text: &[u8],
     slots: usize,
-    base: u64,
     first_line: u64,
-) -> Result<Vec<u8>> {
-    let line_of = |e: Error, p: &Piece| -> Error {
-        let i = e
-            .message()
-            .strip_prefix("point ")
-            .and_then(|m| m.split(':').next())
-            .and_then(|i| i.parse::<u64>().ok());
-        match i.and_then(|i| p.lines.get((i - base) as usize)) {
-            Some(&l) => e.context(format_args!("line {}", first_line + u64::from(l))),
-            None => e,
-        }
-    };
+    out: &mut Vec<u8>,
+) -> std::result::Result<(), PieceError> {
     {
         let [x, y, z, nx, ny, nz] = &mut p.v;
-        let r = apply_checked(job.t, false, base, x, y, z).and_then(|()| {
-            if slots == 6 { apply_checked(job.t, true, base, nx, ny, nz) } else { Ok(()) }
+        let r = apply_checked(job.t, false, 0, x, y, z).and_then(|()| {
+            if slots == 6 { apply_checked(job.t, true, 0, nx, ny, nz) } else { Ok(()) }
         });
         if let Err(e) = r {
-            return Err(line_of(e, p));
+            let line = point_of(&e)
+                .and_then(|i| p.lines.get(i as usize))
+                .map(|&l| first_line + u64::from(l));
+            return Err((e, line));
         }
     }
-    let mut out = Vec::with_capacity(text.len() + text.len() / 4);
+    out.clear();
+    out.reserve(text.len() + text.len() / 2);
     let mut buf = zmij::Buffer::new();
     let mut last = 0usize;
     for (i, reps) in p.reps.chunks_exact(slots).enumerate() {
         for &(a, b, slot) in reps {
             out.extend_from_slice(&text[last..a as usize]);
-            put(&mut out, p.v[usize::from(slot)][i], job.precision, &mut buf);
+            put(out, p.v[usize::from(slot)][i], job.precision, &mut buf);
             last = b as usize;
         }
     }
     out.extend_from_slice(&text[last..]);
-    Ok(out)
+    Ok(())
+}
+
+/// The point number an error of the seam starts with ("point 12: ...").
+fn point_of(e: &Error) -> Option<u64> {
+    e.message().strip_prefix("point ")?.split(':').next()?.parse().ok()
+}
+
+/// A piece's error as the user sees it: the point numbered in the file (`base` points came
+/// before the piece), prefixed with its line.
+fn file_error((e, line): PieceError, base: u64) -> Error {
+    let e = match point_of(&e) {
+        Some(i) if base > 0 => {
+            let rest = &e.message()[format!("point {i}").len()..];
+            Error::new(e.kind(), format!("point {}{rest}", base + i))
+        }
+        _ => e,
+    };
+    match line {
+        Some(l) => e.context(format_args!("line {l}")),
+        None => e,
+    }
 }
 
 /// Block size: about `chunk` short lines, between 256 KiB and 16 MiB. About eight blocks
@@ -202,7 +220,10 @@ pub(crate) fn rewrite(
     let mut wide = false;
     let (w, result) = std::thread::scope(|s| {
         let (to_work, from_read) = sync_channel::<Result<Vec<u8>>>(1);
+        let (blocks_tx, blocks_rx) = sync_channel::<Vec<u8>>(2);
         let (to_write, from_work) = sync_channel::<Vec<Vec<u8>>>(1);
+        // Written buffers go back to the workers: no fresh pages (faults, zeroing) per block.
+        let (free_tx, free_rx) = sync_channel::<Vec<u8>>(8 * threads);
         let reader = s.spawn(move || {
             // Each block ends after a line break; the rest of a line waits for the next.
             // What the header reader had buffered, then the file itself: reading through
@@ -210,19 +231,32 @@ pub(crate) fn rewrite(
             let mut carry: Vec<u8> = r.buffer().to_vec();
             let mut r = r.into_inner();
             loop {
-                let mut b = std::mem::take(&mut carry);
-                let want = block.saturating_sub(b.len()).max(1 << 16);
-                let got = (&mut r).take(want as u64).read_to_end(&mut b);
-                let n = match got {
-                    Ok(n) => n,
-                    Err(e) => {
-                        let _ = to_work.send(Err(Error::io("reading", e)));
-                        return;
+                // A block buffer back from the workers (its pages already faulted in), the
+                // start of a line left from the last block, then one read for the rest:
+                // `read_to_end` would read in growing steps from 8 KiB.
+                let mut b = blocks_rx.try_recv().unwrap_or_default();
+                let keep = carry.len();
+                let want = block.saturating_sub(keep).max(1 << 16);
+                b.resize(keep + want, 0);
+                b[..keep].copy_from_slice(&carry);
+                carry.clear();
+                let mut got = 0;
+                while keep + got < b.len() {
+                    match r.read(&mut b[keep + got..]) {
+                        Ok(0) => break,
+                        Ok(k) => got += k,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                        Err(e) => {
+                            let _ = to_work.send(Err(Error::io("reading", e)));
+                            return;
+                        }
                     }
-                };
-                if n > 0 {
-                    if let Some(cut) = b.iter().rposition(|&c| c == b'\n') {
-                        carry = b.split_off(cut + 1);
+                }
+                b.truncate(keep + got);
+                if got > 0 {
+                    if let Some(cut) = memchr::memrchr(b'\n', &b) {
+                        carry.extend_from_slice(&b[cut + 1..]);
+                        b.truncate(cut + 1);
                     } else {
                         // One line longer than the block: keep reading it.
                         carry = b;
@@ -241,6 +275,7 @@ pub(crate) fn rewrite(
             for pieces in from_work {
                 for b in pieces {
                     w.write_all(&b).map_err(werr)?;
+                    let _ = free_tx.try_send(b);
                 }
             }
             Ok(w)
@@ -252,7 +287,7 @@ pub(crate) fn rewrite(
                 let first = next_line;
                 job.check_interrupted()?;
                 let ranges = if b.len() >= 1 << 18 {
-                    split_lines(&b, 2 * threads)
+                    split_lines(&b, 4 * threads)
                 } else {
                     vec![(0, b.len())]
                 };
@@ -263,25 +298,27 @@ pub(crate) fn rewrite(
                     l += count_lines(&b[a..e]);
                 }
                 next_line = l;
-                let mut pieces: Vec<Piece> = ranges
+                // Parse, transform and format in one task per piece: no barrier between
+                // the steps, so a worker held up by the OS delays one piece, not a phase.
+                let mut bufs: Vec<Vec<u8>> =
+                    (0..ranges.len()).map(|_| free_rx.try_recv().unwrap_or_default()).collect();
+                let res: Vec<std::result::Result<(u64, bool), PieceError>> = ranges
                     .par_iter()
-                    .zip(&firsts)
-                    .map(|(&(a, e), &f)| parse_piece(p, &b[a..e], f))
-                    .collect::<Result<_>>()?;
-                let mut bases = Vec::with_capacity(pieces.len());
-                for pc in &pieces {
-                    bases.push(done);
-                    done += pc.lines.len() as u64;
-                    wide |= pc.wide;
-                }
-                let outs: Vec<Vec<u8>> = pieces
-                    .par_iter_mut()
-                    .zip(ranges.par_iter())
-                    .zip(bases.par_iter().zip(firsts.par_iter()))
-                    .map(|((pc, &(a, e)), (&base, &f))| {
-                        finish_piece(job, pc, &b[a..e], slots, base, f)
+                    .zip(firsts.par_iter())
+                    .zip(bufs.par_iter_mut())
+                    .map(|((&(a, e), &f), out)| {
+                        let mut pc = parse_piece(p, &b[a..e], f).map_err(|e| (e, None))?;
+                        finish_piece(job, &mut pc, &b[a..e], slots, f, out)?;
+                        Ok((pc.lines.len() as u64, pc.wide))
                     })
-                    .collect::<Result<_>>()?;
+                    .collect();
+                for r in res {
+                    let (n, w) = r.map_err(|e| file_error(e, done))?;
+                    done += n;
+                    wide |= w;
+                }
+                let outs = bufs;
+                let _ = blocks_tx.try_send(b);
                 if to_write.send(outs).is_err() {
                     break;
                 }
