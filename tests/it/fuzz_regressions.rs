@@ -1,7 +1,7 @@
 //! Integration tests: fuzz_regressions — every input the fuzzers (fuzz/, docs/robustness.md)
 //! ever failed on, kept in fuzz/regressions/ and replayed on stable: each is transformed into
-//! every format and summarized, and must give a result or a clear error, never a panic, with
-//! nothing left behind on error.
+//! every format and summarized, and must give a result or a clear error, never a panic (not
+//! even one caught by the Parquet reader's guard), with nothing left behind on error.
 
 use super::io_formats::{dir, leftovers, opts, tf};
 use rotbatch::io::{read_info, transform_file};
@@ -34,6 +34,12 @@ fn every_fuzz_finding_is_an_error_or_a_result_and_leaves_nothing_behind() {
                     assert!(
                         msg.contains(&name),
                         "{name} → {ext}: the error does not name the file: {msg}"
+                    );
+                    // Prevented, not caught: the Parquet reader's panic guard is a last
+                    // resort (the fuzz build aborts on any panic).
+                    assert!(
+                        !msg.contains("the decoder failed"),
+                        "{name} → {ext}: a decoder panic, caught: {msg}"
                     );
                     assert!(
                         leftovers(d.path(), &[]).is_empty(),

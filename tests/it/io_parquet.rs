@@ -292,6 +292,70 @@ fn bad_files_are_errors_that_leave_no_output() {
     refused(&p, "point 1: coordinate is NaN or infinite");
 }
 
+/// A column chunk whose data pages say RLE_DICTIONARY but whose dictionary page is gone: the
+/// `parquet` crate's decoder panics on it ("Decoder for dict should have been set"; found by
+/// fuzzing, `fuzz/regressions/parquet-dictionary-page-missing.parquet`). The io layer checks
+/// every page before the decoder sees it and refuses this one by row group, column and page,
+/// in the rewrite and in a conversion, for data pages v1 and v2.
+#[test]
+fn a_dictionary_encoded_page_without_its_dictionary_page_is_refused_by_name() {
+    use parquet::file::properties::WriterVersion;
+    let d = dir();
+    for (k, version) in
+        [WriterVersion::PARQUET_1_0, WriterVersion::PARQUET_2_0].into_iter().enumerate()
+    {
+        let sub = d.path().join(format!("v{k}"));
+        std::fs::create_dir(&sub).unwrap();
+        let p = sub.join("a.parquet");
+        let n = 50;
+        let b = RecordBatch::try_from_iter([
+            ("X", f64s((0..n).map(|i| i as f64).collect())),
+            ("Y", f64s(vec![1.0; n])),
+            ("Z", f64s(vec![2.0; n])),
+            (
+                "Intensity",
+                Arc::new(UInt16Array::from_iter_values((0..n).map(|i| (i % 3) as u16))) as _,
+            ),
+        ])
+        .unwrap();
+        let props = WriterProperties::builder()
+            .set_writer_version(version)
+            .set_compression(Compression::UNCOMPRESSED)
+            .build();
+        let mut w =
+            ArrowWriter::try_new(std::fs::File::create(&p).unwrap(), b.schema(), Some(props))
+                .unwrap();
+        w.write(&b).unwrap();
+        w.close().unwrap();
+        // The written file reads; then the dictionary page of `Intensity` becomes an index
+        // page, which readers skip: its PageHeader starts with field 1 (`type`, i32), in the
+        // thrift compact protocol 0x15 then the zigzag varint of the PageType, 2 (DICTIONARY)
+        // → 0x04; 1 (INDEX_PAGE) → 0x02 (parquet-format's parquet.thrift).
+        let o = sub.join("good-out.parquet");
+        transform_file(&p, &o, &tf(), &opts()).unwrap();
+        std::fs::remove_file(&o).unwrap();
+        let (_, md) = read_all(&p);
+        let c = md.row_group(0).column(3);
+        assert_eq!(c.column_path().string(), "Intensity");
+        let at = c.dictionary_page_offset().expect("a dictionary page") as usize;
+        let mut bytes = std::fs::read(&p).unwrap();
+        assert_eq!(bytes[at..at + 2], [0x15, 0x04], "a dictionary page header at {at}");
+        bytes[at + 1] = 0x02;
+        std::fs::write(&p, &bytes).unwrap();
+
+        let want = "row group 0, column `Intensity`, data page 0 (counting from 0): encoded \
+                    RLE_DICTIONARY, but no dictionary page comes before it in the column chunk";
+        let e = refused(&p, want);
+        assert_eq!(e.kind(), ErrorKind::Parse);
+        // Refused before the decoder ran, not a decoder panic caught on the way out.
+        assert!(!e.to_string().contains("the decoder failed"), "{e}");
+        let o = sub.join("o.ply");
+        let e = transform_file(&p, &o, &tf(), &opts()).unwrap_err();
+        assert!(e.to_string().contains(want), "{e}");
+        assert!(!o.exists());
+    }
+}
+
 #[test]
 fn interrupt_flag_stops_before_anything_is_kept() {
     let d = dir();

@@ -6,6 +6,9 @@
 //!   [`ChunkTransform`](super::ChunkTransform) seam. The encoded chunks are appended in
 //!   column order, so the Arrow schema, the key-value metadata, each column's codec and
 //!   dictionary choice and the row-group boundaries are the input's.
+//! - `pages.rs`: the column readers both use, built as the crate's reader builder builds
+//!   them but with every page checked before the decoder sees it (the decoder trusts page
+//!   headers and panics on some lies).
 //! - `source.rs`: the neutral model, for conversions, `info` and whole-cloud reads. Columns
 //!   are named as PDAL's Arrow/Parquet writer names its dimensions (`X`, `Y`, `Z`,
 //!   `Intensity`, `ReturnNumber`, `GpsTime`, …), mapped to the model's names (`intensity`,
@@ -15,6 +18,7 @@
 //! integer coordinates, nulls in a coordinate column and files that are not Parquet are
 //! errors naming the column, row group and row.
 
+mod pages;
 mod rewrite;
 mod source;
 
@@ -149,6 +153,8 @@ pub(crate) fn parquet_error(e: parquet::errors::ParquetError) -> Error {
             Ok(io) => Error::io("reading Parquet", *io),
             Err(other) => Error::new(ErrorKind::Parse, format!("Parquet: {other}")),
         },
+        // Its Display says "Parquet error: " first; ours says "Parquet: ".
+        P::General(m) => Error::new(ErrorKind::Parse, format!("Parquet: {m}")),
         other => Error::new(ErrorKind::Parse, format!("Parquet: {other}")),
     }
 }
@@ -157,6 +163,8 @@ pub(crate) fn parquet_error(e: parquet::errors::ParquetError) -> Error {
 pub(crate) fn arrow_error(e: arrow_schema::ArrowError) -> Error {
     match e {
         arrow_schema::ArrowError::ParquetError(m) => {
+            // The `parquet` crate's message, with its "Parquet error: " in front.
+            let m = m.strip_prefix("Parquet error: ").unwrap_or(&m);
             Error::new(ErrorKind::Parse, format!("Parquet: {m}"))
         }
         arrow_schema::ArrowError::IoError(m, io) => Error::io(format!("reading Parquet: {m}"), io),
@@ -164,8 +172,10 @@ pub(crate) fn arrow_error(e: arrow_schema::ArrowError) -> Error {
     }
 }
 
-/// Runs `f`, turning a panic inside the `parquet` crate (a corrupt file can reach one) into
-/// a parse error, so bad input never aborts the program.
+/// Runs `f`, turning a panic inside the `parquet` crate into a parse error, so bad input never
+/// aborts the program. A last resort: the inputs known to reach a panic are refused before
+/// the crate gets to it (the footer's extents in `rewrite::check_extents`, the pages in
+/// `pages.rs`), and the fuzz build aborts on any panic, so the guard hides none from it.
 pub(crate) fn guarded<R>(what: &str, f: impl FnOnce() -> Result<R>) -> Result<R> {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(r) => r,

@@ -13,6 +13,7 @@
 //! column the compression codec (at the codec's default level: Parquet does not record the
 //! level) and whether its data pages ended up dictionary-encoded.
 
+use super::pages::checked_reader;
 use super::{arrow_error, parquet_error};
 use super::{check_no_nulls, coordinate_columns, find_triple, float_triple, guarded};
 use crate::arrow::{ArrowReal, FloatArray};
@@ -24,10 +25,8 @@ use arrow_array::cast::AsArray;
 use arrow_array::{ArrayRef, RecordBatch};
 use arrow_buffer::ScalarBuffer;
 use arrow_schema::{DataType, SchemaRef};
-use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::{
     ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReader,
-    ParquetRecordBatchReaderBuilder,
 };
 use parquet::arrow::arrow_writer::{ArrowColumnChunk, ArrowColumnWriter, compute_leaves};
 use parquet::arrow::{ArrowWriter, arrow_writer::ArrowWriterOptions};
@@ -272,15 +271,8 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     /// A reader of one root column of this row group, on its own file handle.
     fn reader(&self, root: usize) -> Result<ParquetRecordBatchReader> {
-        let f = File::open(self.job.input).map_err(|e| Error::io("opening", e))?;
-        let mask = ProjectionMask::roots(self.meta.parquet_schema(), [root]);
         guarded("opening a column", || {
-            ParquetRecordBatchReaderBuilder::new_with_metadata(f, self.meta.clone())
-                .with_projection(mask)
-                .with_row_groups(vec![self.rg])
-                .with_batch_size(self.job.chunk)
-                .build()
-                .map_err(parquet_error)
+            checked_reader(self.job.input, self.meta, [root], Some(vec![self.rg]), self.job.chunk)
         })
     }
 

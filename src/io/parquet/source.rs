@@ -1,6 +1,7 @@
 //! Parquet in the neutral model: a reader for conversions, `info` and whole-cloud reads,
 //! and a writer named as PDAL's Arrow/Parquet writer names its columns.
 
+use super::pages::checked_reader;
 use super::rewrite::open_metadata;
 use super::{arrow_error, check_no_nulls, coordinate_columns, guarded, model_name, pdal_name};
 use crate::io::model::{Chunk, Column, Field, Kind, Sink, Source};
@@ -12,10 +13,7 @@ use arrow_array::types::*;
 use arrow_array::{Array, ArrayRef, RecordBatch};
 use arrow_schema::{DataType, Field as ArrowField, Schema, SchemaRef};
 use parquet::arrow::ArrowWriter;
-use parquet::arrow::ProjectionMask;
-use parquet::arrow::arrow_reader::{
-    ArrowReaderMetadata, ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder,
-};
+use parquet::arrow::arrow_reader::{ArrowReaderMetadata, ParquetRecordBatchReader};
 use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
 use std::fs::File;
@@ -241,16 +239,9 @@ impl Source for ParquetSource {
     fn next_chunk(&mut self, max: usize, c: &mut Chunk) -> Result<usize> {
         c.clear();
         if self.reader.is_none() {
-            let f = File::open(&self.path).map_err(|e| Error::io("opening", e))?;
-            let mask =
-                ProjectionMask::roots(self.meta.parquet_schema(), self.roots.iter().copied());
-            let meta = self.meta.clone();
+            let roots = self.roots.iter().copied();
             self.reader = Some(guarded("opening the columns", || {
-                ParquetRecordBatchReaderBuilder::new_with_metadata(f, meta)
-                    .with_projection(mask)
-                    .with_batch_size(max.max(1))
-                    .build()
-                    .map_err(super::parquet_error)
+                checked_reader(&self.path, &self.meta, roots, None, max)
             })?);
         }
         let Some(reader) = self.reader.as_mut() else { return Ok(0) };
