@@ -2,10 +2,12 @@
 # Coverage-guided fuzzing of every input path (fuzz/, cargo-fuzz: libFuzzer + AddressSanitizer
 # + LeakSanitizer, nightly toolchain). Usage:
 #   scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]     default: 20 s, every target
-# Each target's working corpus lives in .cache/fuzz/corpus/TARGET (gitignored), seeded from the
-# committed fuzz/seeds/TARGET and the small real files in .cache/testdata. A crash, abort,
-# timeout (> 10 s), allocation past 2 GiB or leak fails the run and leaves the input in
-# fuzz/artifacts/TARGET/. Totals of fuzzing time are appended to .cache/fuzz/totals.
+# Each target's working corpus lives in $ROTBATCH_FUZZ_DIR/corpus/TARGET (default .cache/fuzz,
+# gitignored), seeded from the committed fuzz/seeds/TARGET and the small real files in
+# .cache/testdata. A crash, abort, timeout (> 10 s), allocation past 2 GiB or leak fails the
+# run and leaves the input in fuzz/artifacts/TARGET/. The target is built before the clock
+# starts; each run appends to $ROTBATCH_FUZZ_DIR/totals the date, the target, libFuzzer's own
+# count of fuzzing seconds and of inputs run, its exit status and the commit fuzzed.
 # ROTBATCH_FUZZ_CI=1 (what .ci/run sets): the committed seeds are replayed first, and a
 # failure there fails the run; what the timed exploration after it finds is reported with
 # its input but does not fail the run, since a random search must not decide whether a
@@ -53,17 +55,44 @@ seed_real() { # small real files of the target's format, if the test data was fe
     done
 }
 
-mkdir -p .cache/fuzz
+work=${ROTBATCH_FUZZ_DIR:-.cache/fuzz}
+mkdir -p "$work"
+work=$(cd "$work" && pwd)
+rev=$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- src fuzz || echo "+dirty")
+
+# libFuzzer's seconds and inputs of a run, from its log: "Done N runs in S second(s)" when the
+# time ran out, else (a finding stopped it) the final stats' units / (units per second).
+fuzzed() {
+    local log=$1 done_line units rate
+    done_line=$(grep -E '^Done [0-9]+ runs in [0-9]+ second' "$log" | tail -1 || true)
+    if [[ -n $done_line ]]; then
+        awk '{print $6, $2}' <<<"$done_line"
+        return
+    fi
+    units=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1)
+    rate=$(grep -E '^stat::average_exec_per_sec' "$log" | awk '{print $2}' | tail -1)
+    if [[ -n $units && -n $rate && $rate -gt 0 ]]; then
+        echo "$((units / rate)) $units"
+    else
+        echo "0 ${units:-0}"
+    fi
+}
+
 findings=()
 for t in "${targets[@]}"; do
-    corpus=.cache/fuzz/corpus/$t
+    corpus=$work/corpus/$t
     mkdir -p "$corpus" "fuzz/artifacts/$t"
     if [[ ! -e $corpus/.seeded ]]; then
         cp fuzz/seeds/"$t"/* "$corpus/" 2>/dev/null || true
         seed_real "$t" "$corpus"
         touch "$corpus/.seeded"
     fi
-    log=.cache/fuzz/$t.log
+    log=$work/$t.log
+    (cd fuzz && cargo +nightly fuzz build "$t") >"$log.build" 2>&1 || {
+        tail -20 "$log.build"
+        echo "fuzz: building $t failed; the log is in $log.build"
+        exit 1
+    }
     if [[ ${ROTBATCH_FUZZ_CI:-0} == 1 ]]; then
         if ! ls fuzz/seeds/"$t"/* >/dev/null 2>&1; then
             echo "fuzz: $t has no committed seeds in fuzz/seeds/$t"
@@ -80,10 +109,13 @@ for t in "${targets[@]}"; do
     echo "--- fuzz $t for ${secs}s"
     start=$(date +%s)
     status=0
-    (cd fuzz && cargo +nightly fuzz run "$t" "../$corpus" -- \
+    (cd fuzz && cargo +nightly fuzz run "$t" "$corpus" -- \
         -dict="../$(dict_of "$t")" -timeout=10 -rss_limit_mb=2048 -max_total_time="$secs" \
         -print_final_stats=1 -artifact_prefix="artifacts/$t/") >"$log" 2>&1 || status=$?
-    echo "$(date -u +%FT%TZ) $t $(($(date +%s) - start))" >>.cache/fuzz/totals
+    read -r secs_fuzzed runs <<<"$(fuzzed "$log")"
+    echo "$(date -u +%FT%TZ) $t fuzzed=${secs_fuzzed}s runs=$runs wall=$(($(date +%s) - start))s exit=$status rev=$rev" \
+        >>"$work/totals"
+    echo "fuzz: $t: ${secs_fuzzed} s of fuzzing, $runs inputs (libFuzzer's count)"
     grep -E 'stat::number_of_executed_units|^(==[0-9]+==ERROR|SUMMARY)|panicked at' "$log" || true
     if [[ $status -ne 0 ]]; then
         grep -E -A12 "^==[0-9]+==ERROR|panicked at|Failing input" "$log" | grep -v "^\s*\[" | head -40
