@@ -66,7 +66,7 @@ fuzzed() {
     local log=$1 done_line units rate
     done_line=$(grep -E '^Done [0-9]+ runs in [0-9]+ second' "$log" | tail -1 || true)
     if [[ -n $done_line ]]; then
-        awk '{print $6, $2}' <<<"$done_line"
+        awk '{print $5, $2}' <<<"$done_line"
         return
     fi
     units=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1)
