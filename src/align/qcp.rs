@@ -42,8 +42,9 @@ fn det3(m: [[f64; 3]; 3]) -> f64 {
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
-/// The determinant of a 4×4, as [`det_adj4`] forms it (the same bits) without the adjugate.
-fn det4(a: &[[f64; 4]; 4]) -> f64 {
+/// The six 2×2 minors of rows 0–1 (`s`) and of rows 2–3 (`c`) of a 4×4, in the order
+/// [`det_adj4`] combines them.
+fn minors(a: &[[f64; 4]; 4]) -> ([f64; 6], [f64; 6]) {
     let [[a00, a01, a02, a03], [a10, a11, a12, a13], [a20, a21, a22, a23], [a30, a31, a32, a33]] =
         *a;
     let s0 = a00 * a11 - a10 * a01;
@@ -58,6 +59,12 @@ fn det4(a: &[[f64; 4]; 4]) -> f64 {
     let c2 = a20 * a33 - a30 * a23;
     let c1 = a20 * a32 - a30 * a22;
     let c0 = a20 * a31 - a30 * a21;
+    ([s0, s1, s2, s3, s4, s5], [c0, c1, c2, c3, c4, c5])
+}
+
+/// The determinant of a 4×4, as [`det_adj4`] forms it (the same bits) without the adjugate.
+fn det4(a: &[[f64; 4]; 4]) -> f64 {
+    let ([s0, s1, s2, s3, s4, s5], [c0, c1, c2, c3, c4, c5]) = minors(a);
     s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
 }
 
@@ -67,18 +74,7 @@ fn det4(a: &[[f64; 4]; 4]) -> f64 {
 fn det_adj4(a: &[[f64; 4]; 4]) -> (f64, [[f64; 4]; 4]) {
     let [[a00, a01, a02, a03], [a10, a11, a12, a13], [a20, a21, a22, a23], [a30, a31, a32, a33]] =
         *a;
-    let s0 = a00 * a11 - a10 * a01;
-    let s1 = a00 * a12 - a10 * a02;
-    let s2 = a00 * a13 - a10 * a03;
-    let s3 = a01 * a12 - a11 * a02;
-    let s4 = a01 * a13 - a11 * a03;
-    let s5 = a02 * a13 - a12 * a03;
-    let c5 = a22 * a33 - a32 * a23;
-    let c4 = a21 * a33 - a31 * a23;
-    let c3 = a21 * a32 - a31 * a22;
-    let c2 = a20 * a33 - a30 * a23;
-    let c1 = a20 * a32 - a30 * a22;
-    let c0 = a20 * a31 - a30 * a21;
+    let ([s0, s1, s2, s3, s4, s5], [c0, c1, c2, c3, c4, c5]) = minors(a);
     let det = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0;
     let adj = [
         [
