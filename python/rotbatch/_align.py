@@ -136,6 +136,22 @@ def align_points(source, target, weights=None, scale=False):
     return Alignment(Rotation._from_flat(q, True), np.array(tr), sc, rmsd, cond)
 
 
+def _frame_columns(frames, reference):
+    """The columns of (F, M, 3) frames and an (M, 3) reference, checked to hold the same M
+    points and brought to one dtype (float64 when they differ)."""
+    f, df = _columns(frames, "frames", 3)
+    r, dr = _columns(reference, "reference", 2)
+    fr = np.asarray(frames)
+    if fr.shape[1] != r[0].shape[0]:
+        raise ValueError(
+            f"Expected frames of {r[0].shape[0]} points like `reference`, got {fr.shape}"
+        )
+    if df != dr:
+        f = tuple(c.astype(np.float64) for c in f)
+        r = tuple(c.astype(np.float64) for c in r)
+    return f, r
+
+
 def align_frames(frames, reference, weights=None, scale=False):
     """Every frame of ``frames`` (F, M, 3) moved onto ``reference`` (M, 3), point i onto
     point i, all frames in parallel: ``align_points(frames[f], reference)`` for every f, for
@@ -154,16 +170,7 @@ def align_frames(frames, reference, weights=None, scale=False):
     """
     from . import Rotation
 
-    f, df = _columns(frames, "frames", 3)
-    r, dr = _columns(reference, "reference", 2)
-    fr = np.asarray(frames)
-    if fr.shape[1] != r[0].shape[0]:
-        raise ValueError(
-            f"Expected frames of {r[0].shape[0]} points like `reference`, got {fr.shape}"
-        )
-    if df != dr:
-        f = tuple(c.astype(np.float64) for c in f)
-        r = tuple(c.astype(np.float64) for c in r)
+    f, r = _frame_columns(frames, reference)
     q, tr, sc, rmsd, cond = _rb.align_frames(f, r, _weights(weights, r[0].shape[0]), bool(scale))
     return FrameAlignments(Rotation._from_flat(q, False), tr.reshape(-1, 3), sc, rmsd, cond)
 
@@ -183,14 +190,5 @@ def align_frames_rmsd(frames, reference, weights=None, scale=False):
     >>> bool(d[0] < 1e-7 and 0.01 < d[1] < 0.2)
     True
     """
-    f, df = _columns(frames, "frames", 3)
-    r, dr = _columns(reference, "reference", 2)
-    fr = np.asarray(frames)
-    if fr.shape[1] != r[0].shape[0]:
-        raise ValueError(
-            f"Expected frames of {r[0].shape[0]} points like `reference`, got {fr.shape}"
-        )
-    if df != dr:
-        f = tuple(c.astype(np.float64) for c in f)
-        r = tuple(c.astype(np.float64) for c in r)
+    f, r = _frame_columns(frames, reference)
     return _rb.align_frames_rmsd(f, r, _weights(weights, r[0].shape[0]), bool(scale))
