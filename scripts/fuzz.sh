@@ -112,6 +112,9 @@ for t in "${targets[@]}"; do
     (cd fuzz && cargo +nightly fuzz run "$t" "$corpus" -- \
         -dict="../$(dict_of "$t")" -timeout=10 -rss_limit_mb=2048 -max_total_time="$secs" \
         -print_final_stats=1 -artifact_prefix="artifacts/$t/") >"$log" 2>&1 || status=$?
+    for d in /dev/shm/rotbatch-fuzz-* "${TMPDIR:-/tmp}"/rotbatch-fuzz-*; do # the run's scratch files
+        [[ -d $d && ! -e /proc/${d##*-} ]] && rm -rf "$d"
+    done
     read -r secs_fuzzed runs <<<"$(fuzzed "$log")"
     echo "$(date -u +%FT%TZ) $t fuzzed=${secs_fuzzed}s runs=$runs wall=$(($(date +%s) - start))s exit=$status rev=$rev" \
         >>"$work/totals"

@@ -18,10 +18,29 @@ fn dir() -> &'static PathBuf {
         } else {
             std::env::temp_dir()
         };
+        remove_stale(&base);
         let d = base.join(format!("rotbatch-fuzz-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
         d
     })
+}
+
+/// libFuzzer ends its process with `exit`, so no destructor removes the directory: each new
+/// process removes those of processes that are gone (no `/proc/PID`).
+fn remove_stale(base: &std::path::Path) {
+    if !std::path::Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(base) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(|n| n.strip_prefix("rotbatch-fuzz-")) else {
+            continue;
+        };
+        if pid.parse::<u32>().is_ok() && !std::path::Path::new("/proc").join(pid).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 const TARGETS: [&str; 6] = ["ply", "xyz", "csv", "las", "laz", "parquet"];

@@ -5,7 +5,7 @@
 #[path = "common.rs"]
 mod common;
 
-const EXTS: [&str; 5] = ["ply", "xyz", "csv", "las", "laz"];
+const EXTS: [&str; 6] = ["ply", "xyz", "csv", "las", "laz", "parquet"];
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     if let Some((&first, rest)) = data.split_first() {
