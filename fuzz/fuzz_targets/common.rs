@@ -1,6 +1,6 @@
 //! What every file target shares: the bytes become a file with the format's extension
-//! (the io API takes paths), then `transform_file` rewrites it into the same format and,
-//! chosen by the first byte, into another one, so the readers, the writers and the
+//! (the io API takes paths), then `transform_file` rewrites it into the same format or,
+//! chosen by the last byte, into another one, so the readers, the writers and the
 //! conversion path all see the input.
 
 #![allow(dead_code)]
@@ -45,7 +45,7 @@ fn remove_stale(base: &std::path::Path) {
 
 const TARGETS: [&str; 6] = ["ply", "xyz", "csv", "las", "laz", "parquet"];
 
-/// Writes `data` as `in.EXT`, then transforms it to the same format and to one other
+/// Writes `data` as `in.EXT`, then transforms it to the same format or to another one
 /// (picked by the last byte), in small chunks so that chunk edges are crossed.
 pub fn transform(ext: &str, data: &[u8]) {
     let d = dir();
@@ -66,16 +66,19 @@ pub fn transform(ext: &str, data: &[u8]) {
     // Text output lossless or rounded to a few decimals.
     let precision = [None, Some(0), Some(3), Some(17)][(pick / 25) % 4];
     let opts = TransformOptions { force: true, chunk_points, precision, ..Default::default() };
-    for out_ext in [ext, TARGETS[pick % TARGETS.len()]] {
-        let output = d.join(format!("out.{out_ext}"));
-        // Errors are fine (that is what bad input must give); panics and aborts are not.
-        let r = transform_file(&input, &output, &t, &opts);
-        if std::env::var_os("ROTBATCH_FUZZ_DEBUG").is_some() {
-            eprintln!("{ext} -> {out_ext}: {r:?}");
-        }
-        let _ = std::fs::remove_file(&output);
+    // One output per input, the same format or another one. One input does one rewrite (and
+    // `read_info` is left to the `info` target): a 1065-point COPC file spends ~3.4 s under
+    // AddressSanitizer in each pass that builds the LAZ point-format-6 contexts of its chunks
+    // (`IntegerCompressor::init` / `IntegerDecompressor::init`, 75% of its instructions in a
+    // release build), and three passes exceeded `-timeout=10` on a loaded machine.
+    let out_ext = if (pick / 100) % 2 == 0 { ext } else { TARGETS[pick % TARGETS.len()] };
+    let output = d.join(format!("out.{out_ext}"));
+    // Errors are fine (that is what bad input must give); panics and aborts are not.
+    let r = transform_file(&input, &output, &t, &opts);
+    if std::env::var_os("ROTBATCH_FUZZ_DEBUG").is_some() {
+        eprintln!("{ext} -> {out_ext}: {r:?}");
     }
-    let _ = read_info(&input);
+    let _ = std::fs::remove_file(&output);
 }
 
 /// Writes `data` as `in.EXT` and reads its summary.
