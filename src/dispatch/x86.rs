@@ -387,12 +387,24 @@ unsafe fn _mm512_mask_storeu_pd_(p: *mut f64, m: __mmask8, v: __m512d) {
 // `const`, not `static`: the instantiating crate then sees their values and keeps them in
 // registers (2.2 → 3.6 Gpoints/s at N = 1k).
 //
-// AVX2 has no two-source permute over 8 lanes, but each lane position p of the three input
-// registers holds every coordinate exactly once (8k + p for k = 0, 1, 2 are distinct mod 3;
-// likewise 4k + p for f64). So two blends gather coordinate c into one register, in lane
-// order p = (3i + c) mod LANES, and one cross-lane permute puts point i in lane i; storing
-// runs the inverse permute, then the blends. 256-bit blends also run on port 1, so this is
-// cheap: 1.2 → 2.4 Gpoints/s at N = 1k against the stack-block path.
+// AVX2 f32 works in 128-bit halves: points 0–3 are loaded into the low halves and 4–7 into
+// the high halves of three registers (128-bit loads and inserts), and five in-lane `shufps`
+// then give x, y, z in point order; storing runs five `shufps` and six 128-bit stores. (The
+// transposition of Intel's "3D Vector Normalization Using 256-Bit Intel AVX" note.) It
+// replaced two blends and a cross-lane `vpermps` per register each way, which measured
+// 14–15 cycles per 8 points in L1 on AMD Zen 3 (0.6 ns a point, one thread, against 0.25 ns
+// for the SoA matrix in place).
+//
+// AVX2 f64: each lane position p of the three input registers holds every coordinate
+// exactly once (4k + p for k = 0, 1, 2 are distinct mod 3). So two blends gather coordinate
+// c into one register, in lane order p = (3i + c) mod 4, and one cross-lane permute puts
+// point i in lane i; storing runs the inverse permute, then the blends.
+
+/// `_MM_SHUFFLE(a, b, c, d)`: the `shufps` immediate taking element `d` to lane 0, `c` to 1
+/// (both from the first source), `b` to 2 and `a` to 3 (from the second), in each 128-bit half.
+const fn shuf(a: i32, b: i32, c: i32, d: i32) -> i32 {
+    (a << 6) | (b << 4) | (c << 2) | d
+}
 
 #[inline(always)]
 fn aos_load_256_ps(s: Avx2, src: &[f32]) -> (__m256, __m256, __m256) {
@@ -400,18 +412,22 @@ fn aos_load_256_ps(s: Avx2, src: &[f32]) -> (__m256, __m256, __m256) {
         return load_aos3_elementwise::<f32, _>(s, src);
     };
     let p = a.as_ptr();
-    // SAFETY: `a` holds 24 readable f32, read as three unaligned vectors; the token proves
-    // AVX2 (blend, permutevar8x32).
+    // SAFETY: `a` holds 24 readable f32, read as six unaligned 4-element vectors; the token
+    // proves AVX (insertf128, shufps).
     unsafe {
-        let (r0, r1, r2) =
-            (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)), _mm256_loadu_ps(p.add(16)));
-        let x = _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(r0, r1), r2);
-        let y = _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(r0, r1), r2);
-        let z = _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(r0, r1), r2);
+        // Points 0–3 in the low halves, 4–7 in the high halves:
+        // m03 = x0 y0 z0 x1 | x4 y4 z4 x5, m14 = y1 z1 x2 y2 | …, m25 = z2 x3 y3 z3 | ….
+        let lo = [_mm_loadu_ps(p), _mm_loadu_ps(p.add(4)), _mm_loadu_ps(p.add(8))];
+        let hi = [_mm_loadu_ps(p.add(12)), _mm_loadu_ps(p.add(16)), _mm_loadu_ps(p.add(20))];
+        let m03 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo[0]), hi[0]);
+        let m14 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo[1]), hi[1]);
+        let m25 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo[2]), hi[2]);
+        let xy = _mm256_shuffle_ps::<{ shuf(2, 1, 3, 2) }>(m14, m25); // x2 y2 x3 y3
+        let yz = _mm256_shuffle_ps::<{ shuf(1, 0, 2, 1) }>(m03, m14); // y0 z0 y1 z1
         (
-            _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5)),
-            _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(1, 4, 7, 2, 5, 0, 3, 6)),
-            _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7)),
+            _mm256_shuffle_ps::<{ shuf(2, 0, 3, 0) }>(m03, xy),
+            _mm256_shuffle_ps::<{ shuf(3, 1, 2, 0) }>(yz, xy),
+            _mm256_shuffle_ps::<{ shuf(3, 0, 3, 1) }>(yz, m25),
         )
     }
 }
@@ -422,15 +438,21 @@ fn aos_store_256_ps(s: Avx2, dst: &mut [f32], x: __m256, y: __m256, z: __m256) {
         return store_aos3_elementwise::<f32, _>(s, dst, x, y, z);
     };
     let p = a.as_mut_ptr();
-    // SAFETY: `a` holds 24 writable f32 exclusively borrowed, written as three unaligned
-    // vectors; the token proves AVX2.
+    // SAFETY: `a` holds 24 writable f32 exclusively borrowed, written as six unaligned
+    // 4-element vectors; the token proves AVX.
     unsafe {
-        let u0 = _mm256_permutevar8x32_ps(x, _mm256_setr_epi32(0, 3, 6, 1, 4, 7, 2, 5));
-        let u1 = _mm256_permutevar8x32_ps(y, _mm256_setr_epi32(5, 0, 3, 6, 1, 4, 7, 2));
-        let u2 = _mm256_permutevar8x32_ps(z, _mm256_setr_epi32(2, 5, 0, 3, 6, 1, 4, 7));
-        _mm256_storeu_ps(p, _mm256_blend_ps::<0x24>(_mm256_blend_ps::<0x92>(u0, u1), u2));
-        _mm256_storeu_ps(p.add(8), _mm256_blend_ps::<0x49>(_mm256_blend_ps::<0x24>(u0, u1), u2));
-        _mm256_storeu_ps(p.add(16), _mm256_blend_ps::<0x92>(_mm256_blend_ps::<0x49>(u0, u1), u2));
+        let xy = _mm256_shuffle_ps::<{ shuf(2, 0, 2, 0) }>(x, y); // x0 x2 y0 y2
+        let yz = _mm256_shuffle_ps::<{ shuf(3, 1, 3, 1) }>(y, z); // y1 y3 z1 z3
+        let zx = _mm256_shuffle_ps::<{ shuf(3, 1, 2, 0) }>(z, x); // z0 z2 x1 x3
+        let r03 = _mm256_shuffle_ps::<{ shuf(2, 0, 2, 0) }>(xy, zx); // x0 y0 z0 x1
+        let r14 = _mm256_shuffle_ps::<{ shuf(3, 1, 2, 0) }>(yz, xy); // y1 z1 x2 y2
+        let r25 = _mm256_shuffle_ps::<{ shuf(3, 1, 3, 1) }>(zx, yz); // z2 x3 y3 z3
+        _mm_storeu_ps(p, _mm256_castps256_ps128(r03));
+        _mm_storeu_ps(p.add(4), _mm256_castps256_ps128(r14));
+        _mm_storeu_ps(p.add(8), _mm256_castps256_ps128(r25));
+        _mm_storeu_ps(p.add(12), _mm256_extractf128_ps::<1>(r03));
+        _mm_storeu_ps(p.add(16), _mm256_extractf128_ps::<1>(r14));
+        _mm_storeu_ps(p.add(20), _mm256_extractf128_ps::<1>(r25));
     }
 }
 

@@ -146,6 +146,19 @@ pub(crate) fn prefetch_streams<T: Real, S: Simd<T>, const K: usize>(
     }
 }
 
+/// Points a streaming [`checked_drive`] rotates into an L1 stage before streaming them out
+/// (a multiple of every lane count).
+///
+/// Streaming stores issued one vector at a time between a long kernel's arithmetic were
+/// measured 2–10× slower than ordinary stores on a 2-core AMD EPYC (AVX2) VM, while the
+/// traffic roof's back-to-back streaming stores were the fastest pass there: deskew, f32,
+/// 10M points, 2 threads, 94–116 ms streaming vector by vector, 38–55 ms with ordinary
+/// stores, the roof 14–24 ms (streaming) and 25–35 ms (ordinary). Where the time array sat
+/// 0–48 bytes into its page and the outputs 64, so that the next vector's time load matched
+/// the last store's address in bits 11..0, streaming took 240–430 ms. Staging gives the
+/// streaming stores the roof's pattern: whole lines written back to back.
+pub(crate) const STAGE: usize = 256;
+
 /// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
 /// count): each vector is tested and rotated in the same pass over the inputs, so they are
 /// read once from memory; a partial last vector goes through masked loads and stores and
@@ -180,6 +193,7 @@ where
     let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
     let mut redo = Vec::new();
     let pf = prefetch_distance::<T>(n, K + 3);
+    let mut stage = [[T::ZERO; STAGE]; 3];
     let mut a = 0;
     let mut c = 0;
     while a < n {
@@ -187,15 +201,45 @@ where
         let zero = s.splat(T::ZERO);
         let mut acc = (zero, zero);
         let mut i = a;
-        while i + S::LANES <= b {
-            if let Some(pf) = pf {
-                prefetch_streams(s, &ins, &src, i + pf);
+        let body = b - (b - a) % S::LANES;
+        while i < body {
+            let e = (i + STAGE).min(body);
+            if stream {
+                // Rotate a block into the stage (in L1), then stream it out in one burst.
+                let mut j = i;
+                while j < e {
+                    if let Some(pf) = pf {
+                        prefetch_streams(s, &ins, &src, j + pf);
+                    }
+                    let (v, p) = (load_k(s, &ins, j), load_k(s, &src, j));
+                    acc = accumulate(s, &check, acc, v, p);
+                    let r = op.apply(s, v, p);
+                    let o = j - i;
+                    let [sx, sy, sz] = &mut stage;
+                    store3(s, [&mut sx[..], &mut sy[..], &mut sz[..]], o, r, false);
+                    j += S::LANES;
+                }
+                let mut j = i;
+                while j < e {
+                    let o = j - i;
+                    let r =
+                        [s.load(&stage[0][o..]), s.load(&stage[1][o..]), s.load(&stage[2][o..])];
+                    store3(s, [&mut *dx, &mut *dy, &mut *dz], j, r, true);
+                    j += S::LANES;
+                }
+            } else {
+                while i < e {
+                    if let Some(pf) = pf {
+                        prefetch_streams(s, &ins, &src, i + pf);
+                    }
+                    let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
+                    acc = accumulate(s, &check, acc, v, p);
+                    let r = op.apply(s, v, p);
+                    store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, false);
+                    i += S::LANES;
+                }
             }
-            let (v, p) = (load_k(s, &ins, i), load_k(s, &src, i));
-            acc = accumulate(s, &check, acc, v, p);
-            let r = op.apply(s, v, p);
-            store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
-            i += S::LANES;
+            i = e;
         }
         let mut ok = true;
         if i < b {

@@ -10,7 +10,7 @@
 //! fusing `mul_add`/`neg_mul_add`.
 
 use super::checked::{
-    Check, checked_drive, checked_drive_in_place, prefetch_distance, prefetch_streams,
+    Check, STAGE, checked_drive, checked_drive_in_place, prefetch_distance, prefetch_streams,
 };
 use super::simd::{Kernel, Simd};
 use super::trig::{sin_cos, trig_limit};
@@ -304,18 +304,44 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
     let (dx, dy, dz) = (&mut dx[..n], &mut dy[..n], &mut dz[..n]);
     let pf = prefetch_distance::<T>(n, K + 3);
     let mut i = 0;
-    while i + S::LANES <= n {
-        // The same prefetch as the checked driver, so the raw kernels and the traffic roofs
-        // (which run this loop) are timed like the validated path.
-        if let Some(pf) = pf {
-            prefetch_streams(s, &ins, &src, i + pf);
-        }
-        let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
-        store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, stream);
-        i += S::LANES;
-    }
     if stream {
+        // As the checked driver: a block rotated into an L1 stage, then streamed out in one
+        // burst (see `STAGE`).
+        let mut stage = [[T::ZERO; STAGE]; 3];
+        let body = n - n % S::LANES;
+        while i < body {
+            let e = (i + STAGE).min(body);
+            let mut j = i;
+            while j < e {
+                if let Some(pf) = pf {
+                    prefetch_streams(s, &ins, &src, j + pf);
+                }
+                let r = op.apply(s, load_k(s, &ins, j), load_k(s, &src, j));
+                let [sx, sy, sz] = &mut stage;
+                store3(s, [&mut sx[..], &mut sy[..], &mut sz[..]], j - i, r, false);
+                j += S::LANES;
+            }
+            let mut j = i;
+            while j < e {
+                let o = j - i;
+                let r = [s.load(&stage[0][o..]), s.load(&stage[1][o..]), s.load(&stage[2][o..])];
+                store3(s, [&mut *dx, &mut *dy, &mut *dz], j, r, true);
+                j += S::LANES;
+            }
+            i = e;
+        }
         s.stream_fence();
+    } else {
+        while i + S::LANES <= n {
+            // The same prefetch as the checked driver, so the raw kernels and the traffic
+            // roofs (which run this loop) are timed like the validated path.
+            if let Some(pf) = pf {
+                prefetch_streams(s, &ins, &src, i + pf);
+            }
+            let r = op.apply(s, load_k(s, &ins, i), load_k(s, &src, i));
+            store3(s, [&mut *dx, &mut *dy, &mut *dz], i, r, false);
+            i += S::LANES;
+        }
     }
     if i < n {
         let r = op.apply(s, load_k_partial(s, &ins, i), load_k_partial(s, &src, i));

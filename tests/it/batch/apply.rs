@@ -373,6 +373,17 @@ fn streaming_stores_give_the_same_bits() {
                 w::rotate_points(&or, q.as_ref(), src, [x, y, z], Validation::SkipAndFlag).unwrap();
             }
             assert!(a == b, "{} n = {n}, validated", e.tier());
+            // The fused slerp: its streaming path rotates blocks into a stage first.
+            let t: Vec<f32> = (0..n).map(|i| i as f32 / 997.0).collect();
+            let h = 0.5f32.sqrt();
+            let (q0, q1) = ([1.0f32, 0.0, 0.0, 0.0], [h, 0.0, h, 0.0]);
+            {
+                let [x, y, z] = &mut a;
+                w::deskew_points(&st, q0, q1, &t, src, [x, y, z], Validation::Strict).unwrap();
+                let [x, y, z] = &mut b;
+                w::deskew_points(&or, q0, q1, &t, src, [x, y, z], Validation::Strict).unwrap();
+            }
+            assert!(a == b, "{} n = {n}, deskew", e.tier());
         }
     }
 }
