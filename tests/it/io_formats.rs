@@ -720,6 +720,55 @@ fn stale_las_header_bounds_are_measured_instead() {
     );
 }
 
+/// Records of the parallel LAS pass that do not fit the offsets from the header's (stale)
+/// bounds: the error (and so the warning) names the first such record in file order
+/// whatever part or thread meets one first, and the points are measured and written.
+#[cfg(feature = "las")]
+#[test]
+fn stale_las_bounds_name_the_first_record_outside_them_on_every_thread_count() {
+    let d = dir();
+    let (a, b) = (d.path().join("in.las"), d.path().join("out.las"));
+    let mut h = las::Builder::from((1, 2));
+    h.point_format = las::point::Format::new(0).unwrap();
+    h.transforms = las::Vector {
+        x: las::Transform { scale: 0.001, offset: 1.5e6 },
+        y: las::Transform { scale: 0.001, offset: 0.0 },
+        z: las::Transform { scale: 0.001, offset: 0.0 },
+    };
+    let far = [23usize, 61, 62, 140];
+    let mut w = las::Writer::from_path(&a, h.into_header().unwrap()).unwrap();
+    for i in 0..200 {
+        let x = if far.contains(&i) { 3.0e6 } else { i as f64 };
+        w.write_point(las::Point { x, y: 1.0, z: 2.0, ..Default::default() }).unwrap();
+    }
+    w.close().unwrap();
+    // Header bounds (max x, min x at byte 179) of the near points only.
+    let mut bytes = std::fs::read(&a).unwrap();
+    bytes[179..187].copy_from_slice(&199.0f64.to_le_bytes());
+    bytes[187..195].copy_from_slice(&0.0f64.to_le_bytes());
+    std::fs::write(&a, &bytes).unwrap();
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let o = TransformOptions { chunk_points: 3, force: true, ..opts() };
+        let r = pool.install(|| transform_file(&a, &b, &tf(), &o)).unwrap();
+        let w = r.warnings.iter().find(|w| w.contains("header bounds")).expect("a warning");
+        assert!(w.contains("point 23:"), "{threads} threads: {w}");
+        let p: Vec<las::Point> = las::Reader::from_path(&b)
+            .unwrap()
+            .read_all()
+            .unwrap()
+            .points()
+            .map(|p| p.unwrap())
+            .collect();
+        assert_eq!(p.len(), 200);
+        // ROT_Z90_T: (x, y, z) → (10 − y, 20 + x, 30 + z).
+        for (i, q) in p.iter().enumerate() {
+            let x = if far.contains(&i) { 3.0e6 } else { i as f64 };
+            assert!((q.x - 9.0).abs() < 1e-6 && (q.y - (20.0 + x)).abs() < 1e-6, "{i}: {q:?}");
+        }
+    }
+}
+
 #[test]
 fn csv_with_semicolons_is_read_too() {
     let d = dir();

@@ -244,9 +244,19 @@ const FIELDS: &[(&str, Scalar)] = &[
     ("nir", Scalar::U16),
 ];
 
+/// Where a [`LasSource`] gets its points.
+enum LasPoints {
+    /// The `las` crate's reader.
+    Reader(Reader),
+    /// The record path's reader and a buffer, for LAZ without a chunk table (the `las`
+    /// crate's decoder needs the table).
+    Records(Box<raw::Records>, Vec<u8>),
+}
+
 /// LAS in the neutral model.
 pub(crate) struct LasSource {
-    reader: Reader,
+    points: LasPoints,
+    header: las::Header,
     fields: Vec<Field>,
     total: u64,
     done: u64,
@@ -256,8 +266,21 @@ pub(crate) struct LasSource {
 
 impl LasSource {
     pub(crate) fn open(path: &Path) -> Result<Self> {
-        let reader = open(path)?;
-        let h = reader.header();
+        let (points, header) = match raw::Records::needed(path)? {
+            None => {
+                let reader = open(path)?;
+                let h = reader.header().clone();
+                (LasPoints::Reader(reader), h)
+            }
+            Some(input) => {
+                let f = File::open(path).map_err(|e| Error::io("opening", e))?;
+                let h = guarded(|| las::Header::new(std::io::BufReader::new(f)))
+                    .map_err(|_| Error::new(ErrorKind::Parse, "malformed LAS/LAZ header"))?
+                    .map_err(|e| las_err("not a readable LAS/LAZ header", e))?;
+                (LasPoints::Records(Box::new(raw::Records::new(path, input)), Vec::new()), h)
+            }
+        };
+        let h = &header;
         let f = h.point_format();
         let fields = FIELDS
             .iter()
@@ -283,7 +306,8 @@ impl LasSource {
         Ok(Self {
             total: h.number_of_points(),
             extra_bytes: f.extra_bytes,
-            reader,
+            points,
+            header,
             fields,
             done: 0,
             detail,
@@ -307,7 +331,17 @@ impl Source for LasSource {
         if want == 0 {
             return Ok(0);
         }
-        let pd = read_points(&mut self.reader, want, self.done)?;
+        let pd = match &mut self.points {
+            LasPoints::Reader(r) => read_points(r, want, self.done)?,
+            LasPoints::Records(r, buf) => {
+                r.next(want, buf)?;
+                let b = std::mem::take(buf);
+                las::PointDataBuilder::new()
+                    .for_header(&self.header)
+                    .build_from_bytes(b)
+                    .map_err(|e| las_err(&format!("point {}", self.done), e))?
+            }
+        };
         if pd.is_empty() {
             return Err(Error::new(
                 ErrorKind::Parse,
@@ -349,7 +383,7 @@ impl Source for LasSource {
         if self.extra_bytes > 0 {
             w.push(format!("dropped {} extra bytes per point", self.extra_bytes));
         }
-        if !self.reader.header().vlrs().is_empty() || !self.reader.header().evlrs().is_empty() {
+        if !self.header.vlrs().is_empty() || !self.header.evlrs().is_empty() {
             w.push("dropped VLRs (coordinate system and other metadata)".into());
         }
         w
@@ -361,9 +395,9 @@ impl Source for LasSource {
         let mut p: Vec<(String, String)> = ["x", "y", "z"]
             .iter()
             .zip([
-                self.reader.header().transforms().x,
-                self.reader.header().transforms().y,
-                self.reader.header().transforms().z,
+                self.header.transforms().x,
+                self.header.transforms().y,
+                self.header.transforms().z,
             ])
             .map(|(n, t)| (n.to_string(), format!("i32 × {} + {}", t.scale, t.offset)))
             .collect();

@@ -176,7 +176,12 @@ impl Input {
     /// stream ([`Points::LazStream`]); variable-size chunks of sequential items cannot be
     /// read without the table, which alone holds their point counts.
     pub(crate) fn open(job: &Job<'_>) -> Result<Self> {
-        let (layout, mut file) = Layout::open(job.input)?;
+        Self::open_path(job.input)
+    }
+
+    /// [`Self::open`] by path.
+    pub(crate) fn open_path(path: &std::path::Path) -> Result<Self> {
+        let (layout, mut file) = Layout::open(path)?;
         let points = if layout.compressed {
             let vlr = LazVlr::from_buffer(layout.laszip_payload(&mut file)?)
                 .map_err(|e| Error::new(ErrorKind::Parse, format!("laszip VLR: {e}")))?;
@@ -217,6 +222,81 @@ impl Input {
             Points::Las
         };
         Ok(Self { layout, file, points })
+    }
+}
+
+/// The input's point records in file order, decompressed: what the neutral-model reader
+/// (`LasSource`) decodes fields from when the `las` crate cannot read the points (LAZ
+/// without a chunk table).
+pub(crate) struct Records {
+    path: std::path::PathBuf,
+    layout: Layout,
+    file: File,
+    points: Points,
+    /// Points handed out so far; for [`Points::Laz`], the next chunk and what is left of the
+    /// last one decompressed (`left` from byte `at`).
+    done: u64,
+    next: usize,
+    left: Vec<u8>,
+    at: usize,
+    dec: Option<StreamDecoder>,
+}
+
+impl Records {
+    pub(crate) fn new(path: &std::path::Path, input: Input) -> Self {
+        let Input { layout, file, points } = input;
+        let path = path.to_path_buf();
+        Self { path, layout, file, points, done: 0, next: 0, left: Vec::new(), at: 0, dec: None }
+    }
+
+    /// Whether the file is LAZ without a chunk table (the case the `las` crate cannot read).
+    pub(crate) fn needed(path: &std::path::Path) -> Result<Option<Input>> {
+        let (layout, mut file) = Layout::open(path)?;
+        if !layout.compressed || header::check_chunk_table(&layout, &mut file)?.is_some() {
+            return Ok(None);
+        }
+        Input::open_path(path).map(Some)
+    }
+
+    /// Replaces `out` with the next records, at most `max` of them; empty at the end.
+    pub(crate) fn next(&mut self, max: u64, out: &mut Vec<u8>) -> Result<()> {
+        out.clear();
+        let rl = u64::from(self.layout.record_len);
+        let n = max.min(self.layout.points - self.done);
+        if n == 0 {
+            return Ok(());
+        }
+        match &self.points {
+            Points::Las => {
+                let at = self.layout.offset_to_points + self.done * rl;
+                read_into(&mut self.file, at, n * rl, out)?;
+            }
+            Points::LazStream { vlr } => {
+                if self.dec.is_none() {
+                    self.dec = Some(stream_decoder(&self.path, &self.layout, vlr)?);
+                }
+                let dec = self.dec.as_mut().expect("made above");
+                stream_into(dec, n, rl, self.done, out)?;
+            }
+            Points::Laz { vlr, chunks } => {
+                while (out.len() as u64) < n * rl {
+                    if self.at == self.left.len() {
+                        let Some(&(pos, e)) = chunks.get(self.next) else { break };
+                        let mut c = Vec::new();
+                        read_into(&mut self.file, pos, e.byte_count, &mut c)?;
+                        let first = self.done + out.len() as u64 / rl;
+                        self.left = decompress(&c, e.point_count, vlr, rl, first)?;
+                        self.at = 0;
+                        self.next += 1;
+                    }
+                    let take = (n * rl - out.len() as u64).min((self.left.len() - self.at) as u64);
+                    out.extend_from_slice(&self.left[self.at..self.at + take as usize]);
+                    self.at += take as usize;
+                }
+            }
+        }
+        self.done += out.len() as u64 / rl;
+        Ok(())
     }
 }
 
@@ -370,147 +450,167 @@ pub(crate) fn rewrite(
     let rl = u64::from(l.record_len);
     let mut bounds = Bounds::empty();
     let mut done = 0u64;
-    // Three stages: the reader fills units, this thread transforms, the writer drains.
-    let (mut w, table) = std::thread::scope(|s| -> Result<(BufWriter<File>, ChunkTable)> {
-        let (to_work, from_read) = sync_channel::<Result<Unit>>(2);
-        let (to_write, from_work) = sync_channel::<Vec<(Vec<u8>, u64)>>(2);
-        // Written buffers go back to the reader: no fresh pages (faults, zeroing) per chunk.
-        let (free_tx, free_rx) = sync_channel::<Vec<u8>>(4 * threads + 4);
-        let points_ref = &points;
-        // Its own handle: the reader seeks while this thread later reads the EVLRs.
-        let mut fin = File::open(job.input).map_err(|e| Error::io("opening", e))?;
-        let l_ref = &l;
-        let reader = s.spawn(move || {
-            let send = |u| to_work.send(u).is_ok();
-            match points_ref {
-                Points::Las | Points::LazStream { .. } => {
-                    // Uncompressed → LAZ: parts of one LAZ chunk each, four per worker (so a worker
-                    // the OS holds up does not leave the others idle at the join). To LAS:
-                    // a chunk per unit, split between the workers (decoding and encoding
-                    // the integers is most of the CPU time).
-                    let (per_part, parts) = if compress {
-                        (LAZ_CHUNK, 4 * threads as u64)
+    let positional = cfg!(any(unix, windows)) && out_vlr.is_none();
+    let (mut w, table) = if positional && matches!(points, Points::Las) {
+        // LAS to LAS: every worker reads, transforms and writes parts of its own.
+        w.flush().map_err(werr)?;
+        let pass = Positional { job, l: &l, fin: &fin, out: w.get_ref(), out_at: offset_to_points };
+        (bounds, done) = pass.run(old, new, time_at)?;
+        w.seek(SeekFrom::Start(offset_to_points + done * rl)).map_err(werr)?;
+        (w, ChunkTable::default())
+    } else {
+        // Three stages: the reader fills units, this thread transforms, the writer drains.
+        std::thread::scope(|s| -> Result<(BufWriter<File>, ChunkTable)> {
+            let (to_work, from_read) = sync_channel::<Result<Unit>>(2);
+            let (to_write, from_work) = sync_channel::<Vec<(Vec<u8>, u64)>>(2);
+            // Written buffers go back to the reader: no fresh pages (faults, zeroing) per chunk.
+            let (free_tx, free_rx) = sync_channel::<Vec<u8>>(4 * threads + 4);
+            let points_ref = &points;
+            // Its own handle: the reader seeks while this thread later reads the EVLRs.
+            let mut fin = File::open(job.input).map_err(|e| Error::io("opening", e))?;
+            let l_ref = &l;
+            let reader = s.spawn(move || {
+                let send = |u| to_work.send(u).is_ok();
+                match points_ref {
+                    Points::Las | Points::LazStream { .. } => {
+                        // Uncompressed → LAZ: parts of one LAZ chunk each, four per worker (so a worker
+                        // the OS holds up does not leave the others idle at the join). To LAS:
+                        // a chunk per unit, split between the workers (decoding and encoding
+                        // the integers is most of the CPU time).
+                        let (per_part, parts) = if compress {
+                            (LAZ_CHUNK, 4 * threads as u64)
+                        } else {
+                            (chunk.div_ceil(threads as u64).max(1), threads as u64)
+                        };
+                        let mut at = l_ref.offset_to_points;
+                        let mut dec = match points_ref {
+                            Points::LazStream { vlr } => {
+                                match stream_decoder(job.input, l_ref, vlr) {
+                                    Ok(d) => Some(d),
+                                    Err(e) => {
+                                        send(Err(e));
+                                        return;
+                                    }
+                                }
+                            }
+                            _ => None,
+                        };
+                        let mut first = 0u64;
+                        while first < l_ref.points {
+                            let mut u = Unit { first, parts: Vec::new() };
+                            let mut next = first;
+                            while next < l_ref.points && (u.parts.len() as u64) < parts {
+                                let n = per_part.min(l_ref.points - next);
+                                let mut b = free_rx.try_recv().unwrap_or_default();
+                                let got = match &mut dec {
+                                    Some(d) => stream_into(d, n, rl, next, &mut b),
+                                    None => read_into(&mut fin, at, n * rl, &mut b),
+                                };
+                                if let Err(e) = got {
+                                    send(Err(e));
+                                    return;
+                                }
+                                at += n * rl;
+                                next += n;
+                                u.parts.push((b, n));
+                            }
+                            first = next;
+                            if !send(Ok(u)) {
+                                return;
+                            }
+                        }
+                    }
+                    Points::Laz { chunks, .. } => {
+                        // Four chunks per worker and unit, for the same reason.
+                        let mut first = 0u64;
+                        for batch in chunks.chunks(4 * threads) {
+                            let mut u = Unit { first, parts: Vec::new() };
+                            for (pos, e) in batch {
+                                let mut b = free_rx.try_recv().unwrap_or_default();
+                                if let Err(e) = read_into(&mut fin, *pos, e.byte_count, &mut b) {
+                                    send(Err(e));
+                                    return;
+                                }
+                                first += e.point_count;
+                                u.parts.push((b, e.point_count));
+                            }
+                            if !send(Ok(u)) {
+                                return;
+                            }
+                        }
+                    }
+                }
+            });
+            let writer = s.spawn(move || -> Result<(BufWriter<File>, ChunkTable)> {
+                let mut table = ChunkTable::default();
+                for parts in from_work {
+                    for (b, n) in parts {
+                        w.write_all(&b).map_err(werr)?;
+                        table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
+                        let _ = free_tx.try_send(b);
+                    }
+                }
+                Ok((w, table))
+            });
+            let work = (|| -> Result<()> {
+                for u in from_read {
+                    let u = u?;
+                    job.check_interrupted()?;
+                    let mut starts = Vec::with_capacity(u.parts.len());
+                    let mut first = u.first;
+                    for (_, n) in &u.parts {
+                        starts.push(first);
+                        first += n;
+                    }
+                    let one = |((b, n), first): ((Vec<u8>, u64), u64)| -> Result<Done> {
+                        let mut rec = match &points {
+                            Points::Las | Points::LazStream { .. } => b,
+                            Points::Laz { vlr, .. } => decompress(&b, n, vlr, rl, first)?,
+                        };
+                        let bb = transform_records(
+                            job,
+                            &mut rec,
+                            rl as usize,
+                            first,
+                            old,
+                            new,
+                            time_at,
+                        )?;
+                        let bytes = match &out_vlr {
+                            None => rec,
+                            Some(vlr) => compress_chunk(&rec, n, vlr, first)?,
+                        };
+                        Ok(((bytes, n), bb))
+                    };
+                    let outs: Vec<Result<Done>> = if u.parts.len() > 1 {
+                        u.parts.into_par_iter().zip(starts).map(one).collect()
                     } else {
-                        (chunk.div_ceil(threads as u64).max(1), threads as u64)
+                        u.parts.into_iter().zip(starts).map(one).collect()
                     };
-                    let mut at = l_ref.offset_to_points;
-                    let mut dec = match points_ref {
-                        Points::LazStream { vlr } => match stream_decoder(job.input, l_ref, vlr) {
-                            Ok(d) => Some(d),
-                            Err(e) => {
-                                send(Err(e));
-                                return;
-                            }
-                        },
-                        _ => None,
-                    };
-                    let mut first = 0u64;
-                    while first < l_ref.points {
-                        let mut u = Unit { first, parts: Vec::new() };
-                        let mut next = first;
-                        while next < l_ref.points && (u.parts.len() as u64) < parts {
-                            let n = per_part.min(l_ref.points - next);
-                            let mut b = free_rx.try_recv().unwrap_or_default();
-                            let got = match &mut dec {
-                                Some(d) => stream_into(d, n, rl, next, &mut b),
-                                None => read_into(&mut fin, at, n * rl, &mut b),
-                            };
-                            if let Err(e) = got {
-                                send(Err(e));
-                                return;
-                            }
-                            at += n * rl;
-                            next += n;
-                            u.parts.push((b, n));
-                        }
-                        first = next;
-                        if !send(Ok(u)) {
-                            return;
-                        }
+                    let mut parts = Vec::with_capacity(outs.len());
+                    for o in outs {
+                        let (p, bb) = o?;
+                        bounds.merge(&bb);
+                        done += p.1;
+                        parts.push(p);
                     }
-                }
-                Points::Laz { chunks, .. } => {
-                    // Four chunks per worker and unit, for the same reason.
-                    let mut first = 0u64;
-                    for batch in chunks.chunks(4 * threads) {
-                        let mut u = Unit { first, parts: Vec::new() };
-                        for (pos, e) in batch {
-                            let mut b = free_rx.try_recv().unwrap_or_default();
-                            if let Err(e) = read_into(&mut fin, *pos, e.byte_count, &mut b) {
-                                send(Err(e));
-                                return;
-                            }
-                            first += e.point_count;
-                            u.parts.push((b, e.point_count));
-                        }
-                        if !send(Ok(u)) {
-                            return;
-                        }
+                    if to_write.send(parts).is_err() {
+                        break;
                     }
+                    (job.progress)(done);
                 }
-            }
-        });
-        let writer = s.spawn(move || -> Result<(BufWriter<File>, ChunkTable)> {
-            let mut table = ChunkTable::default();
-            for parts in from_work {
-                for (b, n) in parts {
-                    w.write_all(&b).map_err(werr)?;
-                    table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
-                    let _ = free_tx.try_send(b);
-                }
-            }
-            Ok((w, table))
-        });
-        let work = (|| -> Result<()> {
-            for u in from_read {
-                let u = u?;
-                job.check_interrupted()?;
-                let mut starts = Vec::with_capacity(u.parts.len());
-                let mut first = u.first;
-                for (_, n) in &u.parts {
-                    starts.push(first);
-                    first += n;
-                }
-                let one = |((b, n), first): ((Vec<u8>, u64), u64)| -> Result<Done> {
-                    let mut rec = match &points {
-                        Points::Las | Points::LazStream { .. } => b,
-                        Points::Laz { vlr, .. } => decompress(&b, n, vlr, rl, first)?,
-                    };
-                    let bb =
-                        transform_records(job, &mut rec, rl as usize, first, old, new, time_at)?;
-                    let bytes = match &out_vlr {
-                        None => rec,
-                        Some(vlr) => compress_chunk(&rec, n, vlr, first)?,
-                    };
-                    Ok(((bytes, n), bb))
-                };
-                let outs: Vec<Result<Done>> = if u.parts.len() > 1 {
-                    u.parts.into_par_iter().zip(starts).map(one).collect()
-                } else {
-                    u.parts.into_iter().zip(starts).map(one).collect()
-                };
-                let mut parts = Vec::with_capacity(outs.len());
-                for o in outs {
-                    let (p, bb) = o?;
-                    bounds.merge(&bb);
-                    done += p.1;
-                    parts.push(p);
-                }
-                if to_write.send(parts).is_err() {
-                    break;
-                }
-                (job.progress)(done);
-            }
-            Ok(())
-        })();
-        drop(to_write);
-        let written = writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"));
-        // Joined by hand (the thread has exited, thread-locals freed), as in text/rewrite.rs.
-        let _ = reader.join();
-        let written = written?;
-        work?;
-        written
-    })?;
+                Ok(())
+            })();
+            drop(to_write);
+            let written =
+                writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"));
+            // Joined by hand (the thread has exited, thread-locals freed), as in text/rewrite.rs.
+            let _ = reader.join();
+            let written = written?;
+            work?;
+            written
+        })?
+    };
     if done != l.points {
         return Err(Error::new(
             ErrorKind::Parse,
@@ -567,6 +667,160 @@ pub(crate) fn rewrite(
     w.seek(SeekFrom::End(0)).map_err(werr)?;
     crate::io::output::finish(w, job.temp)?;
     Ok(done)
+}
+
+/// Bytes of records a worker of the positional pass takes at a time: its buffer stays in
+/// its core's L2 cache (512 KiB on the Zen 3 this was measured on) from the read through
+/// the transform to the write.
+const PART_BYTES: u64 = 256 << 10;
+
+/// The uncompressed LAS → LAS pass: each worker claims the next part of the records, reads
+/// it at its offset (`pread`), transforms it in its own buffer and writes it at the same
+/// place in the output (`pwrite`), so reading, transforming and writing overlap across the
+/// workers with no hand-off between threads (on a loaded machine every wake-up of a
+/// pipeline stage waited milliseconds for a core). The error reported is the first in
+/// file order: a failed part stops the claiming of later parts, and the earlier ones,
+/// already claimed, finish and may report an error of their own first.
+struct Positional<'a> {
+    job: &'a Job<'a>,
+    l: &'a Layout,
+    fin: &'a File,
+    out: &'a File,
+    /// Where the points start in the output.
+    out_at: u64,
+}
+
+impl Positional<'_> {
+    /// Returns the bounds of the written coordinates and the number of points.
+    fn run(&self, old: [Axis; 3], new: [Axis; 3], time_at: Option<usize>) -> Result<(Bounds, u64)> {
+        use std::sync::Mutex;
+        use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+        let (job, l) = (self.job, self.l);
+        let rl = u64::from(l.record_len);
+        let per = (job.chunk.max(1) as u64).min((PART_BYTES / rl).max(1));
+        let parts = l.points.div_ceil(per);
+        let (next, stop, done) = (AtomicU64::new(0), AtomicU64::new(u64::MAX), AtomicU64::new(0));
+        let failed: Mutex<Option<(u64, Error)>> = Mutex::new(None);
+        let threads = rayon::current_num_threads().max(1);
+        let bounds: Vec<Bounds> = (0..threads)
+            .into_par_iter()
+            .map(|_| {
+                let mut b = Bounds::empty();
+                let mut buf = Vec::new();
+                loop {
+                    let k = next.fetch_add(1, Relaxed);
+                    if k >= parts || k > stop.load(Relaxed) {
+                        break;
+                    }
+                    let first = k * per;
+                    let n = per.min(l.points - first);
+                    match self.part(first, n, &mut buf, old, new, time_at) {
+                        Ok(bb) => {
+                            b.merge(&bb);
+                            (job.progress)(done.fetch_add(n, Relaxed) + n);
+                        }
+                        Err(e) => {
+                            let mut f = failed.lock().unwrap_or_else(|p| p.into_inner());
+                            if f.as_ref().is_none_or(|(j, _)| k < *j) {
+                                *f = Some((k, e));
+                            }
+                            stop.fetch_min(k, Relaxed);
+                            break;
+                        }
+                    }
+                }
+                b
+            })
+            .collect();
+        if let Some((_, e)) = failed.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            return Err(e);
+        }
+        let mut all = Bounds::empty();
+        for b in &bounds {
+            all.merge(b);
+        }
+        Ok((all, done.into_inner()))
+    }
+
+    /// Reads, transforms and writes the `n` records from point `first`.
+    fn part(
+        &self,
+        first: u64,
+        n: u64,
+        buf: &mut Vec<u8>,
+        old: [Axis; 3],
+        new: [Axis; 3],
+        time_at: Option<usize>,
+    ) -> Result<Bounds> {
+        let job = self.job;
+        job.check_interrupted()?;
+        let rl = u64::from(self.l.record_len);
+        let (at, len) = (self.l.offset_to_points + first * rl, n * rl);
+        buf.resize(len as usize, 0);
+        let err = |e| Error::io(format!("reading {len} bytes at byte {at}"), e);
+        let mut got = 0;
+        while got < buf.len() {
+            match read_at_offset(self.fin, &mut buf[got..], at + got as u64) {
+                Ok(0) => {
+                    return Err(Error::new(
+                        ErrorKind::Parse,
+                        format!(
+                            "file ends at byte {}; {len} bytes expected from byte {at}",
+                            at + got as u64
+                        ),
+                    ));
+                }
+                Ok(k) => got += k,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(err(e)),
+            }
+        }
+        let b = transform_records(job, buf, rl as usize, first, old, new, time_at)?;
+        write_all_at_offset(self.out, buf, self.out_at + first * rl)
+            .map_err(|e| Error::io(format!("writing {}", job.temp.display()), e))?;
+        Ok(b)
+    }
+}
+
+/// `pread`: reads at `at` without moving (on Windows: moving) the file's cursor.
+#[cfg(unix)]
+fn read_at_offset(f: &File, buf: &mut [u8], at: u64) -> std::io::Result<usize> {
+    std::os::unix::fs::FileExt::read_at(f, buf, at)
+}
+
+/// `pwrite` of the whole buffer at `at`.
+#[cfg(unix)]
+fn write_all_at_offset(f: &File, buf: &[u8], at: u64) -> std::io::Result<()> {
+    std::os::unix::fs::FileExt::write_all_at(f, buf, at)
+}
+
+#[cfg(windows)]
+fn read_at_offset(f: &File, buf: &mut [u8], at: u64) -> std::io::Result<usize> {
+    std::os::windows::fs::FileExt::seek_read(f, buf, at)
+}
+
+#[cfg(windows)]
+fn write_all_at_offset(f: &File, mut buf: &[u8], mut at: u64) -> std::io::Result<()> {
+    while !buf.is_empty() {
+        match std::os::windows::fs::FileExt::seek_write(f, buf, at) {
+            Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
+            Ok(k) => (buf, at) = (&buf[k..], at + k as u64),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
+}
+
+// Elsewhere the positional pass is not taken (`positional` is false).
+#[cfg(not(any(unix, windows)))]
+fn read_at_offset(_: &File, _: &mut [u8], _: u64) -> std::io::Result<usize> {
+    Err(std::io::ErrorKind::Unsupported.into())
+}
+
+#[cfg(not(any(unix, windows)))]
+fn write_all_at_offset(_: &File, _: &[u8], _: u64) -> std::io::Result<()> {
+    Err(std::io::ErrorKind::Unsupported.into())
 }
 
 /// Replaces `b`'s contents with the `len` bytes at `at`, reusing its allocation: one
@@ -640,12 +894,12 @@ fn transform_records(
     // The worker's own arrays, kept across chunks: fresh ones would fault in new pages
     // on every chunk (a tenth of the whole run).
     thread_local! {
-        static SCRATCH: std::cell::RefCell<[Vec<f64>; 5]> = const {
-            std::cell::RefCell::new([Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()])
+        static SCRATCH: std::cell::RefCell<([Vec<f64>; 4], Vec<i32>)> = const {
+            std::cell::RefCell::new(([Vec::new(), Vec::new(), Vec::new(), Vec::new()], Vec::new()))
         };
     }
     SCRATCH.with(|s| {
-        let [x, y, z, q, t] = &mut *s.borrow_mut();
+        let ([x, y, z, t], q) = &mut *s.borrow_mut();
         let times = time_at.map(|at| {
             decode_times(rec, rl, at, t);
             &t[..]
@@ -668,16 +922,16 @@ fn encode_records(
     old: [Axis; 3],
     new: [Axis; 3],
     xyz: [&mut Vec<f64>; 3],
-    q: &mut Vec<f64>,
+    q: &mut Vec<i32>,
     times: Option<&[f64]>,
 ) -> Result<Bounds> {
     let [x, y, z] = xyz;
     for v in [&mut *x, &mut *y, &mut *z] {
         v.resize(BLOCK, 0.0);
     }
-    q.resize(3 * BLOCK, 0.0);
+    q.resize(3 * BLOCK, 0);
     // Bounds of the quantized integers, per axis.
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
     for (bi, recs) in rec.chunks_mut(BLOCK * rl).enumerate() {
         let m = recs.len() / rl;
         let at = bi * BLOCK;
@@ -702,22 +956,8 @@ fn encode_records(
         let (qy, qz) = rest.split_at_mut(BLOCK);
         for (k, (axis, q)) in [&*x, &*y, &*z].into_iter().zip([qx, qy, qz]).enumerate() {
             let (sc, off) = (new[k].scale, new[k].offset);
-            let q = &mut q[..m];
-            let (mut l, mut h, mut ok) = (lo[k], hi[k], true);
-            for (q, &v) in q.iter_mut().zip(axis) {
-                let r = round_half_away((v - off) / sc);
-                // Also false for NaN (and for inf, which rounds to NaN).
-                ok &= r >= f64::from(i32::MIN) && r <= f64::from(i32::MAX);
-                // Compare-and-select (not f64::min): no NaN gets here once `ok` holds.
-                l = if r < l { r } else { l };
-                h = if r > h { r } else { h };
-                *q = r;
-            }
-            if !ok {
-                let i = q
-                    .iter()
-                    .position(|r| !(*r >= f64::from(i32::MIN) && *r <= f64::from(i32::MAX)))
-                    .unwrap_or(0);
+            if !quantize(axis, off, sc, &mut q[..m], &mut lo[k], &mut hi[k]) {
+                let i = axis.iter().position(|&v| !fits((v - off) / sc)).unwrap_or(0);
                 return Err(Error::new(
                     ErrorKind::OutOfRange,
                     format!(
@@ -728,22 +968,20 @@ fn encode_records(
                     ),
                 ));
             }
-            (lo[k], hi[k]) = (l, h);
         }
         let (qx, rest) = q.split_at(BLOCK);
         let (qy, qz) = rest.split_at(BLOCK);
-        for (((r, &a), &b), &c) in recs.chunks_exact_mut(rl).zip(qx).zip(qy).zip(qz) {
-            // In range and integral: the casts are exact.
-            r[0..4].copy_from_slice(&(a as i32).to_le_bytes());
-            r[4..8].copy_from_slice(&(b as i32).to_le_bytes());
-            r[8..12].copy_from_slice(&(c as i32).to_le_bytes());
+        for (((r, a), b), c) in recs.chunks_exact_mut(rl).zip(qx).zip(qy).zip(qz) {
+            r[0..4].copy_from_slice(&a.to_le_bytes());
+            r[4..8].copy_from_slice(&b.to_le_bytes());
+            r[8..12].copy_from_slice(&c.to_le_bytes());
         }
     }
     let mut b = Bounds::empty();
     if !rec.is_empty() {
         for k in 0..3 {
             let (sc, off) = (new[k].scale, new[k].offset);
-            let (a, c) = (lo[k] * sc + off, hi[k] * sc + off);
+            let (a, c) = (f64::from(lo[k]) * sc + off, f64::from(hi[k]) * sc + off);
             b.min[k] = a.min(c);
             b.max[k] = a.max(c);
         }
@@ -751,18 +989,44 @@ fn encode_records(
     Ok(b)
 }
 
-/// Rounds half away from zero, as the `las` crate does, in plain arithmetic (no libm call,
-/// so it vectorizes on every target): adding and subtracting 2⁵² rounds to nearest-even;
-/// a tie that went down is moved up. Beyond 2⁵² every double is an integer already, far
-/// outside the i32 range the caller checks; NaN stays NaN and inf stays inf.
+/// Whether `s` rounds (half away from zero) to a value of the i32 range; false for NaN.
 #[inline(always)]
-fn round_half_away(s: f64) -> f64 {
-    const BIG: f64 = 4_503_599_627_370_496.0;
-    let a = s.abs();
-    let r = (a + BIG) - BIG;
-    let r = if r - a == -0.5 { r + 1.0 } else { r };
-    let r = if a >= BIG { a } else { r };
-    r.copysign(s)
+fn fits(s: f64) -> bool {
+    (s > -2_147_483_648.5) & (s < 2_147_483_647.5)
+}
+
+/// 1.5·2⁵²: for |s| < 2⁵¹, `s + MAGIC` is a double whose low mantissa bits hold `s`
+/// rounded to nearest-even as a two's-complement integer (IEEE 754's default rounding,
+/// the only mode Rust code runs in), and `(s + MAGIC) - MAGIC` is that integer as a double.
+const MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// Rounds `(v - off) / sc` half away from zero (as the `las` crate does, `f64::round`)
+/// into `q`, widening the integer bounds `lo`/`hi`; returns false when some value is
+/// outside the i32 range or NaN (then `q` and the bounds are unspecified, and the caller
+/// finds the culprit).
+///
+/// Branch-free, with no libm call and no float-to-int cast, so it vectorizes on every
+/// target (a compare-and-select float min/max and a saturating cast each kept the earlier
+/// loop scalar, ~40 instructions a value): the magic-number addition rounds to
+/// nearest-even and yields the integer's bits, a tie that went toward zero is moved one
+/// step away, the range is a flag ANDed without short-circuit, and the bounds are integer
+/// min/max.
+#[inline(always)]
+fn quantize(v: &[f64], off: f64, sc: f64, q: &mut [i32], lo: &mut i32, hi: &mut i32) -> bool {
+    let (mut l, mut h, mut ok) = (*lo, *hi, true);
+    for (q, &v) in q.iter_mut().zip(v) {
+        let s = (v - off) / sc;
+        ok &= fits(s);
+        let y = s + MAGIC;
+        let d = s - (y - MAGIC);
+        let tie = i32::from((d == 0.5) & (s > 0.0)) - i32::from((d == -0.5) & (s < 0.0));
+        let i = (y.to_bits() as u32 as i32).wrapping_add(tie);
+        l = l.min(i);
+        h = h.max(i);
+        *q = i;
+    }
+    (*lo, *hi) = (l, h);
+    ok
 }
 
 /// The transformed bounds of the actual points (for files whose header bounds are stale):
@@ -840,7 +1104,18 @@ pub(crate) fn measure(job: &Job<'_>, input: Input) -> Result<([f64; 3], [f64; 3]
 
 #[cfg(test)]
 mod tests {
-    use super::round_half_away;
+    use super::quantize;
+
+    /// `quantize` of one value at scale 1, offset 0: the integer, or `None` when it does
+    /// not fit.
+    fn q1(s: f64) -> Option<i32> {
+        let (mut q, mut lo, mut hi) = ([0], i32::MAX, i32::MIN);
+        let ok = quantize(&[s], 0.0, 1.0, &mut q, &mut lo, &mut hi);
+        ok.then(|| {
+            assert_eq!((lo, hi), (q[0], q[0]), "{s}: bounds");
+            q[0]
+        })
+    }
 
     #[test]
     fn rounding_is_half_away_from_zero_like_f64_round() {
@@ -848,22 +1123,54 @@ mod tests {
             0.0,
             -0.0,
             0.5,
+            -0.5,
             1.5,
+            -1.5,
             2.5,
             -2.5,
             2.4999999999999996,
+            -2.4999999999999996,
             0.49999999999999994,
-            7.5e9,
+            -0.49999999999999994,
             -3.2,
-            1e300,
+            1e-300,
+            2_147_483_647.0,
+            2_147_483_647.4999998,
+            -2_147_483_648.0,
+            -2_147_483_648.4999995,
         ];
         for s in cases {
-            assert_eq!(round_half_away(s).to_bits(), s.round().to_bits(), "{s}");
+            assert_eq!(q1(s).map(f64::from), Some(s.round()), "{s}");
         }
         for i in -100_000..100_000 {
             let s = f64::from(i) * 0.173 + 0.5 * f64::from(i % 3);
-            assert_eq!(round_half_away(s), s.round(), "{s}");
+            assert_eq!(q1(s).map(f64::from), Some(s.round()), "{s}");
+            let s = f64::from(i) * 21_474.836_47 + 0.5;
+            assert_eq!(q1(s).map(f64::from), Some(s.round()), "{s}");
         }
-        assert!(round_half_away(f64::NAN).is_nan() && round_half_away(f64::INFINITY).is_infinite());
+    }
+
+    #[test]
+    fn values_outside_i32_or_nan_are_refused() {
+        for s in [
+            2_147_483_647.5,
+            -2_147_483_648.5,
+            7.5e9,
+            -7.5e9,
+            1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ] {
+            assert_eq!(q1(s), None, "{s}");
+        }
+        // One bad value among good ones fails the whole slice; scale and offset apply first.
+        let v = [1.0, 2.0, 1e12, 3.0];
+        let (mut q, mut lo, mut hi) = ([0; 4], i32::MAX, i32::MIN);
+        assert!(!quantize(&v, 0.0, 0.01, &mut q, &mut lo, &mut hi));
+        let v = [1.0, 2.0, 3.0];
+        let (mut q, mut lo, mut hi) = ([0; 3], i32::MAX, i32::MIN);
+        assert!(quantize(&v, 1.0, 0.01, &mut q, &mut lo, &mut hi));
+        assert_eq!((q, lo, hi), ([0, 100, 200], 0, 200));
     }
 }

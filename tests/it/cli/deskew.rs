@@ -430,6 +430,45 @@ fn laz_without_a_chunk_table_deskews_like_one_with_it() {
     }
 }
 
+/// `info` and conversions to other formats read a LAZ file without a chunk table as they
+/// read the same file with one (sequential chunks of point format 3 and layered ones of
+/// format 6, which the `las` crate's decoder cannot take without the table).
+#[test]
+fn laz_without_a_chunk_table_gives_info_and_converts_like_one_with_it() {
+    let Some(simple) = simple_las() else { return };
+    let d = dir();
+    let f6 = d.path().join("f6.las");
+    write_las14(&simple, &f6, 6);
+    for (name, las) in [("f3", simple.as_path()), ("f6", f6.as_path())] {
+        let (with, without) =
+            (d.path().join(format!("{name}.laz")), d.path().join(format!("{name}-nt.laz")));
+        ok(&["rotate", s(las), s(&with), "--quat", "1,0,0,0"]);
+        strip_chunk_table(&with, &without);
+        let info = |p: &Path| String::from_utf8(ok(&["info", s(p)]).stdout).unwrap();
+        let (a, b) = (info(&with), info(&without));
+        assert!(a.contains("points:     1065"), "{name}: {a}");
+        assert_eq!(a, b, "{name}: info");
+        for ext in ["ply", "csv", "xyz"] {
+            let (a, b) = (d.path().join(format!("a.{ext}")), d.path().join(format!("b.{ext}")));
+            let turn = ["--euler", "ZYX:10,0,0", "--force"];
+            ok(&[&["rotate", s(&with), s(&a)], &turn[..]].concat());
+            ok(&[&["rotate", s(&without), s(&b)], &turn[..]].concat());
+            assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "{name} → {ext}");
+        }
+        // Cut short, the conversion is an error naming the points, and nothing is written.
+        let mut cut = std::fs::read(&without).unwrap();
+        cut.truncate(cut.len() * 2 / 3);
+        let short = d.path().join(format!("{name}-short.laz"));
+        std::fs::write(&short, cut).unwrap();
+        let out = d.path().join("short.ply");
+        let o = run(&["rotate", s(&short), s(&out), "--quat", "1,0,0,0"]);
+        let e = stderr(&o);
+        let named = e.contains("point") || e.contains("LAZ");
+        assert!(!o.status.success() && named && !e.contains("panicked"), "{e}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+}
+
 #[test]
 fn deskew_refuses_a_las_point_format_without_times_and_xyz() {
     let d = dir();
