@@ -150,6 +150,9 @@ md=$w/files.md
     echo "| format | size | \`cat IN > OUT\` | rotbatch rotate | Mpoints/s | of cat |"
     echo "|---|---:|---:|---:|---:|---:|"
 } >"$md"
+# GNU cat (coreutils 9) copies with copy_file_range: one copy inside the kernel, where a
+# rewrite must read (one copy out) and write (one copy in). On tmpfs the write, which
+# allocates the output's pages, is most of either (strace -c, -T).
 row() { # format file ext
     local f=$1 in=$w/big.$2 out=$w/out.$2 c r mp
     c=$(time_best sh -c "cat '$in' > '$out.cat' && sync '$out.cat'")
