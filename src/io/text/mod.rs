@@ -172,6 +172,7 @@ impl rewrite::LineParser for XyzParser {
         &self,
         ln: u64,
         b: &str,
+        tail: &[u8],
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         wide: &mut bool,
@@ -179,27 +180,46 @@ impl rewrite::LineParser for XyzParser {
         if is_comment(b) {
             return Ok(false);
         }
-        let mut toks = tokens(b);
+        let bb = b.as_bytes();
+        let mut i = 0;
         for (k, slot) in v.iter_mut().enumerate().take(3) {
-            let Some((a, e)) = toks.next() else {
+            while bb.get(i).is_some_and(u8::is_ascii_whitespace) {
+                i += 1;
+            }
+            if i == bb.len() {
                 return Err(parse_err(
                     ln,
                     format!("{k} column(s); expected at least three (x y z)"),
                 ));
+            }
+            let a = i;
+            // The number read in place, the line after it in reach; it must end the token.
+            // Otherwise the token as `tokens` finds it, and std's parser on it.
+            let fast = number::parse_prefix(&tail[a..]).filter(|&(_, n)| {
+                a + n == bb.len() || bb.get(a + n).is_some_and(u8::is_ascii_whitespace)
+            });
+            let (x, e) = match fast {
+                Some((x, n)) => (x, a + n),
+                None => {
+                    let e = tokens(&b[a..]).next().map_or(bb.len(), |(_, e)| a + e);
+                    let tok = &b[a..e];
+                    let x = number::parse(tok).ok_or_else(|| {
+                        parse_err(
+                            ln,
+                            format!(
+                                "column {} value {tok:?} is not a number; expected x y z as the first three columns",
+                                k + 1
+                            ),
+                        )
+                    })?;
+                    (x, e)
+                }
             };
-            let tok = &b[a..e];
-            *slot = number::parse(tok).ok_or_else(|| {
-                parse_err(
-                    ln,
-                    format!(
-                        "column {} value {tok:?} is not a number; expected x y z as the first three columns",
-                        k + 1
-                    ),
-                )
-            })?;
+            *slot = x;
             reps.push((a as u32, e as u32, k as u8));
+            i = e;
         }
-        if !*wide && toks.nth(2).is_some() {
+        if !*wide && tokens(&b[i..]).nth(2).is_some() {
             *wide = true;
         }
         Ok(true)
@@ -353,6 +373,7 @@ impl rewrite::LineParser for CsvParser {
         &self,
         ln: u64,
         b: &str,
+        tail: &[u8],
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         _wide: &mut bool,
@@ -361,6 +382,25 @@ impl rewrite::LineParser for CsvParser {
             return Ok(false);
         }
         let start = reps.len();
+        if self.parse_plain(b.as_bytes(), tail, reps, v) {
+            return Ok(true);
+        }
+        reps.truncate(start);
+        self.parse_general(ln, b, reps, v)?;
+        debug_assert_eq!(reps.len() - start, self.slots);
+        Ok(true)
+    }
+}
+
+impl CsvParser {
+    /// Any data row: quoted fields, spaces around numbers, and the errors.
+    fn parse_general(
+        &self,
+        ln: u64,
+        b: &str,
+        reps: &mut Vec<(u32, u32, u8)>,
+        v: &mut [f64; 6],
+    ) -> Result<()> {
         let mut bad: Option<Error> = None;
         let n = csv_scan(b, self.h.delim, |c, a, e| {
             let Some(&slot) = self.slot_of.get(c).filter(|&&s| s != u8::MAX) else { return };
@@ -381,11 +421,47 @@ impl rewrite::LineParser for CsvParser {
                 format!("{n} fields; expected {} as in the header row", self.h.names.len()),
             ));
         }
-        if let Some(e) = bad {
-            return Err(e);
+        match bad {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
-        debug_assert_eq!(reps.len() - start, self.slots);
-        Ok(true)
+    }
+
+    /// The common row: no quotes, the right number of fields, each coordinate a plain
+    /// number read in place (the row after it in reach). False for anything else, which
+    /// the general path then parses (with its errors) from the start.
+    #[inline]
+    fn parse_plain(
+        &self,
+        bb: &[u8],
+        tail: &[u8],
+        reps: &mut Vec<(u32, u32, u8)>,
+        v: &mut [f64; 6],
+    ) -> bool {
+        let d = self.h.delim;
+        let last = self.slot_of.len() - 1;
+        let mut i = 0;
+        for (c, &slot) in self.slot_of.iter().enumerate() {
+            let e = if slot != u8::MAX {
+                let Some((x, n)) = number::parse_prefix(&tail[i..]) else { return false };
+                v[usize::from(slot)] = x;
+                i + n
+            } else {
+                match memchr::memchr2(d, b'"', &bb[i..]) {
+                    Some(p) => i + p,
+                    None => bb.len(),
+                }
+            };
+            let ok = if c == last { e == bb.len() } else { bb.get(e) == Some(&d) };
+            if !ok {
+                return false;
+            }
+            if slot != u8::MAX {
+                reps.push((i as u32, e as u32, slot));
+            }
+            i = e + 1;
+        }
+        true
     }
 }
 
@@ -722,7 +798,86 @@ impl Sink for TextSink {
 
 #[cfg(test)]
 mod csv_tests {
-    use super::{csv_fields, csv_scan};
+    use super::{CsvHeader, CsvParser, XyzParser, csv_fields, csv_scan};
+    use crate::io::text::rewrite::LineParser;
+
+    #[test]
+    fn plain_rows_read_in_place_as_the_general_path_reads_them() {
+        let h = CsvHeader {
+            delim: b',',
+            names: ["id", "x", "y", "z", "nx", "ny", "nz", "c"].map(String::from).to_vec(),
+            xyz: [1, 2, 3],
+            normals: Some([4, 5, 6]),
+        };
+        let slot_of = vec![u8::MAX, 0, 1, 2, 3, 4, 5, u8::MAX];
+        let p = CsvParser { h, slot_of, slots: 6 };
+        let mut plain = 0;
+        for row in [
+            "7,1,2,3,0,0,1,red",
+            "a,-0.026014637,0.11257821,0.036387075,0.087873206,0.5684227,0.8180305,",
+            ",1e3,2.5E-2,+3,-0.,.5,5.,q",
+            "7,1,2,3,0,0,1,\"a,b\"",
+            "7,\"1\",2,3,0,0,1,c",
+            "7, 1,2,3,0,0,1,c",
+            "7,1 ,2,3,0,0,1,c",
+            "7,1,2,3,0,0,1",
+            "7,1,2,3,0,0,1,c,d",
+            "7,1x,2,3,0,0,1,c",
+            "7,,2,3,0,0,1,c",
+            "7,1,2,3,0,0,inf,c",
+            "7,123456789012345678901,2,3,0,0,1,c",
+            "7,1,2,3,0,0,1e400,c",
+        ] {
+            for end in ["", "\n", "\r\n"] {
+                let tail = format!("{row}{end}9,9,9");
+                let (mut r1, mut v1) = (Vec::new(), [0.0; 6]);
+                let (mut r2, mut v2) = (Vec::new(), [0.0; 6]);
+                let general = p.parse_general(1, row, &mut r2, &mut v2);
+                if p.parse_plain(row.as_bytes(), tail.as_bytes(), &mut r1, &mut v1) {
+                    plain += 1;
+                    assert!(general.is_ok(), "{row:?}");
+                    assert_eq!(r1, r2, "{row:?}");
+                    assert_eq!(v1.map(f64::to_bits), v2.map(f64::to_bits), "{row:?}");
+                }
+                // Whichever path reads it, the whole parse agrees with the general one.
+                let (mut r3, mut v3) = (Vec::new(), [0.0; 6]);
+                let all = p.parse(1, row, tail.as_bytes(), &mut r3, &mut v3, &mut false);
+                assert_eq!(all.is_ok(), general.is_ok(), "{row:?}");
+                if general.is_ok() {
+                    assert_eq!((r3, v3.map(f64::to_bits)), (r2, v2.map(f64::to_bits)), "{row:?}");
+                }
+            }
+        }
+        assert_eq!(plain, 9, "three plain rows, three line ends each");
+    }
+
+    #[test]
+    fn xyz_fields_read_in_place_match_the_tokens() {
+        for (row, want) in [
+            ("1 2 3", Some([1.0, 2.0, 3.0])),
+            ("  -0.5\t2e2   +3. 4 5 6", Some([-0.5, 200.0, 3.0])),
+            ("1,2 3 4", None),
+            ("1 2x 3", None),
+            ("1 2", None),
+            ("1 2 inf", Some([1.0, 2.0, f64::INFINITY])),
+            ("12345678901234567890123 2 3", Some([1.2345678901234568e22, 2.0, 3.0])),
+            ("0.12345678912345678 1 1", Some([0.12345678912345678, 1.0, 1.0])),
+        ] {
+            let tail = format!("{row}\r\n7 8 9");
+            let (mut r, mut v) = (Vec::new(), [0.0; 6]);
+            let got = XyzParser.parse(1, row, tail.as_bytes(), &mut r, &mut v, &mut false);
+            assert_eq!(got.is_ok(), want.is_some(), "{row:?}");
+            if let Some(w) = want {
+                assert_eq!(v[..3], w, "{row:?}");
+                let toks: Vec<(u32, u32, u8)> = super::tokens(row)
+                    .take(3)
+                    .enumerate()
+                    .map(|(k, (a, e))| (a as u32, e as u32, k as u8))
+                    .collect();
+                assert_eq!(r, toks, "{row:?}");
+            }
+        }
+    }
 
     #[test]
     fn csv_scan_splits_like_csv_fields() {

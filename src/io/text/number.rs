@@ -33,39 +33,18 @@ pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
     };
     let mut w = 0u64;
     let start = i;
-    while let Some(&c) = b.get(i) {
-        let d = c.wrapping_sub(b'0');
-        if d > 9 {
-            break;
-        }
-        w = w.wrapping_mul(10).wrapping_add(u64::from(d));
-        i += 1;
-    }
-    let mut digits = i - start;
+    i = digits(b, i, &mut w);
+    let mut n = i - start;
     let mut e = 0i32;
     if b.get(i) == Some(&b'.') {
         i += 1;
         let f = i;
-        // Eight digits at a time while they last (most fractions are 6–9 digits).
-        while let Some(eight) = b.get(i..i + 8) {
-            let Some(d) = eight_digits(u64::from_le_bytes(eight.try_into().unwrap_or_default()))
-            else {
-                break;
-            };
-            w = w.wrapping_mul(100_000_000).wrapping_add(d);
-            i += 8;
-        }
-        while let Some(&c) = b.get(i) {
-            let d = c.wrapping_sub(b'0');
-            if d > 9 {
-                break;
-            }
-            w = w.wrapping_mul(10).wrapping_add(u64::from(d));
-            i += 1;
-        }
-        digits += i - f;
+        i = digits(b, i, &mut w);
+        n += i - f;
+        // Checked below: at most 19 digits, so this cannot overflow.
         e = -((i - f).min(64) as i32);
     }
+    let digits = n;
     // More than 19 digits may have wrapped; none is not a number.
     if digits == 0 || digits > 19 {
         return None;
@@ -115,20 +94,54 @@ pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
     Some((if neg { -v } else { v }, i))
 }
 
-/// The value of eight ASCII digits read as a little-endian word (the first digit in the
-/// low byte), or `None` when any byte is not a digit. The SWAR steps of Lemire's "Fast
-/// float parsing in practice" (2021): pairs, then quadruples, then the whole.
+/// 10^0 ..= 10^8 as integers, to append up to eight digits to a significand.
+const POW10_U64: [u64; 9] =
+    [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000];
+
+/// Appends the run of ASCII digits at `b[i..]` to `w` (wrapping: the caller counts the
+/// digits) and returns where the run ends. Eight bytes at a time while eight remain, so a
+/// number inside a longer line (the next field after it) is read in one or two steps.
 #[inline(always)]
-fn eight_digits(v: u64) -> Option<u64> {
+fn digits(b: &[u8], mut i: usize, w: &mut u64) -> usize {
+    while let Some(eight) = b.get(i..i + 8) {
+        let (n, d) = leading_digits(u64::from_le_bytes(eight.try_into().unwrap_or_default()));
+        *w = w.wrapping_mul(POW10_U64[n]).wrapping_add(d);
+        i += n;
+        if n < 8 {
+            return i;
+        }
+    }
+    while let Some(&c) = b.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        *w = w.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
+    }
+    i
+}
+
+/// How many of the bytes of the little-endian word `v` are ASCII digits before the first
+/// byte that is not (0 ..= 8, the first byte in the low byte), and their value. The SWAR
+/// steps of Lemire's "Fast float parsing in practice" (2021): a byte below '0' borrows
+/// into its top bit, one above '9' carries into it; the digits are then moved to the top
+/// of the word (zeros, that is leading zero digits, below them) and combined pairwise.
+/// Borrows and carries only move upwards, from the first non-digit byte into bytes that
+/// the shift drops, so the digits before it are exact.
+#[inline(always)]
+fn leading_digits(v: u64) -> (usize, u64) {
     let x = v.wrapping_sub(0x3030_3030_3030_3030);
     let y = v.wrapping_add(0x4646_4646_4646_4646);
-    // A byte below '0' borrows into its top bit; one above '9' carries into it.
-    if (x | y) & 0x8080_8080_8080_8080 != 0 {
-        return None;
+    let bad = (x | y) & 0x8080_8080_8080_8080;
+    let n = (bad.trailing_zeros() / 8) as usize;
+    if n == 0 {
+        return (0, 0);
     }
+    let x = x << (64 - 8 * n as u32);
     let x = (x.wrapping_mul(10)).wrapping_add(x >> 8) & 0x00ff_00ff_00ff_00ff;
     let x = (x.wrapping_mul(100)).wrapping_add(x >> 16) & 0x0000_ffff_0000_ffff;
-    Some((x.wrapping_mul(10_000)).wrapping_add(x >> 32) & 0xffff_ffff)
+    (n, (x.wrapping_mul(10_000)).wrapping_add(x >> 32) & 0xffff_ffff)
 }
 
 /// The value of a whole token: the fast path when it covers the token, std's parser
@@ -250,12 +263,108 @@ mod tests {
     }
 
     #[test]
-    fn eight_digits_at_once() {
-        assert_eq!(eight_digits(u64::from_le_bytes(*b"12345678")), Some(12_345_678));
-        assert_eq!(eight_digits(u64::from_le_bytes(*b"00000009")), Some(9));
-        assert_eq!(eight_digits(u64::from_le_bytes(*b"99999999")), Some(99_999_999));
-        for bad in [*b"1234567/", *b"1234567:", *b"123 5678", *b"\xb02345678", *b"1234567\xff"] {
-            assert_eq!(eight_digits(u64::from_le_bytes(bad)), None, "{bad:?}");
+    fn leading_digits_of_a_word() {
+        let ld = |s: &[u8; 8]| leading_digits(u64::from_le_bytes(*s));
+        assert_eq!(ld(b"12345678"), (8, 12_345_678));
+        assert_eq!(ld(b"00000009"), (8, 9));
+        assert_eq!(ld(b"99999999"), (8, 99_999_999));
+        assert_eq!(ld(b"1234567/"), (7, 1_234_567));
+        assert_eq!(ld(b"1234567:"), (7, 1_234_567));
+        assert_eq!(ld(b"123 5678"), (3, 123));
+        assert_eq!(ld(b"5,1.25,3"), (1, 5));
+        assert_eq!(ld(b"0\x00999999"), (1, 0));
+        assert_eq!(ld(b"\xb02345678"), (0, 0));
+        assert_eq!(ld(b"1234567\xff"), (7, 1_234_567));
+        assert_eq!(ld(b"98\xff\xff\xff\x00\x00\x00"), (2, 98));
+        assert_eq!(ld(b",1234567"), (0, 0));
+    }
+
+    /// A digit string of random shape: 1-22 significant digits (17-20 often, what lossless
+    /// f64 output and hand-typed data have), leading zeros, a point anywhere or none, an
+    /// exponent of any size or none, subnormal and overflowing magnitudes included.
+    fn random_number(s: &mut u64) -> String {
+        let mut next = |m: u64| {
+            *s ^= *s << 13;
+            *s ^= *s >> 7;
+            *s ^= *s << 17;
+            *s % m
+        };
+        let mut t = String::new();
+        match next(3) {
+            0 => t.push('-'),
+            1 if next(4) == 0 => t.push('+'),
+            _ => {}
+        }
+        let n = [1, 3, 8, 9, 15, 16, 17, 17, 18, 19, 19, 20, 21, 22][next(14) as usize];
+        let mut ds: Vec<u8> = (0..n).map(|_| b'0' + next(10) as u8).collect();
+        if next(5) == 0 {
+            ds.splice(0..0, std::iter::repeat_n(b'0', next(6) as usize + 1));
+        }
+        let dot = next(ds.len() as u64 + 2) as usize;
+        for (k, &d) in ds.iter().enumerate() {
+            if k == dot {
+                t.push('.');
+            }
+            t.push(d as char);
+        }
+        if next(3) == 0 {
+            t.push(if next(2) == 0 { 'e' } else { 'E' });
+            let x = [0, 1, 5, 15, 22, 23, 30, 290, 308, 309, 320, 324, 330, 400][next(14) as usize];
+            match next(3) {
+                0 => t.push('-'),
+                1 => t.push('+'),
+                _ => {}
+            }
+            t.push_str(&(x + next(4)).to_string());
+        }
+        t
+    }
+
+    #[test]
+    fn agrees_with_std_on_random_digit_strings_in_a_line() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut fast = 0;
+        for _ in 0..300_000 {
+            let tok = random_number(&mut s);
+            same(&tok);
+            // Inside a line: the number is followed by a field separator and more fields,
+            // so the eight-byte windows reach past it.
+            for sep in [",", " ", "\t", "\r\n", ";7.25,x"] {
+                let line = format!("{tok}{sep}12345678");
+                let want = tok.parse::<f64>().ok();
+                match parse_prefix(line.as_bytes()) {
+                    Some((v, end)) if end == tok.len() => {
+                        assert_eq!(Some(v.to_bits()), want.map(f64::to_bits), "{line:?}");
+                        fast += 1;
+                    }
+                    Some((_, end)) => panic!("{line:?}: ends at {end}, not {}", tok.len()),
+                    // The fast path may decline; then std decides on the token alone.
+                    None => {}
+                }
+            }
+        }
+        // The fast path is what is tested: it must take a good share of the cases.
+        assert!(fast > 300_000, "{fast}");
+    }
+
+    #[test]
+    fn agrees_with_std_on_shortest_f32_digits_in_a_line() {
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let v = f32::from_bits(s as u32);
+            if !v.is_finite() {
+                continue;
+            }
+            for tok in [format!("{v}"), format!("{v:e}"), format!("{}", f64::from(v) * 0.7)] {
+                let line = format!("{tok} 0.5");
+                if let Some((x, end)) = parse_prefix(line.as_bytes()) {
+                    assert_eq!(end, tok.len(), "{line:?}");
+                    assert_eq!(x.to_bits(), tok.parse::<f64>().unwrap().to_bits(), "{line:?}");
+                }
+            }
         }
     }
 
@@ -265,6 +374,9 @@ mod tests {
         assert_eq!(parse_prefix(b"-3,4"), Some((-3.0, 2)));
         assert_eq!(parse_prefix(b"2e3\n"), Some((2000.0, 3)));
         assert_eq!(parse_prefix(b"x"), None);
+        assert_eq!(parse_prefix(b"0.5684227,0.8180305\n"), Some((0.5684227, 9)));
+        assert_eq!(parse_prefix(b"-0.026014637 0.11257821"), Some((-0.026014637, 12)));
+        assert_eq!(parse_prefix(b"12345678.12345678e-3,1"), Some((12345.67812345678, 20)));
         assert!(parse_prefix(b"-0").unwrap().0.is_sign_negative());
     }
 }

@@ -23,11 +23,13 @@ pub(crate) trait LineParser: Sync {
     /// For a data line (`body` without its terminator), pushes `(start, end, slot)` for
     /// each replaced field, in increasing `start` order, and its value into `v`; returns
     /// false for a comment or blank line. `wide` is set when an XYZ line has more than
-    /// five columns.
+    /// five columns. `tail` is the rest of the piece from the start of the line (`body`
+    /// is its prefix): number parsing may read ahead into it a word at a time.
     fn parse(
         &self,
         line: u64,
         body: &str,
+        tail: &[u8],
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         wide: &mut bool,
@@ -95,7 +97,8 @@ fn parse_piece(p: &dyn LineParser, text: &[u8], first_line: u64) -> Result<Piece
         let body = &raw[..blen];
         let before = out.reps.len();
         let ln = first_line + u64::from(local);
-        if p.parse(ln, body, &mut out.reps, &mut vals, &mut out.wide)? {
+        let tail = &text.as_bytes()[at..];
+        if p.parse(ln, body, tail, &mut out.reps, &mut vals, &mut out.wide)? {
             for r in &mut out.reps[before..] {
                 r.0 += at as u32;
                 r.1 += at as u32;
@@ -164,7 +167,11 @@ fn finish_piece(
     let mut last = 0usize;
     for (i, reps) in p.reps.chunks_exact(slots).enumerate() {
         for &(a, b, slot) in reps {
-            out.extend_from_slice(&text[last..a as usize]);
+            // Mostly one separator byte: a push, not a call to memcpy.
+            match &text[last..a as usize] {
+                [c] => out.push(*c),
+                gap => out.extend_from_slice(gap),
+            }
             put(out, p.v[usize::from(slot)][i], job.precision, &mut buf);
             last = b as usize;
         }
