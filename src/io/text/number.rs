@@ -33,7 +33,14 @@ pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
     };
     let mut w = 0u64;
     let start = i;
-    i = digits(b, i, &mut w);
+    // One digit before the point (|v| < 10, normals, unit-scaled data): no word to read.
+    match (b.get(i), b.get(i + 1)) {
+        (Some(&c), Some(&b'.')) if c.is_ascii_digit() => {
+            w = u64::from(c - b'0');
+            i += 1;
+        }
+        _ => i = digits(b, i, &mut w),
+    }
     let mut n = i - start;
     let mut e = 0i32;
     if b.get(i) == Some(&b'.') {
