@@ -128,30 +128,12 @@ fn put(out: &mut Vec<u8>, v: f64, precision: Option<u8>, buf: &mut zmij::Buffer)
         let s = buf.format_finite(v).as_bytes();
         debug_assert!(!s.contains(&b'e'), "{v}");
         // zmij writes "11.0" where std writes "11".
-        push_short(out, s.strip_suffix(b".0").unwrap_or(s));
+        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
         return;
     }
     let mut s = String::new();
     super::push_f64(&mut s, v);
     out.extend_from_slice(s.as_bytes());
-}
-
-/// Appends `s` (a formatted number, at most 24 bytes) as up to three eight-byte words,
-/// the last one overlapping the one before: fixed-size copies the compiler inlines, where
-/// `extend_from_slice` of a short run of unknown length calls memcpy.
-#[inline(always)]
-fn push_short(out: &mut Vec<u8>, s: &[u8]) {
-    let n = s.len();
-    if !(8..=24).contains(&n) {
-        out.extend_from_slice(s);
-        return;
-    }
-    let at = out.len();
-    for k in (0..n - 8).step_by(8) {
-        out.extend_from_slice(s[k..].first_chunk::<8>().unwrap_or(&[0; 8]));
-    }
-    out.truncate(at + n - 8);
-    out.extend_from_slice(s[n - 8..].first_chunk::<8>().unwrap_or(&[0; 8]));
 }
 
 /// A piece's error: the error (its point numbered within the piece) and the line of that
@@ -367,19 +349,3 @@ pub(crate) fn rewrite(
 }
 
 type BufWriter = std::io::BufWriter<File>;
-
-#[cfg(test)]
-mod tests {
-    use super::push_short;
-
-    #[test]
-    fn short_numbers_are_appended_whole() {
-        let all = b"-2.2250738585072014e-308xyz";
-        for n in 0..=all.len() {
-            let mut out = b"ab".to_vec();
-            push_short(&mut out, &all[..n]);
-            assert_eq!(&out[2..], &all[..n], "{n}");
-            assert_eq!(&out[..2], b"ab");
-        }
-    }
-}
