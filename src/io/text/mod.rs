@@ -203,7 +203,8 @@ impl rewrite::LineParser for XyzParser {
                 None => {
                     let e = tokens(&b[a..]).next().map_or(bb.len(), |(_, e)| a + e);
                     let tok = &b[a..e];
-                    let x = number::parse(tok).ok_or_else(|| {
+                    // The fast path declined this number: std decides, once.
+                    let x = tok.parse::<f64>().ok().ok_or_else(|| {
                         parse_err(
                             ln,
                             format!(
@@ -382,7 +383,7 @@ impl rewrite::LineParser for CsvParser {
             return Ok(false);
         }
         let start = reps.len();
-        if self.parse_plain(b.as_bytes(), tail, reps, v) {
+        if self.parse_plain(b, tail, reps, v) {
             return Ok(true);
         }
         reps.truncate(start);
@@ -433,24 +434,35 @@ impl CsvParser {
     #[inline]
     fn parse_plain(
         &self,
-        bb: &[u8],
+        b: &str,
         tail: &[u8],
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
     ) -> bool {
+        let bb = b.as_bytes();
         let d = self.h.delim;
         let last = self.slot_of.len() - 1;
         let mut i = 0;
         for (c, &slot) in self.slot_of.iter().enumerate() {
+            let field_end = || memchr::memchr2(d, b'"', &bb[i..]).map_or(bb.len(), |p| i + p);
             let e = if slot != u8::MAX {
-                let Some((x, n)) = number::parse_prefix(&tail[i..]) else { return false };
-                v[usize::from(slot)] = x;
-                i + n
-            } else {
-                match memchr::memchr2(d, b'"', &bb[i..]) {
-                    Some(p) => i + p,
-                    None => bb.len(),
+                if let Some((x, n)) = number::parse_prefix(&tail[i..]) {
+                    v[usize::from(slot)] = x;
+                    i + n
+                } else {
+                    // Beyond the fast path (17+ digits, a large exponent): std's parser on
+                    // the field, once; a field it refuses goes to the general path.
+                    let e = field_end();
+                    match b.get(i..e).and_then(|t| t.parse().ok()) {
+                        Some(x) if bb.get(i).is_some_and(|c| !c.is_ascii_whitespace()) => {
+                            v[usize::from(slot)] = x;
+                            e
+                        }
+                        _ => return false,
+                    }
                 }
+            } else {
+                field_end()
             };
             let ok = if c == last { e == bb.len() } else { bb.get(e) == Some(&d) };
             if !ok {
@@ -833,7 +845,7 @@ mod csv_tests {
                 let (mut r1, mut v1) = (Vec::new(), [0.0; 6]);
                 let (mut r2, mut v2) = (Vec::new(), [0.0; 6]);
                 let general = p.parse_general(1, row, &mut r2, &mut v2);
-                if p.parse_plain(row.as_bytes(), tail.as_bytes(), &mut r1, &mut v1) {
+                if p.parse_plain(row, tail.as_bytes(), &mut r1, &mut v1) {
                     plain += 1;
                     assert!(general.is_ok(), "{row:?}");
                     assert_eq!(r1, r2, "{row:?}");
@@ -848,7 +860,9 @@ mod csv_tests {
                 }
             }
         }
-        assert_eq!(plain, 9, "three plain rows, three line ends each");
+        // Three plain rows, and three whose numbers only std reads (inf, 21 digits, 1e400),
+        // three line ends each.
+        assert_eq!(plain, 18);
     }
 
     #[test]
