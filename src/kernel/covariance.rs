@@ -123,14 +123,235 @@ pub(crate) fn hsum<T: Real, S: Simd<T>>(s: S, v: S::V) -> f64 {
     d[0]
 }
 
-/// The vector accumulators of one block. The squared norms keep one accumulator per axis:
-/// summed into one, each would wait on three dependent multiply-adds per vector.
+/// The vector accumulators of one block, one per sum: 17 with the target sums, 13 without.
+/// The squared norms are one accumulator each: a point's w·|d|² is formed first (one
+/// multiply and two multiply-adds, off the accumulator's chain) and then added.
 struct Acc<V> {
     sd: [V; 3],
     se: [V; 3],
     sde: [V; 9],
-    sdd: [V; 3],
-    see: [V; 3],
+    sdd: V,
+    see: V,
+}
+
+/// The streams of one block and what the loops subtract: d = source − `hs`, e = target −
+/// `ht` (`SHIFT_T` false: e = target, the frames' centred reference).
+struct BlockIn<'a, T, V> {
+    src: [&'a [T]; 3],
+    dst: [&'a [T]; 3],
+    /// Weights in `T` (`W`), else empty.
+    w: &'a [T],
+    hs: [V; 3],
+    ht: [V; 3],
+    shift_s: [T; 3],
+    shift_t: [T; 3],
+}
+
+/// One block of at most [`BLOCK`] points: lane sums in `T`, promoted at the end.
+///
+/// Two loops over the block, each with few enough accumulators to stay in AVX2's sixteen
+/// registers (one loop of all 17 spilled ten of them, and every spilled accumulator's chain
+/// went through a store and a reload each vector: 0.52–0.59 of the read roof on one
+/// thread). The first streams the block from memory (with the prefetch) and forms Σw·d,
+/// Σw·|d|² and (`TGT`) Σw·e, Σw·|e|²; the second reads the same ≤ 12 KiB again from L1 and
+/// forms the nine Σw·d_j·e_k. Each lane still adds its points in order, so the sums do not
+/// depend on the split into loops.
+///
+/// No closures here or in the accumulate functions: a closure is a function of its own,
+/// compiled without the tier's target features unless it happens to be inlined, and one
+/// that is not turns every vector operation in it into a call.
+// Index loops keep the three axes side by side.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn block<
+    T: Real,
+    S: Simd<T>,
+    const TGT: bool,
+    const W: bool,
+    const SHIFT_T: bool,
+    const PF_T: bool,
+>(
+    s: S,
+    b: &BlockIn<'_, T, S::V>,
+) -> CovSums {
+    let z = s.splat(T::ZERO);
+    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: z, see: z };
+    let (src, dst) = (b.src, b.dst);
+    let n = src[0].len();
+    let full = n - n % S::LANES;
+    let line = 64 / std::mem::size_of::<T>();
+    let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
+    let l = S::LANES;
+    let wv = |c: Option<&[T]>| -> Option<S::V> { if W { c.map(|c| s.load(c)) } else { None } };
+    let _ = wv; // (not used: see the note on closures above)
+    // Exact chunks: the loads need no length test.
+    let mut wi = b.w.chunks_exact(l);
+    let mut i = 0;
+    for (((((x, y), zz), u), v), t) in src[0][..full]
+        .chunks_exact(l)
+        .zip(src[1][..full].chunks_exact(l))
+        .zip(src[2][..full].chunks_exact(l))
+        .zip(dst[0][..full].chunks_exact(l))
+        .zip(dst[1][..full].chunks_exact(l))
+        .zip(dst[2][..full].chunks_exact(l))
+    {
+        if i % line == 0 {
+            // Once per cache line of each stream: six (seven) streams keep more lines in
+            // flight than the hardware prefetcher starts on its own.
+            for k in 0..3 {
+                s.prefetch(src[k].as_ptr().wrapping_add(i + ahead));
+                if PF_T {
+                    s.prefetch(dst[k].as_ptr().wrapping_add(i + ahead));
+                }
+            }
+            if W && PF_T {
+                s.prefetch(b.w.as_ptr().wrapping_add(i + ahead));
+            }
+        }
+        i += l;
+        let w = if W {
+            match wi.next() {
+                Some(c) => Some(s.load(c)),
+                None => None,
+            }
+        } else {
+            None
+        };
+        let d = [s.sub(s.load(x), b.hs[0]), s.sub(s.load(y), b.hs[1]), s.sub(s.load(zz), b.hs[2])];
+        accumulate_d(s, &mut a, d, w);
+        if TGT {
+            let e = shifted::<T, S, SHIFT_T>(s, [u, v, t], &b.ht);
+            accumulate_e(s, &mut a, e, w);
+        }
+    }
+    let mut wi = b.w.chunks_exact(l);
+    for (((((x, y), zz), u), v), t) in src[0][..full]
+        .chunks_exact(l)
+        .zip(src[1][..full].chunks_exact(l))
+        .zip(src[2][..full].chunks_exact(l))
+        .zip(dst[0][..full].chunks_exact(l))
+        .zip(dst[1][..full].chunks_exact(l))
+        .zip(dst[2][..full].chunks_exact(l))
+    {
+        let w = if W {
+            match wi.next() {
+                Some(c) => Some(s.load(c)),
+                None => None,
+            }
+        } else {
+            None
+        };
+        let e = shifted::<T, S, SHIFT_T>(s, [u, v, t], &b.ht);
+        let d = [s.sub(s.load(x), b.hs[0]), s.sub(s.load(y), b.hs[1]), s.sub(s.load(zz), b.hs[2])];
+        accumulate_de(s, &mut a, d, e, w);
+    }
+    if full < n {
+        // The tail through partial loads. The shifts are loaded the same way, so the dead
+        // lanes hold 0 − 0 and add nothing.
+        let m = n - full;
+        let mut d = [z; 3];
+        let mut e = [z; 3];
+        for k in 0..3 {
+            let bs = [b.shift_s[k]; MAX_LANES];
+            let bt = [b.shift_t[k]; MAX_LANES];
+            d[k] = s.sub(s.load_partial(&src[k][full..]), s.load_partial(&bs[..m]));
+            e[k] = if SHIFT_T {
+                s.sub(s.load_partial(&dst[k][full..]), s.load_partial(&bt[..m]))
+            } else {
+                s.load_partial(&dst[k][full..])
+            };
+        }
+        let w = if W { Some(s.load_partial(&b.w[full.min(b.w.len())..])) } else { None };
+        accumulate_d(s, &mut a, d, w);
+        if TGT {
+            accumulate_e(s, &mut a, e, w);
+        }
+        accumulate_de(s, &mut a, d, e, w);
+    }
+    let mut out = CovSums::default();
+    for k in 0..3 {
+        out.sd[k] = hsum(s, a.sd[k]);
+    }
+    for k in 0..9 {
+        out.sde[k] = hsum(s, a.sde[k]);
+    }
+    out.sdd = hsum(s, a.sdd);
+    if TGT {
+        for k in 0..3 {
+            out.se[k] = hsum(s, a.se[k]);
+        }
+        out.see = hsum(s, a.see);
+    }
+    out
+}
+
+/// The three target vectors of one step, less the shift if `SHIFT_T`.
+#[inline(always)]
+fn shifted<T: Real, S: Simd<T>, const SHIFT_T: bool>(
+    s: S,
+    c: [&[T]; 3],
+    ht: &[S::V; 3],
+) -> [S::V; 3] {
+    let e = [s.load(c[0]), s.load(c[1]), s.load(c[2])];
+    if SHIFT_T { [s.sub(e[0], ht[0]), s.sub(e[1], ht[1]), s.sub(e[2], ht[2])] } else { e }
+}
+
+/// w·v (v without weights).
+#[inline(always)]
+fn weighted<T: Real, S: Simd<T>>(s: S, v: [S::V; 3], w: Option<S::V>) -> [S::V; 3] {
+    match w {
+        Some(w) => [s.mul(w, v[0]), s.mul(w, v[1]), s.mul(w, v[2])],
+        None => v,
+    }
+}
+
+/// (w·v)·v summed over the axes, z first: the term one point adds to Σw·|v|².
+#[inline(always)]
+fn norm_term<T: Real, S: Simd<T>>(s: S, wv: [S::V; 3], v: [S::V; 3]) -> S::V {
+    s.mul_add(wv[0], v[0], s.mul_add(wv[1], v[1], s.mul(wv[2], v[2])))
+}
+
+/// Σw·d and Σw·|d|².
+// Index loops keep the three axes side by side.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn accumulate_d<T: Real, S: Simd<T>>(s: S, a: &mut Acc<S::V>, d: [S::V; 3], w: Option<S::V>) {
+    let wd = weighted(s, d, w);
+    for k in 0..3 {
+        a.sd[k] = s.add(a.sd[k], wd[k]);
+    }
+    a.sdd = s.add(a.sdd, norm_term(s, wd, d));
+}
+
+/// Σw·e and Σw·|e|².
+// Index loops keep the three axes side by side.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn accumulate_e<T: Real, S: Simd<T>>(s: S, a: &mut Acc<S::V>, e: [S::V; 3], w: Option<S::V>) {
+    let we = weighted(s, e, w);
+    for k in 0..3 {
+        a.se[k] = s.add(a.se[k], we[k]);
+    }
+    a.see = s.add(a.see, norm_term(s, we, e));
+}
+
+/// Σw·d_j·e_k (w·d formed as in [`accumulate_d`], so the same rounding).
+// Index loops spell the 3×3 product as H[3j + k].
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn accumulate_de<T: Real, S: Simd<T>>(
+    s: S,
+    a: &mut Acc<S::V>,
+    d: [S::V; 3],
+    e: [S::V; 3],
+    w: Option<S::V>,
+) {
+    let wd = weighted(s, d, w);
+    for j in 0..3 {
+        for k in 0..3 {
+            a.sde[3 * j + k] = s.mul_add(wd[j], e[k], a.sde[3 * j + k]);
+        }
+    }
 }
 
 impl<T: Real> Kernel<T> for Covariance<'_, T> {
@@ -184,138 +405,21 @@ impl<T: Real> Kernel<T> for Covariance<'_, T> {
 impl<T: Real> Covariance<'_, T> {
     #[inline(always)]
     fn block<S: Simd<T>>(&self, s: S, src: [&[T]; 3], dst: [&[T]; 3], w: Option<&[T]>) -> CovSums {
-        if self.target_sums {
-            block::<T, S, true>(s, src, dst, w, self.shift_s, self.shift_t)
-        } else {
-            block::<T, S, false>(s, src, dst, w, self.shift_s, self.shift_t)
-        }
-    }
-}
-
-/// One block of at most [`BLOCK`] points: lane sums in `T`, promoted at the end.
-///
-/// No closures here or in [`accumulate`]: a closure is a function of its own, compiled
-/// without the tier's target features unless it happens to be inlined, and one that is
-/// not turns every vector operation in it into a call.
-// Index loops keep the three axes side by side.
-#[allow(clippy::needless_range_loop)]
-#[inline(always)]
-fn block<T: Real, S: Simd<T>, const TGT: bool>(
-    s: S,
-    src: [&[T]; 3],
-    dst: [&[T]; 3],
-    w: Option<&[T]>,
-    shift_s: [T; 3],
-    shift_t: [T; 3],
-) -> CovSums {
-    let z = s.splat(T::ZERO);
-    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: [z; 3], see: [z; 3] };
-    let mut hs = [z; 3];
-    let mut ht = [z; 3];
-    for k in 0..3 {
-        hs[k] = s.splat(shift_s[k]);
-        ht[k] = s.splat(shift_t[k]);
-    }
-    let n = src[0].len();
-    let full = n - n % S::LANES;
-    let line = 64 / std::mem::size_of::<T>();
-    let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
-    let mut i = 0;
-    while i < full {
-        if i % line == 0 {
-            // Once per cache line of each stream: six (seven) streams keep more lines in
-            // flight than the hardware prefetcher starts on its own.
-            for k in 0..3 {
-                s.prefetch(src[k].as_ptr().wrapping_add(i + ahead));
-                s.prefetch(dst[k].as_ptr().wrapping_add(i + ahead));
-            }
-            if let Some(w) = w {
-                s.prefetch(w.as_ptr().wrapping_add(i + ahead));
-            }
-        }
-        let mut d = [z; 3];
-        let mut e = [z; 3];
-        for k in 0..3 {
-            d[k] = s.sub(s.load(&src[k][i..]), hs[k]);
-            e[k] = s.sub(s.load(&dst[k][i..]), ht[k]);
-        }
-        let wv = match w {
-            Some(w) => Some(s.load(&w[i..])),
-            None => None,
+        let b = BlockIn {
+            src,
+            dst,
+            w: w.unwrap_or(&[]),
+            hs: [s.splat(self.shift_s[0]), s.splat(self.shift_s[1]), s.splat(self.shift_s[2])],
+            ht: [s.splat(self.shift_t[0]), s.splat(self.shift_t[1]), s.splat(self.shift_t[2])],
+            shift_s: self.shift_s,
+            shift_t: self.shift_t,
         };
-        accumulate::<T, S, TGT>(s, &mut a, d, e, wv);
-        i += S::LANES;
-    }
-    if full < n {
-        // The tail through partial loads. The shifts are loaded the same way, so the dead
-        // lanes hold 0 − 0 and add nothing.
-        let m = n - full;
-        let mut d = [z; 3];
-        let mut e = [z; 3];
-        for k in 0..3 {
-            let bs = [shift_s[k]; MAX_LANES];
-            let bt = [shift_t[k]; MAX_LANES];
-            d[k] = s.sub(s.load_partial(&src[k][full..]), s.load_partial(&bs[..m]));
-            e[k] = s.sub(s.load_partial(&dst[k][full..]), s.load_partial(&bt[..m]));
+        match (self.target_sums, w.is_some()) {
+            (true, false) => block::<T, S, true, false, true, true>(s, &b),
+            (true, true) => block::<T, S, true, true, true, true>(s, &b),
+            (false, false) => block::<T, S, false, false, true, true>(s, &b),
+            (false, true) => block::<T, S, false, true, true, true>(s, &b),
         }
-        let wv = match w {
-            Some(w) => Some(s.load_partial(&w[full..])),
-            None => None,
-        };
-        accumulate::<T, S, TGT>(s, &mut a, d, e, wv);
-    }
-    let mut out = CovSums::default();
-    for k in 0..3 {
-        out.sd[k] = hsum(s, a.sd[k]);
-    }
-    for k in 0..9 {
-        out.sde[k] = hsum(s, a.sde[k]);
-    }
-    out.sdd = hsum(s, a.sdd[0]) + hsum(s, a.sdd[1]) + hsum(s, a.sdd[2]);
-    if TGT {
-        for k in 0..3 {
-            out.se[k] = hsum(s, a.se[k]);
-        }
-        out.see = hsum(s, a.see[0]) + hsum(s, a.see[1]) + hsum(s, a.see[2]);
-    }
-    out
-}
-
-// Index loops spell the 3×3 product as H[3j + k].
-#[allow(clippy::needless_range_loop)]
-#[inline(always)]
-fn accumulate<T: Real, S: Simd<T>, const TGT: bool>(
-    s: S,
-    a: &mut Acc<S::V>,
-    d: [S::V; 3],
-    e: [S::V; 3],
-    w: Option<S::V>,
-) {
-    // Weighted: w·d once, then every product against e and d is already weighted.
-    let wd = match w {
-        Some(w) => [s.mul(w, d[0]), s.mul(w, d[1]), s.mul(w, d[2])],
-        None => d,
-    };
-    for k in 0..3 {
-        a.sd[k] = s.add(a.sd[k], wd[k]);
-    }
-    if TGT {
-        let we = match w {
-            Some(w) => [s.mul(w, e[0]), s.mul(w, e[1]), s.mul(w, e[2])],
-            None => e,
-        };
-        for k in 0..3 {
-            a.se[k] = s.add(a.se[k], we[k]);
-            a.see[k] = s.mul_add(we[k], e[k], a.see[k]);
-        }
-    }
-    for j in 0..3 {
-        for k in 0..3 {
-            a.sde[3 * j + k] = s.mul_add(wd[j], e[k], a.sde[3 * j + k]);
-        }
-    }
-    for k in 0..3 {
-        a.sdd[k] = s.mul_add(wd[k], d[k], a.sdd[k]);
     }
 }
 
@@ -350,6 +454,7 @@ impl<T: Real> Kernel<T> for FrameCovariance<'_, T> {
         }
         let tgt = self.target.map(|t| &t[..m]);
         let len = TERMS_PER_LANE * S::LANES;
+        let z = s.splat(T::ZERO);
         for (f, out) in self.out.iter_mut().enumerate() {
             let Some(src) = frame_of(self.frames, f, m) else {
                 return;
@@ -359,10 +464,19 @@ impl<T: Real> Kernel<T> for FrameCovariance<'_, T> {
             let mut start = 0;
             while start < m {
                 let end = (start + len).min(m);
-                let (bs, bt) = (range3(src, start, end), range3(tgt, start, end));
+                let b = BlockIn {
+                    src: range3(src, start, end),
+                    dst: range3(tgt, start, end),
+                    w: self.weights.map_or(&[][..], |w| &w[start..end]),
+                    hs: [s.splat(shift[0]), s.splat(shift[1]), s.splat(shift[2])],
+                    ht: [z; 3],
+                    shift_s: shift,
+                    shift_t: [T::ZERO; 3],
+                };
+                // The reference stays in L1: only the frame's streams are prefetched.
                 let b = match self.weights {
-                    Some(w) => frame_block::<T, S, true>(s, bs, bt, &w[start..end], shift),
-                    None => frame_block::<T, S, false>(s, bs, bt, &[], shift),
+                    Some(_) => block::<T, S, false, true, false, false>(s, &b),
+                    None => block::<T, S, false, false, false, false>(s, &b),
                 };
                 sums.add(&b);
                 start = end;
@@ -383,71 +497,4 @@ fn range3<T>(a: [&[T]; 3], start: usize, end: usize) -> [&[T]; 3] {
 fn frame_of<T>(a: [&[T]; 3], f: usize, m: usize) -> Option<[&[T]; 3]> {
     let r = f * m..(f + 1) * m;
     Some([a[0].get(r.clone())?, a[1].get(r.clone())?, a[2].get(r)?])
-}
-
-/// One block of a frame ([`block`] with `shift_t` = 0, without target sums, prefetching
-/// the frame's streams only);
-/// `W` says whether `w` holds weights (a separate loop without the test).
-// Index loops keep the three axes side by side.
-#[allow(clippy::needless_range_loop)]
-#[inline(always)]
-fn frame_block<T: Real, S: Simd<T>, const W: bool>(
-    s: S,
-    src: [&[T]; 3],
-    dst: [&[T]; 3],
-    w: &[T],
-    shift: [T; 3],
-) -> CovSums {
-    let z = s.splat(T::ZERO);
-    let mut a = Acc { sd: [z; 3], se: [z; 3], sde: [z; 9], sdd: [z; 3], see: [z; 3] };
-    let hs = [s.splat(shift[0]), s.splat(shift[1]), s.splat(shift[2])];
-    let n = src[0].len();
-    let full = n - n % S::LANES;
-    // Exact chunks: the loads need no length test.
-    let mut it = src[0][..full]
-        .chunks_exact(S::LANES)
-        .zip(src[1][..full].chunks_exact(S::LANES))
-        .zip(src[2][..full].chunks_exact(S::LANES))
-        .zip(dst[0][..full].chunks_exact(S::LANES))
-        .zip(dst[1][..full].chunks_exact(S::LANES))
-        .zip(dst[2][..full].chunks_exact(S::LANES));
-    let mut wi = w.chunks_exact(S::LANES);
-    let line = 64 / std::mem::size_of::<T>();
-    let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
-    let mut i = 0;
-    for (((((x, y), zz), u), v), t) in &mut it {
-        if i % line == 0 {
-            // The frames stream from memory (the reference stays in L1): their three
-            // streams are prefetched as in the covariance pass, into the next frames.
-            for k in 0..3 {
-                s.prefetch(src[k].as_ptr().wrapping_add(i + ahead));
-            }
-        }
-        i += S::LANES;
-        let d = [s.sub(s.load(x), hs[0]), s.sub(s.load(y), hs[1]), s.sub(s.load(zz), hs[2])];
-        let e = [s.load(u), s.load(v), s.load(t)];
-        let wv = if W { wi.next().map(|c| s.load(c)) } else { None };
-        accumulate::<T, S, false>(s, &mut a, d, e, wv);
-    }
-    if full < n {
-        let m = n - full;
-        let mut d = [z; 3];
-        let mut e = [z; 3];
-        for k in 0..3 {
-            let bs = [shift[k]; MAX_LANES];
-            d[k] = s.sub(s.load_partial(&src[k][full..]), s.load_partial(&bs[..m]));
-            e[k] = s.load_partial(&dst[k][full..]);
-        }
-        let wv = if W { Some(s.load_partial(&w[full.min(w.len())..])) } else { None };
-        accumulate::<T, S, false>(s, &mut a, d, e, wv);
-    }
-    let mut out = CovSums::default();
-    for k in 0..3 {
-        out.sd[k] = hsum(s, a.sd[k]);
-    }
-    for k in 0..9 {
-        out.sde[k] = hsum(s, a.sde[k]);
-    }
-    out.sdd = hsum(s, a.sdd[0]) + hsum(s, a.sdd[1]) + hsum(s, a.sdd[2]);
-    out
 }
