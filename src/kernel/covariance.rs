@@ -154,8 +154,9 @@ struct BlockIn<'a, T, V> {
 /// went through a store and a reload each vector: 0.52–0.59 of the read roof on one
 /// thread). The first streams the block from memory (with the prefetch) and forms Σw·d,
 /// Σw·|d|² and (`TGT`) Σw·e, Σw·|e|²; the second reads the same ≤ 12 KiB again from L1 and
-/// forms the nine Σw·d_j·e_k. Each lane still adds its points in order, so the sums do not
-/// depend on the split into loops.
+/// forms the nine Σw·d_j·e_k. Without the target sums (`TGT` false: the frames) the 13
+/// accumulators fit in one loop. Each lane still adds its points in order, so the sums do
+/// not depend on the split into loops.
 ///
 /// No closures here or in the accumulate functions: a closure is a function of its own,
 /// compiled without the tier's target features unless it happens to be inlined, and one
@@ -182,8 +183,6 @@ fn block<
     let line = 64 / std::mem::size_of::<T>();
     let ahead = PREFETCH_BYTES / std::mem::size_of::<T>();
     let l = S::LANES;
-    let wv = |c: Option<&[T]>| -> Option<S::V> { if W { c.map(|c| s.load(c)) } else { None } };
-    let _ = wv; // (not used: see the note on closures above)
     // Exact chunks: the loads need no length test.
     let mut wi = b.w.chunks_exact(l);
     let mut i = 0;
@@ -219,19 +218,26 @@ fn block<
         };
         let d = [s.sub(s.load(x), b.hs[0]), s.sub(s.load(y), b.hs[1]), s.sub(s.load(zz), b.hs[2])];
         accumulate_d(s, &mut a, d, w);
+        let e = shifted::<T, S, SHIFT_T>(s, [u, v, t], &b.ht);
         if TGT {
-            let e = shifted::<T, S, SHIFT_T>(s, [u, v, t], &b.ht);
             accumulate_e(s, &mut a, e, w);
+        } else {
+            // Without the target sums the 13 accumulators and d fit the registers in one
+            // loop (the frames' case: their M = 100 points are a dozen vectors, where a
+            // second loop costs more than it saves).
+            accumulate_de(s, &mut a, d, e, w);
         }
     }
+    // With the target sums, the cross products in a second loop over the block (in L1).
     let mut wi = b.w.chunks_exact(l);
-    for (((((x, y), zz), u), v), t) in src[0][..full]
+    let second = if TGT { full } else { 0 };
+    for (((((x, y), zz), u), v), t) in src[0][..second]
         .chunks_exact(l)
-        .zip(src[1][..full].chunks_exact(l))
-        .zip(src[2][..full].chunks_exact(l))
-        .zip(dst[0][..full].chunks_exact(l))
-        .zip(dst[1][..full].chunks_exact(l))
-        .zip(dst[2][..full].chunks_exact(l))
+        .zip(src[1][..second].chunks_exact(l))
+        .zip(src[2][..second].chunks_exact(l))
+        .zip(dst[0][..second].chunks_exact(l))
+        .zip(dst[1][..second].chunks_exact(l))
+        .zip(dst[2][..second].chunks_exact(l))
     {
         let w = if W {
             match wi.next() {
