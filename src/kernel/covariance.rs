@@ -149,14 +149,13 @@ struct BlockIn<'a, T, V> {
 
 /// One block of at most [`BLOCK`] points: lane sums in `T`, promoted at the end.
 ///
-/// Two loops over the block, each with few enough accumulators to stay in AVX2's sixteen
-/// registers (one loop of all 17 spilled ten of them, and every spilled accumulator's chain
-/// went through a store and a reload each vector: 0.52–0.59 of the read roof on one
-/// thread). The first streams the block from memory (with the prefetch) and forms Σw·d,
-/// Σw·|d|² and (`TGT`) Σw·e, Σw·|e|²; the second reads the same ≤ 12 KiB again from L1 and
-/// forms the nine Σw·d_j·e_k. Without the target sums (`TGT` false: the frames) the 13
-/// accumulators fit in one loop. Each lane still adds its points in order, so the sums do
-/// not depend on the split into loops.
+/// One loop over the block with 17 accumulators (13 without the target sums). The squared
+/// norms used to keep one accumulator per axis (21 in all): on AVX2's sixteen registers more
+/// of them spilled, each spilled chain a store and a reload per vector. Splitting the block
+/// into two loops (norms and centroid sums streaming, the nine products re-read from L1)
+/// removed the spills but measured slower at 10M points (0.79–0.82 of the read roof against
+/// 0.82–0.86 for the old loop, load ~6; the block plus the prefetched lines exceed L1), so
+/// the loop stays one. Each lane adds its points in order.
 ///
 /// No closures here or in the accumulate functions: a closure is a function of its own,
 /// compiled without the tier's target features unless it happens to be inlined, and one
@@ -221,34 +220,7 @@ fn block<
         let e = shifted::<T, S, SHIFT_T>(s, [u, v, t], &b.ht);
         if TGT {
             accumulate_e(s, &mut a, e, w);
-        } else {
-            // Without the target sums the 13 accumulators and d fit the registers in one
-            // loop (the frames' case: their M = 100 points are a dozen vectors, where a
-            // second loop costs more than it saves).
-            accumulate_de(s, &mut a, d, e, w);
         }
-    }
-    // With the target sums, the cross products in a second loop over the block (in L1).
-    let mut wi = b.w.chunks_exact(l);
-    let second = if TGT { full } else { 0 };
-    for (((((x, y), zz), u), v), t) in src[0][..second]
-        .chunks_exact(l)
-        .zip(src[1][..second].chunks_exact(l))
-        .zip(src[2][..second].chunks_exact(l))
-        .zip(dst[0][..second].chunks_exact(l))
-        .zip(dst[1][..second].chunks_exact(l))
-        .zip(dst[2][..second].chunks_exact(l))
-    {
-        let w = if W {
-            match wi.next() {
-                Some(c) => Some(s.load(c)),
-                None => None,
-            }
-        } else {
-            None
-        };
-        let e = shifted::<T, S, SHIFT_T>(s, [u, v, t], &b.ht);
-        let d = [s.sub(s.load(x), b.hs[0]), s.sub(s.load(y), b.hs[1]), s.sub(s.load(zz), b.hs[2])];
         accumulate_de(s, &mut a, d, e, w);
     }
     if full < n {
