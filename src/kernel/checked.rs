@@ -159,6 +159,26 @@ pub(crate) fn prefetch_streams<T: Real, S: Simd<T>, const K: usize>(
 /// streaming stores the roof's pattern: whole lines written back to back.
 pub(crate) const STAGE: usize = 256;
 
+/// Streams the staged points `0..e - i` out to `d[i..e]` (whole vectors), the second half
+/// of a staged block.
+#[inline(always)]
+pub(crate) fn flush_stage<T: Real, S: Simd<T>>(
+    s: S,
+    stage: &[[T; STAGE]; 3],
+    d: [&mut [T]; 3],
+    i: usize,
+    e: usize,
+) {
+    let [dx, dy, dz] = d;
+    let mut j = i;
+    while j < e {
+        let o = j - i;
+        let r = [s.load(&stage[0][o..]), s.load(&stage[1][o..]), s.load(&stage[2][o..])];
+        store3(s, [&mut *dx, &mut *dy, &mut *dz], j, r, true);
+        j += S::LANES;
+    }
+}
+
 /// Fused check-and-apply over a span, `chunk` elements at a time (a multiple of every lane
 /// count): each vector is tested and rotated in the same pass over the inputs, so they are
 /// read once from memory; a partial last vector goes through masked loads and stores and
@@ -219,14 +239,7 @@ where
                     store3(s, [&mut sx[..], &mut sy[..], &mut sz[..]], o, r, false);
                     j += S::LANES;
                 }
-                let mut j = i;
-                while j < e {
-                    let o = j - i;
-                    let r =
-                        [s.load(&stage[0][o..]), s.load(&stage[1][o..]), s.load(&stage[2][o..])];
-                    store3(s, [&mut *dx, &mut *dy, &mut *dz], j, r, true);
-                    j += S::LANES;
-                }
+                flush_stage(s, &stage, [&mut *dx, &mut *dy, &mut *dz], i, e);
             } else {
                 while i < e {
                     if let Some(pf) = pf {

@@ -10,7 +10,8 @@
 //! fusing `mul_add`/`neg_mul_add`.
 
 use super::checked::{
-    Check, STAGE, checked_drive, checked_drive_in_place, prefetch_distance, prefetch_streams,
+    Check, STAGE, checked_drive, checked_drive_in_place, flush_stage, prefetch_distance,
+    prefetch_streams,
 };
 use super::simd::{Kernel, Simd};
 use super::trig::{sin_cos, trig_limit};
@@ -321,13 +322,7 @@ pub(crate) fn drive<T: Real, S: Simd<T>, const K: usize, O: RotOp<T, S, K>>(
                 store3(s, [&mut sx[..], &mut sy[..], &mut sz[..]], j - i, r, false);
                 j += S::LANES;
             }
-            let mut j = i;
-            while j < e {
-                let o = j - i;
-                let r = [s.load(&stage[0][o..]), s.load(&stage[1][o..]), s.load(&stage[2][o..])];
-                store3(s, [&mut *dx, &mut *dy, &mut *dz], j, r, true);
-                j += S::LANES;
-            }
+            flush_stage(s, &stage, [&mut *dx, &mut *dy, &mut *dz], i, e);
             i = e;
         }
         s.stream_fence();

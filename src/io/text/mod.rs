@@ -204,15 +204,7 @@ impl rewrite::LineParser for XyzParser {
                     let e = tokens(&b[a..]).next().map_or(bb.len(), |(_, e)| a + e);
                     let tok = &b[a..e];
                     // The fast path declined this number: std decides, once.
-                    let x = tok.parse::<f64>().ok().ok_or_else(|| {
-                        parse_err(
-                            ln,
-                            format!(
-                                "column {} value {tok:?} is not a number; expected x y z as the first three columns",
-                                k + 1
-                            ),
-                        )
-                    })?;
+                    let x = tok.parse::<f64>().map_err(|_| not_xyz(ln, k, tok))?;
                     (x, e)
                 }
             };
@@ -227,6 +219,17 @@ impl rewrite::LineParser for XyzParser {
     }
 }
 
+/// The error for an XYZ line whose column `k` (0-based) is not a number.
+fn not_xyz(ln: u64, k: usize, tok: &str) -> Error {
+    parse_err(
+        ln,
+        format!(
+            "column {} value {tok:?} is not a number; expected x y z as the first three columns",
+            k + 1
+        ),
+    )
+}
+
 fn parse_xyz_line(
     ln: u64,
     text: &str,
@@ -239,15 +242,7 @@ fn parse_xyz_line(
     let b = body(text);
     for (k, (a, e)) in tokens(b).take(3).enumerate() {
         let tok = &b[a..e];
-        v[k] = tok.parse::<f64>().map_err(|_| {
-            parse_err(
-                ln,
-                format!(
-                    "column {} value {tok:?} is not a number; expected x y z as the first three columns",
-                    k + 1
-                ),
-            )
-        })?;
+        v[k] = tok.parse::<f64>().map_err(|_| not_xyz(ln, k, tok))?;
         tgt.push((a, e, k));
     }
     if tgt.len() < 3 {
