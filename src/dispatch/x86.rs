@@ -67,7 +67,8 @@ macro_rules! impl_x86 {
         $set1:ident, $loadu:ident, $storeu:ident, $stream:ident,
         $mask:ident, $maskload:ident, $maskstore:ident,
         { $($extra:tt)* },
-        $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident, $fmadd:ident, $fnmadd:ident
+        $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident, $fmadd:ident, $fnmadd:ident,
+        $abs:ident, $max:ident, $all_le:ident
     ) => {
         impl Simd<$t> for $tok {
             type V = $v;
@@ -166,6 +167,21 @@ macro_rules! impl_x86 {
                 unsafe { $sqrt(a) }
             }
             #[inline(always)]
+            fn abs(self, a: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $abs(a) }
+            }
+            #[inline(always)]
+            fn max(self, a: $v, b: $v) -> $v {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $max(a, b) }
+            }
+            #[inline(always)]
+            fn all_le(self, a: $v, b: $v) -> bool {
+                // SAFETY: the token proves the CPU has $feat.
+                unsafe { $all_le(a, b) }
+            }
+            #[inline(always)]
             fn mul_add(self, a: $v, b: $v, c: $v) -> $v {
                 // SAFETY: the token proves the CPU has $feat (FMA included).
                 unsafe { $fmadd(a, b, c) }
@@ -210,7 +226,10 @@ impl_x86!(
     _mm256_div_ps,
     _mm256_sqrt_ps,
     _mm256_fmadd_ps,
-    _mm256_fnmadd_ps
+    _mm256_fnmadd_ps,
+    abs_256_ps,
+    _mm256_max_ps,
+    all_le_256_ps
 );
 impl_x86!(
     Avx2,
@@ -243,7 +262,10 @@ impl_x86!(
     _mm256_div_pd,
     _mm256_sqrt_pd,
     _mm256_fmadd_pd,
-    _mm256_fnmadd_pd
+    _mm256_fnmadd_pd,
+    abs_256_pd,
+    _mm256_max_pd,
+    all_le_256_pd
 );
 impl_x86!(
     Avx512,
@@ -276,7 +298,10 @@ impl_x86!(
     _mm512_div_ps,
     _mm512_sqrt_ps,
     _mm512_fmadd_ps,
-    _mm512_fnmadd_ps
+    _mm512_fnmadd_ps,
+    _mm512_abs_ps,
+    _mm512_max_ps,
+    all_le_512_ps
 );
 impl_x86!(
     Avx512,
@@ -309,8 +334,45 @@ impl_x86!(
     _mm512_div_pd,
     _mm512_sqrt_pd,
     _mm512_fmadd_pd,
-    _mm512_fnmadd_pd
+    _mm512_fnmadd_pd,
+    _mm512_abs_pd,
+    _mm512_max_pd,
+    all_le_512_pd
 );
+
+// The lane-wise helpers of `abs` and `all_le` (ordered, non-signalling `≤`: false for
+// NaN), called only under the tier's token like every intrinsic above.
+
+#[inline(always)]
+unsafe fn abs_256_ps(a: __m256) -> __m256 {
+    // SAFETY: AVX, implied by the caller's `Avx2` token.
+    unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), a) }
+}
+#[inline(always)]
+unsafe fn abs_256_pd(a: __m256d) -> __m256d {
+    // SAFETY: AVX, implied by the caller's `Avx2` token.
+    unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), a) }
+}
+#[inline(always)]
+unsafe fn all_le_256_ps(a: __m256, b: __m256) -> bool {
+    // SAFETY: AVX, implied by the caller's `Avx2` token.
+    unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(a, b)) == 0xff }
+}
+#[inline(always)]
+unsafe fn all_le_256_pd(a: __m256d, b: __m256d) -> bool {
+    // SAFETY: AVX, implied by the caller's `Avx2` token.
+    unsafe { _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(a, b)) == 0xf }
+}
+#[inline(always)]
+unsafe fn all_le_512_ps(a: __m512, b: __m512) -> bool {
+    // SAFETY: AVX-512F, proved by the caller's `Avx512` token.
+    unsafe { _mm512_cmp_ps_mask::<_CMP_LE_OQ>(a, b) == 0xffff }
+}
+#[inline(always)]
+unsafe fn all_le_512_pd(a: __m512d, b: __m512d) -> bool {
+    // SAFETY: AVX-512F, proved by the caller's `Avx512` token.
+    unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(a, b) == 0xff }
+}
 
 // Lane masks for the partial (tail) loads and stores, and argument-order shims so the
 // macro can call every masked intrinsic as `f(ptr, mask[, v])`.

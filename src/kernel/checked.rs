@@ -3,7 +3,9 @@
 //! read-only chunk tests of the in-place pre-pass. What a failing chunk means (refuse,
 //! rescale, skip) is the batch module's validation policy.
 
-use super::per_point::{AnyTier, RotOp, load_k, load_k_partial, pick_axes, store3, store3_partial};
+use super::per_point::{
+    AnyTier, RotOp, load_k, load_k_partial, nonfinite_term, pick_axes, store3, store3_partial,
+};
 use super::simd::{Kernel, MAX_LANES, Simd};
 use crate::Real;
 
@@ -12,7 +14,8 @@ use crate::Real;
 /// each term is then within budget — written in adds and multiplies so it runs on every
 /// tier; NaN and infinity make the sum fail).
 pub(crate) trait Check<T: Real, const K: usize>: Copy {
-    fn badness<S: Simd<T>>(&self, s: S, v: [S::V; K]) -> S::V;
+    /// `acc` plus the measure of `v` (a multiply-add into the running sum).
+    fn accumulate<S: Simd<T>>(&self, s: S, acc: S::V, v: [S::V; K]) -> S::V;
     fn budget(&self) -> T;
 }
 
@@ -22,11 +25,12 @@ pub(crate) struct UnitCheck<T>(pub(crate) T);
 
 impl<T: Real> Check<T, 4> for UnitCheck<T> {
     #[inline(always)]
-    fn badness<S: Simd<T>>(&self, s: S, q: [S::V; 4]) -> S::V {
+    fn accumulate<S: Simd<T>>(&self, s: S, acc: S::V, q: [S::V; 4]) -> S::V {
+        // The same |q|² as the renormalizing op's, so the compiler computes it once.
         let n2 =
             s.mul_add(q[3], q[3], s.mul_add(q[2], q[2], s.mul_add(q[1], q[1], s.mul(q[0], q[0]))));
         let d = s.sub(n2, s.splat(T::ONE));
-        s.mul(d, d)
+        s.mul_add(d, d, acc)
     }
     fn budget(&self) -> T {
         // 1% inside the tolerance, so an element at its very edge, where the tier's rounding
@@ -42,8 +46,8 @@ pub(crate) struct RangeCheck<T>(pub(crate) T);
 
 impl<T: Real, const K: usize> Check<T, K> for RangeCheck<T> {
     #[inline(always)]
-    fn badness<S: Simd<T>>(&self, s: S, v: [S::V; K]) -> S::V {
-        v.iter().fold(s.splat(T::ZERO), |acc, &x| s.mul_add(x, x, acc))
+    fn accumulate<S: Simd<T>>(&self, s: S, acc: S::V, v: [S::V; K]) -> S::V {
+        v.iter().fold(acc, |acc, &x| s.mul_add(x, x, acc))
     }
     fn budget(&self) -> T {
         let t = self.0 * T::from_f64(0.99);
@@ -51,42 +55,48 @@ impl<T: Real, const K: usize> Check<T, K> for RangeCheck<T> {
     }
 }
 
-/// The running per-chunk sums of [`ChunkCheck`]: the check's badness and `x·0` over the
-/// coordinates (exactly ±0 while every point is finite, NaN otherwise), one multiply-add a
-/// coordinate on the FMA tiers (`x − x` summed took two operations).
+/// The running per-chunk sum of [`ChunkCheck`] and the pre-pass: the check's measure and
+/// [`nonfinite_term`] of the point, in one accumulator (the term is exactly 0 while every
+/// point is finite and NaN otherwise, which fails the verdict's `≤` as the measure's NaN
+/// does). One sum instead of two (the measure's and `x·0` over the coordinates) took two
+/// operations a vector and a compare a chunk off the fused loop.
 #[inline(always)]
 fn accumulate<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     s: S,
     check: &C,
-    acc: (S::V, S::V),
+    acc: S::V,
     v: [S::V; K],
     p: [S::V; 3],
-) -> (S::V, S::V) {
-    let [x, y, z] = p;
-    let zero = s.splat(T::ZERO);
-    (
-        s.add(acc.0, check.badness(s, v)),
-        s.mul_add(z, zero, s.mul_add(y, zero, s.mul_add(x, zero, acc.1))),
-    )
+) -> S::V {
+    s.add(check.accumulate(s, acc, v), nonfinite_term(s, p))
 }
 
-/// The verdict on a chunk's sums, lanes added in order (the same on every path, so a chunk
+/// The verdict on a chunk's sum, lanes added in order (the same on every path, so a chunk
 /// is judged alike wherever it is checked).
 #[inline(always)]
 fn verdict<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     s: S,
     check: &C,
-    acc: (S::V, S::V),
+    acc: S::V,
 ) -> bool {
-    let mut b = [[T::ZERO; MAX_LANES]; 2];
-    s.store(&mut b[0], acc.0);
-    s.store(&mut b[1], acc.1);
-    let sum = |a: &[T]| a[..S::LANES].iter().fold(T::ZERO, |acc, &v| acc + v);
-    sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
+    lanes_ok(s, check, acc, S::LANES)
+}
+
+/// Whether the first `r` lanes of `acc` sum to within the budget (NaN fails).
+#[inline(always)]
+fn lanes_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    acc: S::V,
+    r: usize,
+) -> bool {
+    let mut b = [T::ZERO; MAX_LANES];
+    s.store(&mut b, acc);
+    b[..r].iter().fold(T::ZERO, |acc, &v| acc + v) <= check.budget()
 }
 
 /// The verdict on a partial vector of `r` elements (masked-off lanes, loaded as zeros, are
-/// left out of the sums): the tail is then tested and rotated like any whole vector.
+/// left out of the sum): the tail is then tested and rotated like any whole vector.
 #[inline(always)]
 fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     s: S,
@@ -95,13 +105,7 @@ fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     p: [S::V; 3],
     r: usize,
 ) -> bool {
-    let zero = s.splat(T::ZERO);
-    let acc = accumulate(s, check, (zero, zero), v, p);
-    let mut b = [[T::ZERO; MAX_LANES]; 2];
-    s.store(&mut b[0], acc.0);
-    s.store(&mut b[1], acc.1);
-    let sum = |a: &[T]| a[..r].iter().fold(T::ZERO, |acc, &v| acc + v);
-    sum(&b[0]) <= check.budget() && sum(&b[1]) == T::ZERO
+    lanes_ok(s, check, accumulate(s, check, s.splat(T::ZERO), v, p), r)
 }
 
 /// How far ahead of every input stream [`checked_drive`] prefetches, in bytes: the fused
@@ -219,8 +223,8 @@ fn block<T: Real, S: Simd<T>, const K: usize, O, C, const CHECKED: bool>(
     src: [&[T]; 3],
     out: [&mut [T]; 3],
     pf: Option<usize>,
-    mut acc: (S::V, S::V),
-) -> (S::V, S::V)
+    mut acc: S::V,
+) -> S::V
 where
     O: RotOp<T, S, K>,
     C: Check<T, K>,
@@ -236,10 +240,14 @@ where
             prefetch_streams(s, &ins, &src, j + pf);
         }
         let (v, p) = (load_k(s, &ins, j), load_k(s, &src, j));
-        if CHECKED {
-            acc = accumulate(s, check, acc, v, p);
-        }
-        store3(s, [&mut *ox, &mut *oy, &mut *oz], j, op.apply(s, v, p), false);
+        let r = if CHECKED {
+            let (r, a) = op.apply_checked(s, check, acc, v, p);
+            acc = a;
+            r
+        } else {
+            op.apply(s, v, p)
+        };
+        store3(s, [&mut *ox, &mut *oy, &mut *oz], j, r, false);
         j += S::LANES;
     }
     acc
@@ -349,8 +357,7 @@ where
     let mut c = 0;
     while a < n {
         let b = (a + chunk).min(n);
-        let zero = s.splat(T::ZERO);
-        let mut acc = (zero, zero);
+        let mut acc = s.splat(T::ZERO);
         let mut i = a;
         let body = b - (b - a) % S::LANES;
         while i < body {
@@ -414,8 +421,7 @@ where
     let mut c = 0;
     while a < n {
         let b = (a + chunk).min(n);
-        let zero = s.splat(T::ZERO);
-        let mut acc = (zero, zero);
+        let mut acc = s.splat(T::ZERO);
         let mut i = a;
         while i + S::LANES <= b {
             let p = [s.load(&px[i..]), s.load(&py[i..]), s.load(&pz[i..])];
@@ -528,8 +534,7 @@ impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for SpanCheck<'_, T, C, 
         let (mut a, mut c) = (0, 0);
         while a < n {
             let b = (a + self.chunk).min(n);
-            let zero = s.splat(T::ZERO);
-            let mut acc = (zero, zero);
+            let mut acc = s.splat(T::ZERO);
             let mut i = a;
             while i + S::LANES <= b {
                 if let Some(pf) = pf {
@@ -568,8 +573,7 @@ impl<T: Real, C: Check<T, K>, const K: usize> Kernel<T> for ChunkCheck<'_, T, C,
         let n = self.src[0].len();
         let ins: [&[T]; K] = std::array::from_fn(|k| &self.ins[k][..n]);
         let src: [&[T]; 3] = std::array::from_fn(|k| &self.src[k][..n]);
-        let zero = s.splat(T::ZERO);
-        let mut acc = (zero, zero);
+        let mut acc = s.splat(T::ZERO);
         let mut i = 0;
         while i + S::LANES <= n {
             acc = accumulate(s, &self.check, acc, load_k(s, &ins, i), load_k(s, &src, i));

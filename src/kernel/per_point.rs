@@ -11,12 +11,28 @@
 
 use super::checked::{Check, RangeCheck, checked_drive, checked_drive_in_place, drive_chunks};
 use super::simd::{Kernel, Simd};
-use super::trig::{parity_sign, sin_cos_up_to_sign, trig_limit};
+use super::trig::{parity_sign, sin_cos_up_to_sign_n, trig_limit};
 use crate::Real;
 
 /// A per-lane rotation: `K` input vectors and a point in, the rotated point out.
 pub(crate) trait RotOp<T: Real, S: Simd<T>, const K: usize>: Copy {
     fn apply(&self, s: S, ins: [S::V; K], p: [S::V; 3]) -> [S::V; 3];
+    /// [`RotOp::apply`] and the fused driver's chunk sum: `acc` plus `check`'s measure of
+    /// the inputs and [`nonfinite_term`] of the point (so NaN and infinity fail the
+    /// verdict). An op may take a cheaper sufficient term where its own work shows the
+    /// inputs in range (the angle ops' fast path).
+    #[inline(always)]
+    fn apply_checked<C: Check<T, K>>(
+        &self,
+        s: S,
+        check: &C,
+        acc: S::V,
+        ins: [S::V; K],
+        p: [S::V; 3],
+    ) -> ([S::V; 3], S::V) {
+        let acc = s.add(check.accumulate(s, acc, ins), nonfinite_term(s, p));
+        (self.apply(s, ins, p), acc)
+    }
     /// The coordinate arrays `apply` works in: its point component `c` is array `axes()[c]`
     /// of the source and of the destination (the drivers pick the arrays once a span).
     fn axes(&self) -> [usize; 3] {
@@ -32,12 +48,13 @@ pub(crate) fn pick_axes<X>(v: [X; 3], axes: [usize; 3]) -> [X; 3] {
     axes.map(|a| v[a].take().expect("axes are a permutation of 0, 1, 2"))
 }
 
-/// `p + w·t + u × t` with `t = sc·(u × p)`: the sandwich `q p q̄ / |q|²` for
-/// `sc = 2/|q|²` (and the plain sandwich for `sc = 2`), in the engine's arithmetic order.
+/// `p + w·t + u × t` with `t = a × p`: the sandwich `q p q̄ / |q|²` for `a = (2/|q|²)·u`
+/// (the plain sandwich for `a = 2u`; for `q` scaled by `√2`, `a = u`), in the engine's
+/// arithmetic order.
 #[inline(always)]
-fn sandwich<T: Real, S: Simd<T>>(s: S, q: [S::V; 4], sc: S::V, p: [S::V; 3]) -> [S::V; 3] {
+fn sandwich<T: Real, S: Simd<T>>(s: S, q: [S::V; 4], a: [S::V; 3], p: [S::V; 3]) -> [S::V; 3] {
     let [w, ux, uy, uz] = q;
-    let (ax, ay, az) = (s.mul(sc, ux), s.mul(sc, uy), s.mul(sc, uz));
+    let [ax, ay, az] = a;
     let [x, y, z] = p;
     let tx = s.neg_mul_add(az, y, s.mul(ay, z));
     let ty = s.neg_mul_add(ax, z, s.mul(az, x));
@@ -61,7 +78,11 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 4> for QuatOp {
     #[inline(always)]
     fn apply(&self, s: S, q: [S::V; 4], p: [S::V; 3]) -> [S::V; 3] {
         let two = s.splat(T::TWO);
-        let sc = if self.renorm {
+        let [_, ux, uy, uz] = q;
+        if !self.renorm {
+            return sandwich(s, q, [s.add(ux, ux), s.add(uy, uy), s.add(uz, uz)], p);
+        }
+        let sc = {
             let n2 = s.mul_add(
                 q[3],
                 q[3],
@@ -69,11 +90,9 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 4> for QuatOp {
             );
             let r1 = s.sub(two, n2);
             let r2 = s.mul(r1, s.neg_mul_add(n2, r1, two));
-            s.mul(two, r2)
-        } else {
-            two
+            s.add(r2, r2)
         };
-        sandwich(s, q, sc, p)
+        sandwich(s, q, [s.mul(sc, ux), s.mul(sc, uy), s.mul(sc, uz)], p)
     }
 }
 
@@ -153,6 +172,16 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 9> for MatOp {
 /// the same pick. The pick per vector this replaces (components moved to their axes by
 /// index) went through the stack: callgrind, `examples/per_point_ir euler`, see the
 /// per-point notes in docs/benchmarks.md.
+///
+/// `det P` is the convention's parity `σ` (`e_i × e_j = σ e_k`; both are the sign of the
+/// permutation `(i, j, k)`), and the product with `σ = −1` is `φ(c₊(−a, −b, −c))`, where
+/// `c₊` is the product with `σ = +1` and `φ(w, v) = (w, −v)` (`φ` turns the left-handed
+/// product rule into the right-handed one, and an axis quaternion of angle `a` into that
+/// of `−a`). So the kernel takes the half angles times `σ·half`, expands the product with
+/// `σ = +1` and rotates by it as it is: `R(φ(c)) = R(−φ(c)) = R(σ·w, v)`. That is bit for
+/// bit the rotation the `σ`-signed expansion gave (every product it forms is the same up
+/// to sign), without its four multiplies by `σ` a vector; [`EulerOp::quat`] puts `σ` back
+/// on the vector part.
 #[derive(Clone, Copy)]
 pub(crate) struct EulerOp<T> {
     pub(crate) proper: bool,
@@ -164,8 +193,6 @@ pub(crate) struct EulerOp<T> {
     pub(crate) from: [usize; 3],
     /// `to[s]`: the axis canonical component `s` goes to (`from` inverted).
     to: [usize; 3],
-    /// `det P`: +1 for an even permutation `to`, −1 for an odd one.
-    det: T,
 }
 
 impl<T: Real> EulerOp<T> {
@@ -184,9 +211,10 @@ impl<T: Real> EulerOp<T> {
         let to = slot.map(|c| c - 1);
         let inversions = (0..3).flat_map(|a| (a + 1..3).map(move |b| (a, b)));
         let odd = inversions.filter(|&(a, b)| to[a] > to[b]).count() % 2 == 1;
-        let det = if odd { -T::ONE } else { T::ONE };
+        // The kernel's product relies on det P = σ (see the type's docs).
+        assert_eq!(odd, parity < 0.0, "axis slots {slot:?} disagree with parity {parity}");
         let half = to_radians * T::from_f64(0.5);
-        Self { proper, sigma: T::from_f64(parity), half, perm, from, to, det }
+        Self { proper, sigma: T::from_f64(parity), half, perm, from, to }
     }
 
     /// Largest `|angle|` (in the caller's unit) [`sin_cos`] serves.
@@ -197,53 +225,75 @@ impl<T: Real> EulerOp<T> {
     /// The unit quaternion `[w, x, y, z]` of one vector of angle triples.
     #[inline(always)]
     pub(crate) fn quat<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> [S::V; 4] {
-        let (c, k) = self.canonical(s, a);
+        let (c, k, _) = self.canonical(s, a);
         let sg = parity_sign(s, k);
-        let c = c.map(|c| s.mul(c, sg));
-        // Each axis takes one canonical component: a pick by loop-invariant index.
-        let v = [c[1], c[2], c[3]];
-        [c[0], v[self.from[0]], v[self.from[1]], v[self.from[2]]]
+        let sv = s.mul(sg, s.splat(self.sigma));
+        // `φ` undone on the vector part; each axis takes one canonical component: a pick by
+        // loop-invariant index.
+        let v = [s.mul(c[1], sv), s.mul(c[2], sv), s.mul(c[3], sv)];
+        [s.mul(c[0], sg), v[self.from[0]], v[self.from[1]], v[self.from[2]]]
     }
 
-    /// `±` the canonical quaternion `(w, qi, qj, qk)` (the same rotation either way) and
-    /// the sum `k` of the three half-angle turn counts whose parity is the sign (see
-    /// [`sin_cos_up_to_sign`]).
+    /// `±φ(c)` for the canonical quaternion `c = (w, qi, qj, qk)` (see the type's docs; the
+    /// same rotation either way), the sum `k` of the three half-angle turn counts whose
+    /// parity is the sign (see [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign)),
+    /// and whether every half angle was within the no-reduction range.
     #[inline(always)]
-    fn canonical<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> ([S::V; 4], S::V) {
-        let h = s.splat(self.half);
-        let (sa, ca, ka) = sin_cos_up_to_sign(s, s.mul(a[0], h));
-        let (sb, cb, kb) = sin_cos_up_to_sign(s, s.mul(a[1], h));
-        let (sc, cc, kc) = sin_cos_up_to_sign(s, s.mul(a[2], h));
-        let sg = s.splat(self.sigma);
+    fn canonical<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> ([S::V; 4], S::V, bool) {
+        let h = s.splat(self.sigma * self.half);
+        let ([(sa, ca, ka), (sb, cb, kb), (sc, cc, kc)], fast) =
+            sin_cos_up_to_sign_n(s, [s.mul(a[0], h), s.mul(a[1], h), s.mul(a[2], h)]);
         let w0 = s.mul(ca, cb);
         let qa = s.mul(sa, cb);
         let qb = s.mul(ca, sb);
         let qc = s.mul(sa, sb);
-        // Expanded products of q_i(a)·q_j(b)·q_{i|k}(c) with e_i × e_j = σ e_k.
+        // Expanded products of q_i(a)·q_j(b)·q_{i|k}(c) with e_i × e_j = e_k.
         let c = if self.proper {
             [
                 s.neg_mul_add(qa, sc, s.mul(w0, cc)),
                 s.mul_add(w0, sc, s.mul(qa, cc)),
                 s.mul_add(qc, sc, s.mul(qb, cc)),
-                s.mul(sg, s.neg_mul_add(qb, sc, s.mul(qc, cc))),
+                s.neg_mul_add(qb, sc, s.mul(qc, cc)),
             ]
         } else {
             [
-                s.neg_mul_add(s.mul(sg, qc), sc, s.mul(w0, cc)),
-                s.mul_add(s.mul(sg, qb), sc, s.mul(qa, cc)),
-                s.neg_mul_add(s.mul(sg, qa), sc, s.mul(qb, cc)),
-                s.mul_add(w0, sc, s.mul(s.mul(sg, qc), cc)),
+                s.neg_mul_add(qc, sc, s.mul(w0, cc)),
+                s.mul_add(qb, sc, s.mul(qa, cc)),
+                s.neg_mul_add(qa, sc, s.mul(qb, cc)),
+                s.mul_add(w0, sc, s.mul(qc, cc)),
             ]
         };
-        (c, s.add(s.add(ka, kb), kc))
+        (c, s.add(s.add(ka, kb), kc), fast)
+    }
+
+    #[inline(always)]
+    fn rotate<S: Simd<T>>(&self, s: S, a: [S::V; 3], p: [S::V; 3]) -> ([S::V; 3], bool) {
+        let (q, _, fast) = self.canonical(s, a);
+        let [_, x, y, z] = q;
+        (sandwich(s, q, [s.add(x, x), s.add(y, y), s.add(z, z)], p), fast)
     }
 }
 
 impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
     #[inline(always)]
     fn apply(&self, s: S, a: [S::V; 3], p: [S::V; 3]) -> [S::V; 3] {
-        let ([w, x, y, z], _) = self.canonical(s, a);
-        sandwich(s, [s.mul(s.splat(self.det), w), x, y, z], s.splat(T::TWO), p)
+        self.rotate(s, a, p).0
+    }
+    /// On the no-reduction path every half angle is within π/2, so only the output's
+    /// [`nonfinite_term`] is added (a NaN angle gives a NaN point); else the range check's
+    /// sum as well.
+    #[inline(always)]
+    fn apply_checked<C: Check<T, 3>>(
+        &self,
+        s: S,
+        check: &C,
+        acc: S::V,
+        a: [S::V; 3],
+        p: [S::V; 3],
+    ) -> ([S::V; 3], S::V) {
+        let (r, fast) = self.rotate(s, a, p);
+        let acc = if fast { acc } else { check.accumulate(s, acc, a) };
+        (r, s.add(acc, nonfinite_term(s, r)))
     }
     fn axes(&self) -> [usize; 3] {
         self.to
@@ -260,20 +310,63 @@ pub(crate) struct TimeOp<T> {
 }
 
 impl<T: Real> TimeOp<T> {
-    /// `±q(t)`: the sign of [`sin_cos_up_to_sign`] is left on (the same rotation).
+    /// `±q(t)` scaled by `scale`, and whether `t·φ/2` was within the no-reduction range:
+    /// the sign of [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign) is left on (the
+    /// same rotation).
+    #[inline(always)]
+    fn quat_scaled<S: Simd<T>>(&self, s: S, t: S::V, scale: T) -> ([S::V; 4], bool) {
+        let ([(sn, cs, _)], fast) = sin_cos_up_to_sign_n(s, [s.mul(t, s.splat(self.half_phi))]);
+        let (q0, p) =
+            (|k: usize| s.splat(self.q0[k] * scale), |k: usize| s.splat(self.p[k] * scale));
+        (std::array::from_fn(|k| s.mul_add(sn, p(k), s.mul(cs, q0(k)))), fast)
+    }
+
+    /// `±q(t)`.
     #[inline(always)]
     pub(crate) fn quat<S: Simd<T>>(&self, s: S, t: S::V) -> [S::V; 4] {
-        let (sn, cs, _) = sin_cos_up_to_sign(s, s.mul(t, s.splat(self.half_phi)));
-        std::array::from_fn(|k| s.mul_add(sn, s.splat(self.p[k]), s.mul(cs, s.splat(self.q0[k]))))
+        self.quat_scaled(s, t, T::ONE).0
+    }
+
+    /// The rotated point: `q(t)` scaled by `√2` (folded into the poses), so the sandwich
+    /// takes `u` where the unit `q` takes `2u` (three adds a vector fewer).
+    #[inline(always)]
+    fn rotate<S: Simd<T>>(&self, s: S, t: S::V, p: [S::V; 3]) -> ([S::V; 3], bool) {
+        let (q, fast) = self.quat_scaled(s, t, T::TWO.sqrt());
+        let [_, x, y, z] = q;
+        (sandwich(s, q, [x, y, z], p), fast)
     }
 }
 
 impl<T: Real, S: Simd<T>> RotOp<T, S, 1> for TimeOp<T> {
     #[inline(always)]
     fn apply(&self, s: S, t: [S::V; 1], p: [S::V; 3]) -> [S::V; 3] {
-        let q = self.quat(s, t[0]);
-        sandwich(s, q, s.splat(T::TWO), p)
+        self.rotate(s, t[0], p).0
     }
+    /// As [`EulerOp`]'s: the range check's sum only off the no-reduction path.
+    #[inline(always)]
+    fn apply_checked<C: Check<T, 1>>(
+        &self,
+        s: S,
+        check: &C,
+        acc: S::V,
+        t: [S::V; 1],
+        p: [S::V; 3],
+    ) -> ([S::V; 3], S::V) {
+        let (r, fast) = self.rotate(s, t[0], p);
+        let acc = if fast { acc } else { check.accumulate(s, acc, t) };
+        (r, s.add(acc, nonfinite_term(s, r)))
+    }
+}
+
+/// `0` per lane where `x + y + z` is finite, NaN where it is not: a lane with a NaN or
+/// infinite coordinate makes a chunk's sum fail its verdict (so do coordinates whose sum
+/// overflows, beyond ~1e38 in f32, which only sends that chunk to the exact per-element
+/// test). Adds only: on Zen 3 the multiply-add pipes are what the per-point kernels are
+/// bound by, and the `x·0` multiply-adds this replaces took three of them a vector.
+#[inline(always)]
+pub(crate) fn nonfinite_term<T: Real, S: Simd<T>>(s: S, p: [S::V; 3]) -> S::V {
+    let t = s.add(s.add(p[0], p[1]), p[2]);
+    s.sub(t, t)
 }
 
 #[inline(always)]

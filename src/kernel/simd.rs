@@ -96,6 +96,13 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn div(self, a: Self::V, b: Self::V) -> Self::V;
     /// Square root (correctly rounded on every tier).
     fn sqrt(self, a: Self::V) -> Self::V;
+    /// `|a|` (exact: clears the sign bit).
+    fn abs(self, a: Self::V) -> Self::V;
+    /// The larger of `a` and `b` per lane; where either is NaN, either may be returned.
+    fn max(self, a: Self::V, b: Self::V) -> Self::V;
+    /// Whether `a ≤ b` in every lane (false for a NaN lane): a lane-wise test with one
+    /// branch, for a kernel's fast path.
+    fn all_le(self, a: Self::V, b: Self::V) -> bool;
     /// `-a` (exact: multiplies by −1).
     #[inline(always)]
     fn neg(self, a: Self::V) -> Self::V {
@@ -193,6 +200,18 @@ impl<T: Real> Simd<T> for Scalar {
         a.sqrt()
     }
     #[inline(always)]
+    fn abs(self, a: T) -> T {
+        a.abs()
+    }
+    #[inline(always)]
+    fn max(self, a: T, b: T) -> T {
+        a.max(b)
+    }
+    #[inline(always)]
+    fn all_le(self, a: T, b: T) -> bool {
+        a <= b
+    }
+    #[inline(always)]
     fn mul_add(self, a: T, b: T, c: T) -> T {
         // Deliberately unfused: `f32::mul_add` without FMA in the build is a libm call.
         a * b + c
@@ -253,6 +272,18 @@ macro_rules! impl_wide {
             #[inline(always)]
             fn sqrt(self, a: $v) -> $v {
                 a.sqrt()
+            }
+            #[inline(always)]
+            fn abs(self, a: $v) -> $v {
+                a.abs()
+            }
+            #[inline(always)]
+            fn max(self, a: $v, b: $v) -> $v {
+                a.fast_max(b)
+            }
+            #[inline(always)]
+            fn all_le(self, a: $v, b: $v) -> bool {
+                a.simd_le(b).all()
             }
             #[inline(always)]
             fn mul_add(self, a: $v, b: $v, c: $v) -> $v {

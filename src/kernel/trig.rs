@@ -63,6 +63,61 @@ pub(crate) fn sin_cos_up_to_sign<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S
     let m = f(if is_f32::<T>() { 12_582_912.0 } else { 6_755_399_441_055_744.0 });
     let k = s.sub(s.mul_add(x, f(std::f64::consts::FRAC_1_PI), m), m);
     let r = s.neg_mul_add(k, p3, s.neg_mul_add(k, p2, s.neg_mul_add(k, p1, x)));
+    let (sr, cr) = sin_cos_reduced(s, r);
+    (sr, cr, k)
+}
+
+/// Largest `|x|` whose `k` in [`sin_cos_up_to_sign`] is 0, so that its reduction is the
+/// identity (`r = x`, bit for bit): `x·(1/π)`, with `1/π` as the kernel rounds it, is at
+/// most ½, and the fused magic-number add rounds ½ to the even `1.5·2^p`. f32: `π/2`
+/// rounded to f32 (1.5707963705…, `x·(1/π)` = 0.49999999374…); f64: the double below `π/2`
+/// rounded (1.5707963267948963). Both checked exactly by `kernel::trig::tests`.
+#[inline(always)]
+pub(crate) fn no_reduction_limit<T: Real>() -> T {
+    T::from_f64(if is_f32::<T>() { 1.570_796_370_506_286_6 } else { 1.570_796_326_794_896_3 })
+}
+
+/// `(σ·sin x, σ·cos x, k)` of one vector, as [`sin_cos_up_to_sign`] returns it.
+pub(crate) type SinCosK<T, S> = (<S as Simd<T>>::V, <S as Simd<T>>::V, <S as Simd<T>>::V);
+
+/// [`sin_cos_up_to_sign`] of every `x`, and whether the reduction was skipped: when every
+/// lane of every `x` is within [`no_reduction_limit`] (the usual case for half angles, as
+/// for angles within ±180°), `k` is 0 and `r = x`, so the polynomials alone give the same
+/// bits in five fewer operations a value (two for `k`, three for `r`). One lane-wise test
+/// for all `N` values: `max |x| ≤ limit`. A NaN lane may pass it (the tiers' `max` passes
+/// over NaN), and then gives NaN as the reduction would; an infinite one never does.
+#[inline(always)]
+pub(crate) fn sin_cos_up_to_sign_n<T: Real, S: Simd<T>, const N: usize>(
+    s: S,
+    x: [S::V; N],
+) -> ([SinCosK<T, S>; N], bool) {
+    let mut m = s.abs(x[0]);
+    for &v in &x[1..] {
+        m = s.max(m, s.abs(v));
+    }
+    let zero = s.splat(T::ZERO);
+    let mut out = [(zero, zero, zero); N];
+    // Plain loops, not `array::map` or `from_fn`: their closures stayed out of line, outside
+    // the tier's target features, so every intrinsic in them became a call.
+    let fast = s.all_le(m, s.splat(no_reduction_limit::<T>()));
+    if fast {
+        for (o, &x) in out.iter_mut().zip(&x) {
+            let (sr, cr) = sin_cos_reduced(s, x);
+            *o = (sr, cr, zero);
+        }
+    } else {
+        for (o, &x) in out.iter_mut().zip(&x) {
+            *o = sin_cos_up_to_sign(s, x);
+        }
+    }
+    (out, fast)
+}
+
+/// `(sin r, cos r)` for `|r| ≤ π/2` (a few ulp beyond is fine): the polynomials of
+/// [`sin_cos_up_to_sign`].
+#[inline(always)]
+fn sin_cos_reduced<T: Real, S: Simd<T>>(s: S, r: S::V) -> (S::V, S::V) {
+    let f = |v: f64| s.splat(T::from_f64(v));
     let r2 = s.mul(r, r);
     let poly = |c: &[f64]| {
         let mut acc = f(c[c.len() - 1]);
@@ -114,7 +169,7 @@ pub(crate) fn sin_cos_up_to_sign<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S
     let (sin, cos) = if is_f32::<T>() { (&SIN32[..], &COS32[..]) } else { (&SIN[..], &COS[..]) };
     let sr = s.mul_add(s.mul(r, r2), poly(sin), r);
     let cr = s.mul_add(r2, poly(cos), f(1.0));
-    (sr, cr, k)
+    (sr, cr)
 }
 
 /// `(−1)^k` for integer-valued `k` (`|k| < 2²²`): `1 − 2d²` with `d = k − 2⌊k/2⌉ ∈ {−1, 0, 1}`.
