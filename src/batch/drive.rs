@@ -187,7 +187,7 @@ impl<T: SimdReal> Source<T, 1> for TimeSource<'_, T> {
         [self.t]
     }
     fn op(&self) -> TimeOp<T> {
-        TimeOp { q0: self.g.q0, p: self.g.p, half_phi: self.g.half_phi }
+        TimeOp::new(self.g.q0, self.g.p, self.g.half_phi)
     }
     #[inline(always)]
     fn quick(&self, t: [T; 1]) -> bool {

@@ -131,6 +131,27 @@ macro_rules! impl_x86 {
                 }
             }
             #[inline(always)]
+            fn stream_copy(self, d: &mut [$t], src: &[$t]) {
+                let m = src.len().min(d.len()) / $n * $n;
+                let (d, src) = (&mut d[..m], &src[..m]);
+                if (d.as_ptr() as usize) % $align != 0 {
+                    for (d, s) in d.chunks_exact_mut($n).zip(src.chunks_exact($n)) {
+                        <Self as Simd<$t>>::store(self, d, <Self as Simd<$t>>::load(self, s));
+                    }
+                    return;
+                }
+                let (dp, sp) = (d.as_mut_ptr(), src.as_ptr());
+                let mut j = 0;
+                while j < m {
+                    // SAFETY: `j + $n <= m`, so both ranges lie within the slices (`d`
+                    // exclusively borrowed); `d` is $align-byte aligned and $n elements are
+                    // $align bytes, so every `dp + j` is too; the caller fences
+                    // (`stream_fence`); the token proves $feat.
+                    unsafe { $stream(dp.add(j), $loadu(sp.add(j))) };
+                    j += $n;
+                }
+            }
+            #[inline(always)]
             fn prefetch(self, p: *const $t) {
                 // SAFETY: a prefetch is a hint: it never faults and has no effect on the
                 // abstract machine, whatever the address; SSE is implied by x86-64.

@@ -169,14 +169,11 @@ pub(crate) const STAGE: usize = 256;
 /// second half of a staged block.
 #[inline(always)]
 pub(crate) fn flush_stage<T: Real, S: Simd<T>>(s: S, stage: [&[T]; 3], d: [&mut [T]; 3]) {
-    let m = d[0].len();
-    let st: [&[T]; 3] = std::array::from_fn(|k| &stage[k][..m]);
-    let [dx, dy, dz] = d;
-    let (dx, dy, dz) = (&mut dx[..m], &mut dy[..m], &mut dz[..m]);
-    let mut j = 0;
-    while j + S::LANES <= m {
-        store3(s, [&mut *dx, &mut *dy, &mut *dz], j, load_k(s, &st, j), true);
-        j += S::LANES;
+    // One array at a time, its alignment tested once: the loop over the three with a test
+    // per streaming store took twelve instructions a vector more (callgrind,
+    // `examples/per_point_ir`; docs/benchmarks.md).
+    for (d, st) in d.into_iter().zip(stage) {
+        s.stream_copy(d, st);
     }
 }
 
@@ -212,7 +209,8 @@ fn stage_offset<T>(buf: *const T, streams: impl Iterator<Item = usize> + Clone) 
 /// length and the loop bound is `j + LANES <= m`, so the compiler proves each load and
 /// store in bounds: the loop over the whole span it replaces kept a length test a load and
 /// a store (callgrind, `examples/per_point_ir`, see the per-point notes in
-/// docs/benchmarks.md).
+/// docs/benchmarks.md). The loop takes a cache line of every stream a step (two vectors on
+/// AVX2) and prefetches each stream once a line, not once a vector.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn block<T: Real, S: Simd<T>, const K: usize, O, C, const CHECKED: bool>(
@@ -234,22 +232,46 @@ where
     let src: [&[T]; 3] = std::array::from_fn(|k| &src[k][..m]);
     let [ox, oy, oz] = out;
     let (ox, oy, oz) = (&mut ox[..m], &mut oy[..m], &mut oz[..m]);
+    // Vectors a cache line (a constant: the inner loop unrolls).
+    let line = (64 / (S::LANES * std::mem::size_of::<T>())).max(1);
     let mut j = 0;
-    while j + S::LANES <= m {
+    while j + line * S::LANES <= m {
         if let Some(pf) = pf {
             prefetch_streams(s, &ins, &src, j + pf);
         }
-        let (v, p) = (load_k(s, &ins, j), load_k(s, &src, j));
-        let r = if CHECKED {
-            let (r, a) = op.apply_checked(s, check, acc, v, p);
-            acc = a;
-            r
-        } else {
-            op.apply(s, v, p)
-        };
-        store3(s, [&mut *ox, &mut *oy, &mut *oz], j, r, false);
+        for _ in 0..line {
+            acc = step::<T, S, K, O, C, CHECKED>(s, op, check, &ins, &src, [ox, oy, oz], j, acc);
+            j += S::LANES;
+        }
+    }
+    while j + S::LANES <= m {
+        acc = step::<T, S, K, O, C, CHECKED>(s, op, check, &ins, &src, [ox, oy, oz], j, acc);
         j += S::LANES;
     }
+    acc
+}
+
+/// One vector of [`block`] at `j`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn step<T: Real, S: Simd<T>, const K: usize, O, C, const CHECKED: bool>(
+    s: S,
+    op: &O,
+    check: &C,
+    ins: &[&[T]; K],
+    src: &[&[T]; 3],
+    out: [&mut [T]; 3],
+    j: usize,
+    acc: S::V,
+) -> S::V
+where
+    O: RotOp<T, S, K>,
+    C: Check<T, K>,
+{
+    let (v, p) = (load_k(s, ins, j), load_k(s, src, j));
+    let (r, acc) =
+        if CHECKED { op.apply_checked(s, check, acc, v, p) } else { (op.apply(s, v, p), acc) };
+    store3(s, out, j, r, false);
     acc
 }
 

@@ -193,6 +193,8 @@ pub(crate) struct EulerOp<T> {
     pub(crate) from: [usize; 3],
     /// `to[s]`: the axis canonical component `s` goes to (`from` inverted).
     to: [usize; 3],
+    /// `σ·half`: the kernel's factor from an angle to its half angle.
+    signed_half: T,
 }
 
 impl<T: Real> EulerOp<T> {
@@ -214,7 +216,8 @@ impl<T: Real> EulerOp<T> {
         // The kernel's product relies on det P = σ (see the type's docs).
         assert_eq!(odd, parity < 0.0, "axis slots {slot:?} disagree with parity {parity}");
         let half = to_radians * T::from_f64(0.5);
-        Self { proper, sigma: T::from_f64(parity), half, perm, from, to }
+        let sigma = T::from_f64(parity);
+        Self { proper, sigma, half, perm, from, to, signed_half: sigma * half }
     }
 
     /// Largest `|angle|` (in the caller's unit) [`sin_cos`] serves.
@@ -240,7 +243,7 @@ impl<T: Real> EulerOp<T> {
     /// and whether every half angle was within the no-reduction range.
     #[inline(always)]
     fn canonical<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> ([S::V; 4], S::V, bool) {
-        let h = s.splat(self.sigma * self.half);
+        let h = s.splat(self.signed_half);
         let ([(sa, ca, ka), (sb, cb, kb), (sc, cc, kc)], fast) =
             sin_cos_up_to_sign_n(s, [s.mul(a[0], h), s.mul(a[1], h), s.mul(a[2], h)]);
         let w0 = s.mul(ca, cb);
@@ -304,34 +307,41 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
 /// the batch module's geodesic), then the sandwich.
 #[derive(Clone, Copy)]
 pub(crate) struct TimeOp<T> {
-    pub(crate) q0: [T; 4],
-    pub(crate) p: [T; 4],
-    pub(crate) half_phi: T,
+    q0: [T; 4],
+    p: [T; 4],
+    half_phi: T,
+    /// `q0` and `p` times `√2`, for [`TimeOp::rotate`].
+    scaled: [[T; 4]; 2],
 }
 
 impl<T: Real> TimeOp<T> {
-    /// `±q(t)` scaled by `scale`, and whether `t·φ/2` was within the no-reduction range:
-    /// the sign of [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign) is left on (the
-    /// same rotation).
+    pub(crate) fn new(q0: [T; 4], p: [T; 4], half_phi: T) -> Self {
+        let r2 = T::TWO.sqrt();
+        Self { q0, p, half_phi, scaled: [q0.map(|c| c * r2), p.map(|c| c * r2)] }
+    }
+
+    /// `±(cos·q0 + sin·p)` of `t·φ/2` for the given poses, and whether `t·φ/2` was within
+    /// the no-reduction range: the sign of
+    /// [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign) is left on (the same
+    /// rotation).
     #[inline(always)]
-    fn quat_scaled<S: Simd<T>>(&self, s: S, t: S::V, scale: T) -> ([S::V; 4], bool) {
+    fn geodesic<S: Simd<T>>(&self, s: S, t: S::V, q0: &[T; 4], p: &[T; 4]) -> ([S::V; 4], bool) {
         let ([(sn, cs, _)], fast) = sin_cos_up_to_sign_n(s, [s.mul(t, s.splat(self.half_phi))]);
-        let (q0, p) =
-            (|k: usize| s.splat(self.q0[k] * scale), |k: usize| s.splat(self.p[k] * scale));
-        (std::array::from_fn(|k| s.mul_add(sn, p(k), s.mul(cs, q0(k)))), fast)
+        let q = |k: usize| s.mul_add(sn, s.splat(p[k]), s.mul(cs, s.splat(q0[k])));
+        ([q(0), q(1), q(2), q(3)], fast)
     }
 
     /// `±q(t)`.
     #[inline(always)]
     pub(crate) fn quat<S: Simd<T>>(&self, s: S, t: S::V) -> [S::V; 4] {
-        self.quat_scaled(s, t, T::ONE).0
+        self.geodesic(s, t, &self.q0, &self.p).0
     }
 
-    /// The rotated point: `q(t)` scaled by `√2` (folded into the poses), so the sandwich
-    /// takes `u` where the unit `q` takes `2u` (three adds a vector fewer).
+    /// The rotated point: `q(t)` scaled by `√2` (folded into the poses once a span), so the
+    /// sandwich takes `u` where the unit `q` takes `2u` (three adds a vector fewer).
     #[inline(always)]
     fn rotate<S: Simd<T>>(&self, s: S, t: S::V, p: [S::V; 3]) -> ([S::V; 3], bool) {
-        let (q, fast) = self.quat_scaled(s, t, T::TWO.sqrt());
+        let (q, fast) = self.geodesic(s, t, &self.scaled[0], &self.scaled[1]);
         let [_, x, y, z] = q;
         (sandwich(s, q, [x, y, z], p), fast)
     }

@@ -59,6 +59,18 @@ pub trait Simd<T: Real>: Copy + Send + Sync + 'static {
     fn store_stream(self, d: &mut [T], v: Self::V) {
         self.store(d, v);
     }
+    /// Copies the whole vectors of `src` (its length rounded down to `LANES`) into `d` with
+    /// [`Simd::store_stream`]. The intrinsic tiers test `d`'s alignment once for the run
+    /// instead of once a store.
+    #[inline(always)]
+    fn stream_copy(self, d: &mut [T], src: &[T]) {
+        let mut j = 0;
+        while j + Self::LANES <= src.len().min(d.len()) {
+            let v = self.load(&src[j..j + Self::LANES]);
+            self.store_stream(&mut d[j..j + Self::LANES], v);
+            j += Self::LANES;
+        }
+    }
     /// Hints the CPU to fetch the cache line at `p` into the caches; never faults, never
     /// dereferences in the Rust sense (any address is fine). No-op by default.
     #[inline(always)]
