@@ -245,6 +245,101 @@ mod tests {
         assert!(w <= 2.0 * f64::EPSILON, "f64: worst abs error {w:e}");
     }
 
+    /// The no-reduction limit is exact: `L·(1/π) ≤ ½` with the product taken exactly, and
+    /// the next value up is beyond ½ (f32) or at it (f64, where the product rounds to ½).
+    #[test]
+    fn no_reduction_limit_is_exact() {
+        let c32 = f64::from(std::f64::consts::FRAC_1_PI as f32);
+        let l32 = no_reduction_limit::<f32>();
+        assert!(f64::from(l32) * c32 <= 0.5, "f32 limit {l32} reduces");
+        assert!(f64::from(l32.next_up()) * c32 > 0.5);
+        let (l64, c64) = (no_reduction_limit::<f64>(), std::f64::consts::FRAC_1_PI);
+        let p = l64 * c64;
+        // p + err is the exact product.
+        let err = l64.mul_add(c64, -p);
+        assert!(p < 0.5 || (p == 0.5 && err <= 0.0), "f64 limit {l64} reduces");
+        assert!(l64.next_up() * c64 >= 0.5);
+    }
+
+    /// [`sin_cos_up_to_sign_n`] on every tier of this machine: the same bits as
+    /// [`sin_cos_up_to_sign`] lane by lane, with `k = 0` and the fast flag set exactly when
+    /// every lane of every value is within the limit (a NaN lane may go either way) — values
+    /// on both sides of it, at it, ±0, ±π/2, NaN and infinity, mixed within vectors.
+    struct FastPathAgrees<'a, T>(&'a [T]);
+
+    impl<T: Real> crate::kernel::simd::Kernel<T> for FastPathAgrees<'_, T> {
+        type Output = std::result::Result<(), String>;
+        #[inline(always)]
+        fn run<S: Simd<T>>(self, s: S) -> Self::Output {
+            let xs = self.0;
+            let lim = no_reduction_limit::<T>();
+            let l = S::LANES;
+            let mut out = [[T::ZERO; 16]; 6];
+            for start in 0..xs.len() {
+                let vals: [Vec<T>; 3] = std::array::from_fn(|k| {
+                    (0..l).map(|j| xs[(start + 7 * k + j) % xs.len()]).collect()
+                });
+                let v: [S::V; 3] = std::array::from_fn(|k| s.load(&vals[k]));
+                let (got, fast) = sin_cos_up_to_sign_n(s, v);
+                let want_fast = vals.iter().flatten().all(|x| x.abs() <= lim);
+                // A NaN lane may take either path (the tiers' `max` passes over it); a lane
+                // beyond the limit never takes the fast one.
+                let nan = vals.iter().flatten().any(|x| x.to_f64().is_nan());
+                let beyond = vals.iter().flatten().any(|x| x.abs() > lim);
+                if fast != want_fast && !(nan && !beyond) {
+                    return Err(format!("{vals:?}: fast path {fast}, expected {want_fast}"));
+                }
+                for k in 0..3 {
+                    let (ws, wc, wk) = sin_cos_up_to_sign(s, v[k]);
+                    for (o, x) in out.iter_mut().zip([got[k].0, got[k].1, got[k].2, ws, wc, wk]) {
+                        s.store(o, x);
+                    }
+                    for j in 0..l {
+                        let bits = |o: &[T; 16]| o[j].to_f64().to_bits();
+                        // A NaN value's k is 0 on the fast path, NaN off it.
+                        let parts = if vals[k][j].to_f64().is_nan() { 2 } else { 3 };
+                        let same = (0..parts).all(|m| {
+                            bits(&out[m]) == bits(&out[m + 3])
+                                || (out[m][j].to_f64().is_nan() && out[m + 3][j].to_f64().is_nan())
+                        });
+                        if !same || (fast && parts == 3 && out[5][j] != T::ZERO) {
+                            return Err(format!(
+                                "x = {:?}: {:?} against {:?}",
+                                vals[k][j],
+                                [out[0][j], out[1][j], out[2][j]],
+                                [out[3][j], out[4][j], out[5][j]]
+                            ));
+                        }
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+
+    fn fast_path_on_every_tier<T: crate::dispatch::SimdReal>() {
+        let lim = no_reduction_limit::<T>();
+        let up = T::from_f64(lim.to_f64() * (1.0 + 2.0 * T::EPSILON.to_f64()));
+        let mut xs: Vec<T> = [0.0, -0.0, 1e-30, 0.5, -1.0, FRAC_PI_2, -FRAC_PI_2, 1.6, 3.0, -40.0]
+            .into_iter()
+            .map(T::from_f64)
+            .collect();
+        xs.extend([lim, -lim, up, -up, T::from_f64(f64::NAN), T::from_f64(f64::INFINITY)]);
+        // Long runs of in-range values, so whole vectors take the fast path.
+        xs.extend((0..40).map(|i| T::from_f64((f64::from(i) - 20.0) * 0.0785)));
+        for tier in crate::dispatch::Tier::available() {
+            if let Err(e) = crate::dispatch::run(tier, FastPathAgrees(&xs)).unwrap() {
+                panic!("{tier:?}: {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_path_gives_the_reduced_bits_on_every_tier() {
+        fast_path_on_every_tier::<f32>();
+        fast_path_on_every_tier::<f64>();
+    }
+
     #[test]
     fn signed_zero_and_exact_points() {
         for x in [0.0f32, -0.0] {

@@ -443,7 +443,8 @@ mod props {
 /// and its neighbours) and ±0, through the fused Euler kernel on every tier and for every
 /// convention, in f32 and f64, against the f64 matrix reference of the same stored angles;
 /// then the range limit on both sides (16384 rad: 8192 rad of half angle; such chunks fail
-/// the vector test and take the element path); and deskew times where `t·φ/2` crosses
+/// the vector test and take the element path), and the no-reduction fast path's limit on
+/// both sides (`kernel::trig::no_reduction_limit`); and deskew times where `t·φ/2` crosses
 /// (m + ½)π.
 #[test]
 fn fused_euler_and_deskew_across_the_turn_boundaries() {
@@ -456,7 +457,26 @@ fn fused_euler_and_deskew_across_the_turn_boundaries() {
         }
     }
     let limits = vec![16384.0, -16384.0, 16383.0, 16385.0, -16385.0, 1.0, -0.0];
-    for vals in [edges, limits] {
+    // The no-reduction fast path: half angles up to π/2 rounded to f32 (angle
+    // 3.1415927410125732, f32 π) and up to the double below π/2 rounded (angle
+    // 3.1415926535897927), and the values just past them, mixed with small angles and ±0
+    // so that vectors take either path.
+    let pi32 = f64::from(std::f32::consts::PI);
+    let fast = vec![
+        pi32,
+        -pi32,
+        f64::from(std::f32::consts::PI.next_up()),
+        -f64::from(std::f32::consts::PI.next_up()),
+        PI.next_down(),
+        -PI.next_down(),
+        PI,
+        -PI,
+        0.25,
+        -0.0,
+        0.0,
+        -2.5,
+    ];
+    for vals in [edges, limits, fast] {
         euler_at(&vals);
     }
     deskew_at_turns();
