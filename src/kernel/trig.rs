@@ -286,7 +286,7 @@ mod tests {
                 // beyond the limit never takes the fast one.
                 let nan = vals.iter().flatten().any(|x| x.to_f64().is_nan());
                 let beyond = vals.iter().flatten().any(|x| x.abs() > lim);
-                if fast != want_fast && !(nan && !beyond) {
+                if fast != want_fast && (beyond || !nan) {
                     return Err(format!("{vals:?}: fast path {fast}, expected {want_fast}"));
                 }
                 for k in 0..3 {
