@@ -40,9 +40,11 @@ pub(crate) fn trig_limit<T: Real>() -> T {
 /// the same `|k|` as before and `|k|` is half what a π/2 reduction gives). Polynomials on
 /// [−π/2, π/2]: f32, near-minimax fits of this crate's own (Lawson's iteratively reweighted
 /// least squares on 20001 Chebyshev-spaced points, `scripts/fit_sin_cos.py`; absolute error
-/// of the fit 4.6e-9 for the sine, degree 9, and 2.4e-10 for the cosine, degree 10); f64,
-/// Taylor to r²¹ and r²² (the first omitted terms, (π/2)²³/23! ≈ 1.2e-18 and
-/// (π/2)²⁴/24! ≈ 8e-20, are below a hundredth of an ulp).
+/// of the fit 4.6e-9 for the sine, degree 9, and 5.3e-8 for the cosine, degree 8 — degree
+/// 10's 2.4e-10 cost one more multiply-add a value, and the per-point Euler kernel is bound
+/// by its multiply-adds; worst error on the test grid 1.63e-7 → 2.20e-7, against the
+/// bound of 2.38e-7); f64, Taylor to r²¹ and r²² (the first omitted terms,
+/// (π/2)²³/23! ≈ 1.2e-18 and (π/2)²⁴/24! ≈ 8e-20, are below a hundredth of an ulp).
 #[inline(always)]
 pub(crate) fn sin_cos_up_to_sign<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S::V, S::V) {
     let f = |v: f64| s.splat(T::from_f64(v));
