@@ -271,7 +271,7 @@ where
     let (v, p) = (load_k(s, ins, j), load_k(s, src, j));
     let (r, acc) =
         if CHECKED { op.apply_checked(s, check, acc, v, p) } else { (op.apply(s, v, p), acc) };
-    store3(s, out, j, r, false);
+    store3(s, out, j, r);
     acc
 }
 

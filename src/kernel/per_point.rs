@@ -409,26 +409,14 @@ pub(crate) fn store3_partial<T: Real, S: Simd<T>>(s: S, d: [&mut [T]; 3], i: usi
     s.store_partial(&mut dz[i..], r[2]);
 }
 
-/// Stores one block of rotated points at `i`: streaming stores (bypassing the caches where
-/// the address is aligned for them, else plain stores) or ordinary ones.
+/// Stores one vector of rotated points at `i` (ordinary stores: the streaming ones go out
+/// of the stage through [`Simd::stream_copy`]).
 #[inline(always)]
-pub(crate) fn store3<T: Real, S: Simd<T>>(
-    s: S,
-    d: [&mut [T]; 3],
-    i: usize,
-    r: [S::V; 3],
-    stream: bool,
-) {
+pub(crate) fn store3<T: Real, S: Simd<T>>(s: S, d: [&mut [T]; 3], i: usize, r: [S::V; 3]) {
     let [dx, dy, dz] = d;
-    if stream {
-        s.store_stream(&mut dx[i..], r[0]);
-        s.store_stream(&mut dy[i..], r[1]);
-        s.store_stream(&mut dz[i..], r[2]);
-    } else {
-        s.store(&mut dx[i..], r[0]);
-        s.store(&mut dy[i..], r[1]);
-        s.store(&mut dz[i..], r[2]);
-    }
+    s.store(&mut dx[i..], r[0]);
+    s.store(&mut dy[i..], r[1]);
+    s.store(&mut dz[i..], r[2]);
 }
 
 /// Runs `op` over `src` into `dst` (all arrays already of one length): the checked
