@@ -40,9 +40,11 @@ pub(crate) fn trig_limit<T: Real>() -> T {
 /// the same `|k|` as before and `|k|` is half what a π/2 reduction gives). Polynomials on
 /// [−π/2, π/2]: f32, near-minimax fits of this crate's own (Lawson's iteratively reweighted
 /// least squares on 20001 Chebyshev-spaced points, `scripts/fit_sin_cos.py`; absolute error
-/// of the fit 4.6e-9 for the sine, degree 9, and 2.4e-10 for the cosine, degree 10); f64,
-/// Taylor to r²¹ and r²² (the first omitted terms, (π/2)²³/23! ≈ 1.2e-18 and
-/// (π/2)²⁴/24! ≈ 8e-20, are below a hundredth of an ulp).
+/// of the fit 4.6e-9 for the sine, degree 9, and 5.3e-8 for the cosine, degree 8 — degree
+/// 10's 2.4e-10 cost one more multiply-add a value, and the per-point Euler kernel is bound
+/// by its multiply-adds; worst error on the test grid 1.63e-7 → 2.20e-7, against the
+/// bound of 2.38e-7); f64, Taylor to r²¹ and r²² (the first omitted terms,
+/// (π/2)²³/23! ≈ 1.2e-18 and (π/2)²⁴/24! ≈ 8e-20, are below a hundredth of an ulp).
 #[inline(always)]
 pub(crate) fn sin_cos_up_to_sign<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S::V, S::V) {
     let f = |v: f64| s.splat(T::from_f64(v));
@@ -63,6 +65,61 @@ pub(crate) fn sin_cos_up_to_sign<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S
     let m = f(if is_f32::<T>() { 12_582_912.0 } else { 6_755_399_441_055_744.0 });
     let k = s.sub(s.mul_add(x, f(std::f64::consts::FRAC_1_PI), m), m);
     let r = s.neg_mul_add(k, p3, s.neg_mul_add(k, p2, s.neg_mul_add(k, p1, x)));
+    let (sr, cr) = sin_cos_reduced(s, r);
+    (sr, cr, k)
+}
+
+/// Largest `|x|` whose `k` in [`sin_cos_up_to_sign`] is 0, so that its reduction is the
+/// identity (`r = x`, bit for bit): `x·(1/π)`, with `1/π` as the kernel rounds it, is at
+/// most ½, and the fused magic-number add rounds ½ to the even `1.5·2^p`. f32: `π/2`
+/// rounded to f32 (1.5707963705…, `x·(1/π)` = 0.49999999374…); f64: the double below `π/2`
+/// rounded (1.5707963267948963). Both checked exactly by `kernel::trig::tests`.
+#[inline(always)]
+pub(crate) fn no_reduction_limit<T: Real>() -> T {
+    T::from_f64(if is_f32::<T>() { 1.570_796_370_506_286_6 } else { 1.570_796_326_794_896_3 })
+}
+
+/// `(σ·sin x, σ·cos x, k)` of one vector, as [`sin_cos_up_to_sign`] returns it.
+pub(crate) type SinCosK<T, S> = (<S as Simd<T>>::V, <S as Simd<T>>::V, <S as Simd<T>>::V);
+
+/// [`sin_cos_up_to_sign`] of every `x`, and whether the reduction was skipped: when every
+/// lane of every `x` is within [`no_reduction_limit`] (the usual case for half angles, as
+/// for angles within ±180°), `k` is 0 and `r = x`, so the polynomials alone give the same
+/// bits in five fewer operations a value (two for `k`, three for `r`). One lane-wise test
+/// for all `N` values: `max |x| ≤ limit`. A NaN lane may pass it (the tiers' `max` passes
+/// over NaN), and then gives NaN as the reduction would; an infinite one never does.
+#[inline(always)]
+pub(crate) fn sin_cos_up_to_sign_n<T: Real, S: Simd<T>, const N: usize>(
+    s: S,
+    x: [S::V; N],
+) -> ([SinCosK<T, S>; N], bool) {
+    let mut m = s.abs(x[0]);
+    for &v in &x[1..] {
+        m = s.max(m, s.abs(v));
+    }
+    let zero = s.splat(T::ZERO);
+    let mut out = [(zero, zero, zero); N];
+    // Plain loops, not `array::map` or `from_fn`: their closures stayed out of line, outside
+    // the tier's target features, so every intrinsic in them became a call.
+    let fast = s.all_le(m, s.splat(no_reduction_limit::<T>()));
+    if fast {
+        for (o, &x) in out.iter_mut().zip(&x) {
+            let (sr, cr) = sin_cos_reduced(s, x);
+            *o = (sr, cr, zero);
+        }
+    } else {
+        for (o, &x) in out.iter_mut().zip(&x) {
+            *o = sin_cos_up_to_sign(s, x);
+        }
+    }
+    (out, fast)
+}
+
+/// `(sin r, cos r)` for `|r| ≤ π/2` (a few ulp beyond is fine): the polynomials of
+/// [`sin_cos_up_to_sign`].
+#[inline(always)]
+fn sin_cos_reduced<T: Real, S: Simd<T>>(s: S, r: S::V) -> (S::V, S::V) {
+    let f = |v: f64| s.splat(T::from_f64(v));
     let r2 = s.mul(r, r);
     let poly = |c: &[f64]| {
         let mut acc = f(c[c.len() - 1]);
@@ -104,17 +161,16 @@ pub(crate) fn sin_cos_up_to_sign<T: Real, S: Simd<T>>(s: S, x: S::V) -> (S::V, S
         -0.000_198_066_151_842_541_36,
         2.600_054_732_243_215e-6,
     ];
-    const COS32: [f64; 5] = [
-        -0.499_999_995_495_565_73,
-        0.041_666_640_728_035_93,
-        -0.001_388_840_350_790_87,
-        2.476_188_623_238_076_4e-5,
-        -2.607_710_506_905_003_3e-7,
+    const COS32: [f64; 4] = [
+        -0.499_999_322_929_742_6,
+        0.041_663_989_452_793_045,
+        -0.001_385_592_716_913_210_8,
+        2.319_438_614_267_754_8e-5,
     ];
     let (sin, cos) = if is_f32::<T>() { (&SIN32[..], &COS32[..]) } else { (&SIN[..], &COS[..]) };
     let sr = s.mul_add(s.mul(r, r2), poly(sin), r);
     let cr = s.mul_add(r2, poly(cos), f(1.0));
-    (sr, cr, k)
+    (sr, cr)
 }
 
 /// `(−1)^k` for integer-valued `k` (`|k| < 2²²`): `1 − 2d²` with `d = k − 2⌊k/2⌉ ∈ {−1, 0, 1}`.
@@ -189,6 +245,101 @@ mod tests {
     fn sin_cos_f64_within_two_ulp_of_one() {
         let w = worst::<f64>();
         assert!(w <= 2.0 * f64::EPSILON, "f64: worst abs error {w:e}");
+    }
+
+    /// The no-reduction limit is exact: `L·(1/π) ≤ ½` with the product taken exactly, and
+    /// the next value up is beyond ½ (f32) or at it (f64, where the product rounds to ½).
+    #[test]
+    fn no_reduction_limit_is_exact() {
+        let c32 = f64::from(std::f64::consts::FRAC_1_PI as f32);
+        let l32 = no_reduction_limit::<f32>();
+        assert!(f64::from(l32) * c32 <= 0.5, "f32 limit {l32} reduces");
+        assert!(f64::from(l32.next_up()) * c32 > 0.5);
+        let (l64, c64) = (no_reduction_limit::<f64>(), std::f64::consts::FRAC_1_PI);
+        let p = l64 * c64;
+        // p + err is the exact product.
+        let err = l64.mul_add(c64, -p);
+        assert!(p < 0.5 || (p == 0.5 && err <= 0.0), "f64 limit {l64} reduces");
+        assert!(l64.next_up() * c64 >= 0.5);
+    }
+
+    /// [`sin_cos_up_to_sign_n`] on every tier of this machine: the same bits as
+    /// [`sin_cos_up_to_sign`] lane by lane, with `k = 0` and the fast flag set exactly when
+    /// every lane of every value is within the limit (a NaN lane may go either way) — values
+    /// on both sides of it, at it, ±0, ±π/2, NaN and infinity, mixed within vectors.
+    struct FastPathAgrees<'a, T>(&'a [T]);
+
+    impl<T: Real> crate::kernel::simd::Kernel<T> for FastPathAgrees<'_, T> {
+        type Output = std::result::Result<(), String>;
+        #[inline(always)]
+        fn run<S: Simd<T>>(self, s: S) -> Self::Output {
+            let xs = self.0;
+            let lim = no_reduction_limit::<T>();
+            let l = S::LANES;
+            let mut out = [[T::ZERO; 16]; 6];
+            for start in 0..xs.len() {
+                let vals: [Vec<T>; 3] = std::array::from_fn(|k| {
+                    (0..l).map(|j| xs[(start + 7 * k + j) % xs.len()]).collect()
+                });
+                let v: [S::V; 3] = std::array::from_fn(|k| s.load(&vals[k]));
+                let (got, fast) = sin_cos_up_to_sign_n(s, v);
+                let want_fast = vals.iter().flatten().all(|x| x.abs() <= lim);
+                // A NaN lane may take either path (the tiers' `max` passes over it); a lane
+                // beyond the limit never takes the fast one.
+                let nan = vals.iter().flatten().any(|x| x.to_f64().is_nan());
+                let beyond = vals.iter().flatten().any(|x| x.abs() > lim);
+                if fast != want_fast && (beyond || !nan) {
+                    return Err(format!("{vals:?}: fast path {fast}, expected {want_fast}"));
+                }
+                for k in 0..3 {
+                    let (ws, wc, wk) = sin_cos_up_to_sign(s, v[k]);
+                    for (o, x) in out.iter_mut().zip([got[k].0, got[k].1, got[k].2, ws, wc, wk]) {
+                        s.store(o, x);
+                    }
+                    for j in 0..l {
+                        let bits = |o: &[T; 16]| o[j].to_f64().to_bits();
+                        // A NaN value's k is 0 on the fast path, NaN off it.
+                        let parts = if vals[k][j].to_f64().is_nan() { 2 } else { 3 };
+                        let same = (0..parts).all(|m| {
+                            bits(&out[m]) == bits(&out[m + 3])
+                                || (out[m][j].to_f64().is_nan() && out[m + 3][j].to_f64().is_nan())
+                        });
+                        if !same || (fast && parts == 3 && out[5][j] != T::ZERO) {
+                            return Err(format!(
+                                "x = {:?}: {:?} against {:?}",
+                                vals[k][j],
+                                [out[0][j], out[1][j], out[2][j]],
+                                [out[3][j], out[4][j], out[5][j]]
+                            ));
+                        }
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+
+    fn fast_path_on_every_tier<T: crate::dispatch::SimdReal>() {
+        let lim = no_reduction_limit::<T>();
+        let up = T::from_f64(lim.to_f64() * (1.0 + 2.0 * T::EPSILON.to_f64()));
+        let mut xs: Vec<T> = [0.0, -0.0, 1e-30, 0.5, -1.0, FRAC_PI_2, -FRAC_PI_2, 1.6, 3.0, -40.0]
+            .into_iter()
+            .map(T::from_f64)
+            .collect();
+        xs.extend([lim, -lim, up, -up, T::from_f64(f64::NAN), T::from_f64(f64::INFINITY)]);
+        // Long runs of in-range values, so whole vectors take the fast path.
+        xs.extend((0..40).map(|i| T::from_f64((f64::from(i) - 20.0) * 0.0785)));
+        for tier in crate::dispatch::Tier::available() {
+            if let Err(e) = crate::dispatch::run(tier, FastPathAgrees(&xs)).unwrap() {
+                panic!("{tier:?}: {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_path_gives_the_reduced_bits_on_every_tier() {
+        fast_path_on_every_tier::<f32>();
+        fast_path_on_every_tier::<f64>();
     }
 
     #[test]
