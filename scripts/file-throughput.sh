@@ -2,11 +2,12 @@
 # Files at the speed of the disk: `rotbatch rotate` on 10M-point files tiled from the real
 # test data in .cache/testdata (scripts/fetch-test-data.sh), against `cat IN > OUT` and the
 # Python pipelines a user would write instead (laspy + lazrs, plyfile + numpy, Open3D when
-# it can be installed), all in one run, best of RUNS each, files in the page cache.
+# it can be installed), all in one run, files in the page cache. Each comparison runs its two
+# commands in interleaved rounds and takes the best of RUNS of each (see `pair` below).
 #
 # Usage: scripts/file-throughput.sh [DIR] [RUNS] [THREADS]
 #   DIR      where the generated files go (default /dev/shm, else /tmp); never committed
-#   RUNS     repetitions, best taken (default 3)
+#   RUNS     interleaved rounds, best taken (default 3)
 #   THREADS  --threads for rotbatch and the Python pools (default: all cores)
 # The Python packages go to a venv under .cache/venv (created on first use; ROTBATCH_VENV
 # names another). With
@@ -98,9 +99,30 @@ if [[ ! -f $w/big.3.xyz ]]; then
 fi
 
 # --- timing -----------------------------------------------------------------------------
-best() { sort -n | head -1; }
-t() { local s e; s=$(date +%s.%N); "$@" >/dev/null 2>&1; e=$(date +%s.%N); echo "$e - $s" | bc; }
-time_best() { local r=(); for _ in $(seq "$runs"); do r+=("$(t "$@")"); done; printf '%s\n' "${r[@]}" | best; }
+# This VM's memory bandwidth swings by up to 2x from minute to minute, so two commands timed
+# in separate blocks of runs can differ by the swing alone. Every comparison is therefore
+# made in interleaved rounds (A, B, A, B, ...), best of RUNS each, with the ratio of every
+# round printed beside the ratio of the bests so the spread is visible. Each run's output is
+# removed before it starts (untimed), so no run pays for freeing the previous one's pages.
+t() { # OUT CMD: seconds of one run of the shell command CMD, after removing OUT
+    local s e
+    rm -f "$1"
+    s=$(date +%s.%N); eval "$2" >/dev/null 2>&1; e=$(date +%s.%N)
+    echo "$e - $s" | bc
+}
+best() { printf '%s\n' "$@" | sort -n | head -1; }
+pair() { # OUT_A CMD_A OUT_B CMD_B: RUNS interleaved rounds; sets ta, tb (bests) and rounds
+    local ra=() rb=() i a b
+    rounds=""
+    for i in $(seq "$runs"); do
+        a=$(t "$1" "$2"); b=$(t "$3" "$4")
+        ra+=("$a"); rb+=("$b")
+        rounds+="${rounds:+ }$(printf '%.2f' "$(echo "$a / $b" | bc -l)")"
+    done
+    ta=$(best "${ra[@]}"); tb=$(best "${rb[@]}")
+    rm -f "$1" "$3"
+}
+q() { printf "'%s'" "$1"; } # single-quoted for the eval of t
 
 cat >"$w/laspy_rot.py" <<'PY'
 import sys, numpy as np, laspy
@@ -151,63 +173,72 @@ md=$w/files.md
     echo "bunny (binary PLY, float x y z + normals; XYZ and CSV with the same six columns, of which"
     echo "XYZ rotates x y z and copies the rest while CSV rotates the named normals too; and XYZ"
     echo "with x y z only), page"
-    echo "cache, \`--euler ZYX:30,20,10 --threads $threads\`, best of $runs, measured $(date -u '+%Y-%m-%d %H:%M UTC')"
+    echo "cache, \`--euler ZYX:30,20,10 --threads $threads\`, best of $runs in interleaved rounds"
+    echo "(\`cat\`, rotbatch, \`cat\`, rotbatch, …; the ratio of each round beside the ratio of the bests), measured $(date -u '+%Y-%m-%d %H:%M UTC')"
     echo "by \`scripts/file-throughput.sh\` (load average at start: $(cut -d' ' -f1 /proc/loadavg) on $(nproc) cores)."
     echo
-    echo "| format | size | \`cat IN > OUT\` | rotbatch rotate | Mpoints/s | of cat |"
-    echo "|---|---:|---:|---:|---:|---:|"
+    echo "| format | size | \`cat IN > OUT\` | rotbatch rotate | Mpoints/s | of cat | rounds |"
+    echo "|---|---:|---:|---:|---:|---:|---:|"
 } >"$md"
 # GNU cat (coreutils 9) copies with copy_file_range: one copy inside the kernel, where a
 # rewrite must read (one copy out) and write (one copy in). On tmpfs the write, which
 # allocates the output's pages, is most of either (strace -c, -T).
-row() { # format file ext
-    local f=$1 in=$w/big.$2 out=$w/out.$2 c r mp
-    c=$(time_best sh -c "cat '$in' > '$out.cat' && sync '$out.cat'")
-    r=$(time_best "$bin" rotate "$in" "$out" "${rot[@]}" --force)
-    mp=$(echo "$n / $r / 1000000" | bc -l)
-    printf '%-6s %8.0f MB  cat %6.2f s  rotbatch %6.2f s  %6.1f Mpoints/s  %.2f of cat\n' \
-        "$f" "$(echo "$(stat -c %s "$in") / 1000000" | bc -l)" "$c" "$r" "$mp" "$(echo "$c / $r" | bc -l)"
-    printf '| %s | %.0f MB | %.2f s | %.2f s | %.1f | %.2f |\n' "$f" \
-        "$(echo "$(stat -c %s "$in") / 1000000" | bc -l)" "$c" "$r" "$mp" "$(echo "$c / $r" | bc -l)" >>"$md"
-    eval "rb_${2//./_}=$r"
-    rm -f "$out" "$out.cat"
+rotate() { # IN OUT [THREADS]: the rotbatch command line, quoted for t
+    echo "$(q "$bin") rotate $(q "$1") $(q "$2") --euler ZYX:30,20,10 --threads ${3:-$threads} --force"
 }
-echo "files in $w, $runs runs each (best), --threads $threads, $(nproc) cores"
+row() { # format file ext
+    local f=$1 in=$w/big.$2 out=$w/out.$2 mb mp
+    pair "$out.cat" "cat $(q "$in") > $(q "$out.cat") && sync $(q "$out.cat")" "$out" "$(rotate "$in" "$out")"
+    mb=$(echo "$(stat -Lc %s "$in") / 1000000" | bc -l)
+    mp=$(echo "$n / $tb / 1000000" | bc -l)
+    printf '%-6s %8.0f MB  cat %6.2f s  rotbatch %6.2f s  %6.1f Mpoints/s  %.2f of cat  (rounds %s)\n' \
+        "$f" "$mb" "$ta" "$tb" "$mp" "$(echo "$ta / $tb" | bc -l)" "$rounds"
+    printf '| %s | %.0f MB | %.2f s | %.2f s | %.1f | %.2f | %s |\n' "$f" "$mb" "$ta" "$tb" "$mp" \
+        "$(echo "$ta / $tb" | bc -l)" "$rounds" >>"$md"
+    eval "rb_${2//./_}=$tb"
+}
+echo "files in $w, $runs interleaved rounds each (best), --threads $threads, $(nproc) cores"
 row PLY ply
 row LAS las
 row LAZ laz
 row XYZ xyz
 row "XYZ x y z" 3.xyz
 row CSV csv
-echo "Python pipelines (same points, same machine, best of $runs each):"
-{ echo; echo "| the same job in Python | time | rotbatch is |"; echo "|---|---:|---:|"; } >>"$md"
-py_row() { printf '| %s | %.2f s | %.1f× faster |\n' "$1" "$2" "$(echo "$2 / $3" | bc -l)" >>"$md"; }
-lp=$(time_best "$py" "$w/laspy_rot.py" "$w/big.las" "$w/py.las" par)
-printf '  laspy + numpy, LAS:             %6.2f s   rotbatch is %.1fx faster\n' "$lp" "$(echo "$lp / $rb_las" | bc -l)"
-py_row "laspy + numpy, LAS" "$lp" "$rb_las"
-lz=$(time_best "$py" "$w/laspy_rot.py" "$w/big.laz" "$w/py.laz" par)
-printf '  laspy + lazrs (LazrsParallel):  %6.2f s   rotbatch is %.1fx faster\n' "$lz" "$(echo "$lz / $rb_laz" | bc -l)"
-py_row "laspy + lazrs \`LazrsParallel\`, LAZ" "$lz" "$rb_laz"
-pf=$(time_best "$py" "$w/plyfile_rot.py" "$w/big.ply" "$w/py.ply")
-printf '  plyfile + numpy, PLY:           %6.2f s   rotbatch is %.1fx faster\n' "$pf" "$(echo "$pf / $rb_ply" | bc -l)"
-py_row "plyfile + numpy, PLY" "$pf" "$rb_ply"
+echo "Python pipelines (same points, same machine, rounds interleaved with rotbatch, best of $runs each):"
+{
+    echo
+    echo "| the same job in Python | time | rotbatch, same rounds | rotbatch is | rounds |"
+    echo "|---|---:|---:|---:|---:|"
+} >>"$md"
+py_row() { # label IN ext script [args]: the pipeline and rotbatch in interleaved rounds
+    local label=$1 in=$2 ext=$3 script=$4
+    pair "$w/py.$ext" "$(q "$py") $(q "$script") $(q "$in") $(q "$w/py.$ext") ${5:-}" \
+        "$w/out.$ext" "$(rotate "$in" "$w/out.$ext")"
+    printf '  %-31s %6.2f s   rotbatch %5.2f s, %.1fx faster  (rounds %s)\n' "$label:" "$ta" "$tb" \
+        "$(echo "$ta / $tb" | bc -l)" "$rounds"
+    printf '| %s | %.2f s | %.2f s | %.1f× faster | %s |\n' "$label" "$ta" "$tb" \
+        "$(echo "$ta / $tb" | bc -l)" "$rounds" >>"$md"
+}
+py_row "laspy + numpy, LAS" "$w/big.las" las "$w/laspy_rot.py" par
+py_row "laspy + lazrs \`LazrsParallel\`, LAZ" "$w/big.laz" laz "$w/laspy_rot.py" par
+py_row "plyfile + numpy, PLY" "$w/big.ply" ply "$w/plyfile_rot.py"
 if [[ $have_open3d == 1 ]]; then
-    o3=$(time_best "$py" "$w/open3d_rot.py" "$w/big.ply" "$w/o3d.ply")
-    printf '  Open3D, PLY:                    %6.2f s   rotbatch is %.1fx faster\n' "$o3" "$(echo "$o3 / $rb_ply" | bc -l)"
-    py_row "Open3D, PLY" "$o3" "$rb_ply"
+    py_row "Open3D, PLY" "$w/big.ply" ply "$w/open3d_rot.py"
 else
     echo "  Open3D: skipped (not importable from $venv: pip install open3d there; it needs libusb-1.0)"
 fi
 peak=$( { /usr/bin/time -f %M "$bin" rotate "$w/big.laz" "$w/out.laz" "${rot[@]}" --force >/dev/null; } 2>&1 | tail -1 || echo "?")
 echo "peak RSS, LAZ rewrite: $((peak / 1024)) MiB"
 { echo; echo "Peak RSS of the LAZ rewrite: $((peak / 1024)) MiB (the file streams in bounded chunks)."; } >>"$md"
-t1=$(time_best "$bin" rotate "$w/big.laz" "$w/out.laz" --euler ZYX:30,20,10 --threads 1 --force)
-echo "LAZ with --threads 1: $t1 s (--threads $threads: $rb_laz s)"
-printf '\nLAZ on one thread: %.2f s; on %s: %.2f s (%.2f×).\n' "$t1" "$threads" "$rb_laz" "$(echo "$t1 / $rb_laz" | bc -l)" >>"$md"
-tx=$(time_best "$bin" rotate "$w/big.3.xyz" "$w/out.3.xyz" --euler ZYX:30,20,10 --threads 1 --force)
-echo "XYZ x y z with --threads 1: $tx s (--threads $threads: $rb_3_xyz s)"
-printf '\nXYZ x y z on one thread: %.2f s, %.1f Mpoints/s; on %s: %.2f s (%.2f×).\n' "$tx" \
-    "$(echo "$n / $tx / 1000000" | bc -l)" "$threads" "$rb_3_xyz" "$(echo "$tx / $rb_3_xyz" | bc -l)" >>"$md"
+# One thread against all, in interleaved rounds (ratios: time on one thread ÷ time on all).
+pair "$w/out.laz" "$(rotate "$w/big.laz" "$w/out.laz" 1)" "$w/out.laz" "$(rotate "$w/big.laz" "$w/out.laz")"
+printf 'LAZ with --threads 1: %.2f s (--threads %s: %.2f s; rounds %s)\n' "$ta" "$threads" "$tb" "$rounds"
+printf '\nLAZ on one thread: %.2f s; on %s: %.2f s (%.2f×; rounds %s).\n' "$ta" "$threads" "$tb" \
+    "$(echo "$ta / $tb" | bc -l)" "$rounds" >>"$md"
+pair "$w/out.3.xyz" "$(rotate "$w/big.3.xyz" "$w/out.3.xyz" 1)" "$w/out.3.xyz" "$(rotate "$w/big.3.xyz" "$w/out.3.xyz")"
+printf 'XYZ x y z with --threads 1: %.2f s (--threads %s: %.2f s; rounds %s)\n' "$ta" "$threads" "$tb" "$rounds"
+printf '\nXYZ x y z on one thread: %.2f s, %.1f Mpoints/s; on %s: %.2f s (%.2f×; rounds %s).\n' "$ta" \
+    "$(echo "$n / $ta / 1000000" | bc -l)" "$threads" "$tb" "$(echo "$ta / $tb" | bc -l)" "$rounds" >>"$md"
 # Motion compensation on the same LAS: every point moved by the pose at its gps_time, from a
 # 1000-pose trajectory spanning the file's times (turning and moving), against rotate.
 "$py" - "$w/big.las" "$w/traj.csv" <<'PY'
@@ -223,10 +254,11 @@ with open(sys.argv[2], "w") as out:
         c, s = float(np.cos(a[i])), float(np.sin(a[i]))
         out.write(f"{float(k[i])!r},{i * 0.5},{i * 0.1},0,{c!r},0,{0.1 * s!r},{0.99 ** 0.5 * s!r}\n")
 PY
-dk=$(time_best "$bin" deskew "$w/big.las" "$w/out.las" --trajectory "$w/traj.csv" --threads "$threads" --force)
-echo "LAS deskew (1000-pose trajectory): $dk s; rotate: $rb_las s"
-printf '\nLAS deskew, every point moved by the pose at its `gps_time` (1000-pose trajectory): %.2f s, %.1f Mpoints/s; rotate on the same file: %.2f s (deskew takes %.2f× as long: a measuring pass, then the rewrite).\n' \
-    "$dk" "$(echo "$n / $dk / 1000000" | bc -l)" "$rb_las" "$(echo "$dk / $rb_las" | bc -l)" >>"$md"
+pair "$w/out.las" "$(q "$bin") deskew $(q "$w/big.las") $(q "$w/out.las") --trajectory $(q "$w/traj.csv") --threads $threads --force" \
+    "$w/out.las" "$(rotate "$w/big.las" "$w/out.las")"
+printf 'LAS deskew (1000-pose trajectory): %.2f s; rotate: %.2f s (rounds %s)\n' "$ta" "$tb" "$rounds"
+printf '\nLAS deskew, every point moved by the pose at its `gps_time` (1000-pose trajectory): %.2f s, %.1f Mpoints/s; rotate on the same file: %.2f s (deskew takes %.2f× as long: a measuring pass, then the rewrite; rounds %s).\n' \
+    "$ta" "$(echo "$n / $ta / 1000000" | bc -l)" "$tb" "$(echo "$ta / $tb" | bc -l)" "$rounds" >>"$md"
 if [[ ${ROTBATCH_WRITE_DOCS:-0} == 1 ]]; then
     python3 - docs/benchmarks.md "$md" <<'PY'
 import sys
