@@ -12,7 +12,7 @@
 
 use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, Vlr, read_at};
 use super::{NO_FIT, guarded, offset_for, transformed_box};
-use crate::io::job::Job;
+use crate::io::job::{FixedRecords, Job, POSITIONAL, read_exact_at};
 use crate::io::transform::{
     apply_checked, apply_checked_timed, apply_timed_finite_input, renumber,
 };
@@ -22,7 +22,6 @@ use laz::laszip::{ChunkTable, ChunkTableEntry};
 use rayon::prelude::*;
 use std::fs::File;
 use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
-use std::sync::mpsc::sync_channel;
 
 /// Where gps_time (f64 LE) sits in a point record of `format`, or `None` for the formats
 /// without it (0 and 2).
@@ -367,15 +366,6 @@ pub(crate) fn read_chunk_table(
     Ok(out)
 }
 
-/// A written part (bytes, points) and the bounds of its coordinates.
-type Done = ((Vec<u8>, u64), Bounds);
-
-/// One batch of work: parts (raw record blocks or compressed chunks) and their point counts.
-struct Unit {
-    first: u64,
-    parts: Vec<(Vec<u8>, u64)>,
-}
-
 /// Rewrites the input with every coordinate transformed; returns the point count. With
 /// `bounds`, the output offsets are chosen for those (transformed) bounds; otherwise from
 /// the header's bounds, transformed.
@@ -445,171 +435,35 @@ pub(crate) fn rewrite(
         w.write_all(&[0u8; 8]).map_err(werr)?;
     }
 
-    let threads = rayon::current_num_threads().max(1);
-    let chunk = job.chunk.max(1) as u64;
     let rl = u64::from(l.record_len);
     let mut bounds = Bounds::empty();
-    let mut done = 0u64;
-    let positional = cfg!(any(unix, windows)) && out_vlr.is_none();
-    let (mut w, table) = if positional && matches!(points, Points::Las) {
+    let (mut w, table, done) = if POSITIONAL && out_vlr.is_none() && matches!(points, Points::Las) {
         // LAS to LAS: every worker reads, transforms and writes parts of its own.
         w.flush().map_err(werr)?;
-        let pass = Positional { job, l: &l, fin: &fin, out: w.get_ref(), out_at: offset_to_points };
-        (bounds, done) = pass.run(old, new, time_at)?;
-        w.seek(SeekFrom::Start(offset_to_points + done * rl)).map_err(werr)?;
-        (w, ChunkTable::default())
+        let recs = FixedRecords {
+            input: &fin,
+            from: l.offset_to_points,
+            output: w.get_ref(),
+            to: offset_to_points,
+            len: rl,
+            count: l.points,
+        };
+        let part = |b: &mut Bounds, first: u64, rec: &mut [u8]| -> Result<()> {
+            let bb = transform_records(job, rec, rl as usize, first, old, new, time_at)?;
+            b.merge(&bb);
+            Ok(())
+        };
+        for b in job.rewrite_fixed(&recs, Bounds::empty, part)? {
+            bounds.merge(&b);
+        }
+        w.seek(SeekFrom::Start(offset_to_points + l.points * rl)).map_err(werr)?;
+        (w, ChunkTable::default(), l.points)
     } else {
-        // Three stages: the reader fills units, this thread transforms, the writer drains.
-        std::thread::scope(|s| -> Result<(BufWriter<File>, ChunkTable)> {
-            let (to_work, from_read) = sync_channel::<Result<Unit>>(2);
-            let (to_write, from_work) = sync_channel::<Vec<(Vec<u8>, u64)>>(2);
-            // Written buffers go back to the reader: no fresh pages (faults, zeroing) per chunk.
-            let (free_tx, free_rx) = sync_channel::<Vec<u8>>(4 * threads + 4);
-            let points_ref = &points;
-            // Its own handle: the reader seeks while this thread later reads the EVLRs.
-            let mut fin = File::open(job.input).map_err(|e| Error::io("opening", e))?;
-            let l_ref = &l;
-            let reader = s.spawn(move || {
-                let send = |u| to_work.send(u).is_ok();
-                match points_ref {
-                    Points::Las | Points::LazStream { .. } => {
-                        // Uncompressed → LAZ: parts of one LAZ chunk each, four per worker (so a worker
-                        // the OS holds up does not leave the others idle at the join). To LAS:
-                        // a chunk per unit, split between the workers (decoding and encoding
-                        // the integers is most of the CPU time).
-                        let (per_part, parts) = if compress {
-                            (LAZ_CHUNK, 4 * threads as u64)
-                        } else {
-                            (chunk.div_ceil(threads as u64).max(1), threads as u64)
-                        };
-                        let mut at = l_ref.offset_to_points;
-                        let mut dec = match points_ref {
-                            Points::LazStream { vlr } => {
-                                match stream_decoder(job.input, l_ref, vlr) {
-                                    Ok(d) => Some(d),
-                                    Err(e) => {
-                                        send(Err(e));
-                                        return;
-                                    }
-                                }
-                            }
-                            _ => None,
-                        };
-                        let mut first = 0u64;
-                        while first < l_ref.points {
-                            let mut u = Unit { first, parts: Vec::new() };
-                            let mut next = first;
-                            while next < l_ref.points && (u.parts.len() as u64) < parts {
-                                let n = per_part.min(l_ref.points - next);
-                                let mut b = free_rx.try_recv().unwrap_or_default();
-                                let got = match &mut dec {
-                                    Some(d) => stream_into(d, n, rl, next, &mut b),
-                                    None => read_into(&mut fin, at, n * rl, &mut b),
-                                };
-                                if let Err(e) = got {
-                                    send(Err(e));
-                                    return;
-                                }
-                                at += n * rl;
-                                next += n;
-                                u.parts.push((b, n));
-                            }
-                            first = next;
-                            if !send(Ok(u)) {
-                                return;
-                            }
-                        }
-                    }
-                    Points::Laz { chunks, .. } => {
-                        // Four chunks per worker and unit, for the same reason.
-                        let mut first = 0u64;
-                        for batch in chunks.chunks(4 * threads) {
-                            let mut u = Unit { first, parts: Vec::new() };
-                            for (pos, e) in batch {
-                                let mut b = free_rx.try_recv().unwrap_or_default();
-                                if let Err(e) = read_into(&mut fin, *pos, e.byte_count, &mut b) {
-                                    send(Err(e));
-                                    return;
-                                }
-                                first += e.point_count;
-                                u.parts.push((b, e.point_count));
-                            }
-                            if !send(Ok(u)) {
-                                return;
-                            }
-                        }
-                    }
-                }
-            });
-            let writer = s.spawn(move || -> Result<(BufWriter<File>, ChunkTable)> {
-                let mut table = ChunkTable::default();
-                for parts in from_work {
-                    for (b, n) in parts {
-                        w.write_all(&b).map_err(werr)?;
-                        table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
-                        let _ = free_tx.try_send(b);
-                    }
-                }
-                Ok((w, table))
-            });
-            let work = (|| -> Result<()> {
-                for u in from_read {
-                    let u = u?;
-                    job.check_interrupted()?;
-                    let mut starts = Vec::with_capacity(u.parts.len());
-                    let mut first = u.first;
-                    for (_, n) in &u.parts {
-                        starts.push(first);
-                        first += n;
-                    }
-                    let one = |((b, n), first): ((Vec<u8>, u64), u64)| -> Result<Done> {
-                        let mut rec = match &points {
-                            Points::Las | Points::LazStream { .. } => b,
-                            Points::Laz { vlr, .. } => decompress(&b, n, vlr, rl, first)?,
-                        };
-                        let bb = transform_records(
-                            job,
-                            &mut rec,
-                            rl as usize,
-                            first,
-                            old,
-                            new,
-                            time_at,
-                        )?;
-                        let bytes = match &out_vlr {
-                            None => rec,
-                            Some(vlr) => compress_chunk(&rec, n, vlr, first)?,
-                        };
-                        Ok(((bytes, n), bb))
-                    };
-                    let outs: Vec<Result<Done>> = if u.parts.len() > 1 {
-                        u.parts.into_par_iter().zip(starts).map(one).collect()
-                    } else {
-                        u.parts.into_iter().zip(starts).map(one).collect()
-                    };
-                    let mut parts = Vec::with_capacity(outs.len());
-                    for o in outs {
-                        let (p, bb) = o?;
-                        bounds.merge(&bb);
-                        done += p.1;
-                        parts.push(p);
-                    }
-                    if to_write.send(parts).is_err() {
-                        break;
-                    }
-                    (job.progress)(done);
-                }
-                Ok(())
-            })();
-            drop(to_write);
-            let written =
-                writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"));
-            // Joined by hand (the thread has exited, thread-locals freed), as in text/rewrite.rs.
-            let _ = reader.join();
-            let written = written?;
-            work?;
-            written
-        })?
+        let pass =
+            Ordered { job, l: &l, fin: &fin, points: &points, out_vlr: out_vlr.as_ref(), old, new };
+        let (w, table, b, done) = pass.run(w, time_at)?;
+        bounds = b;
+        (w, table, done)
     };
     if done != l.points {
         return Err(Error::new(
@@ -669,158 +523,232 @@ pub(crate) fn rewrite(
     Ok(done)
 }
 
-/// Bytes of records a worker of the positional pass takes at a time: its buffer stays in
-/// its core's L2 cache (512 KiB on the Zen 3 this was measured on) from the read through
-/// the transform to the write.
-const PART_BYTES: u64 = 256 << 10;
+/// Parts in flight beyond the last one written, per worker: enough that a worker the OS
+/// holds up does not stall the others, few enough that memory stays at a few chunks each.
+const AHEAD_PER_WORKER: usize = 4;
 
-/// The uncompressed LAS → LAS pass: each worker claims the next part of the records, reads
-/// it at its offset (`pread`), transforms it in its own buffer and writes it at the same
-/// place in the output (`pwrite`), so reading, transforming and writing overlap across the
-/// workers with no hand-off between threads (on a loaded machine every wake-up of a
-/// pipeline stage waited milliseconds for a core). The error reported is the first in
-/// file order: a failed part stops the claiming of later parts, and the earlier ones,
-/// already claimed, finish and may report an error of their own first.
-struct Positional<'a> {
+/// The pass for everything but LAS → LAS: the point data in parts (LAZ chunks along the
+/// chunk table, or runs of records: LAZ chunks of 50 000 points when compressing, else
+/// chunks of the job's size), each read, decompressed, transformed and compressed by one
+/// worker, which then takes the next part; a writer thread puts the parts in file order.
+/// No stage waits for a batch to finish, so every core stays busy to the end (the earlier
+/// design handed batches of eight chunks through a reader and a writer thread and joined
+/// each batch, leaving a core idle at every join and whenever the OS held up a stage).
+/// Parts are claimed in order and at most a few per worker ahead of the writer, so memory
+/// stays at a few chunks per worker.
+struct Ordered<'a> {
     job: &'a Job<'a>,
     l: &'a Layout,
     fin: &'a File,
-    out: &'a File,
-    /// Where the points start in the output.
-    out_at: u64,
+    points: &'a Points,
+    /// The output's laszip VLR when compressing.
+    out_vlr: Option<&'a LazVlr>,
+    old: [Axis; 3],
+    new: [Axis; 3],
 }
 
-impl Positional<'_> {
-    /// Returns the bounds of the written coordinates and the number of points.
-    fn run(&self, old: [Axis; 3], new: [Axis; 3], time_at: Option<usize>) -> Result<(Bounds, u64)> {
-        use std::sync::Mutex;
-        use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+/// A part done by a worker: its bytes as written, its point count, the bounds of its
+/// coordinates.
+type Done = (Vec<u8>, u64, Bounds);
+
+/// What the workers share: the next part to claim, how many the writer has written, the
+/// stream decoder of a [`Points::LazStream`] input (parts decoded in order, under the lock)
+/// and whether to stop claiming.
+struct Claims {
+    next: usize,
+    written: usize,
+    stop: bool,
+    dec: Option<StreamDecoder>,
+}
+
+impl Ordered<'_> {
+    /// Points of part `k` and the index of its first point, for record runs of `per` points.
+    fn span(&self, k: usize, per: u64) -> (u64, u64) {
+        let first = k as u64 * per;
+        (first, per.min(self.l.points - first))
+    }
+
+    fn run(
+        &self,
+        mut w: BufWriter<File>,
+        time_at: Option<usize>,
+    ) -> Result<(BufWriter<File>, ChunkTable, Bounds, u64)> {
+        use std::collections::BTreeMap;
+        use std::sync::{Condvar, Mutex};
         let (job, l) = (self.job, self.l);
         let rl = u64::from(l.record_len);
-        let per = (job.chunk.max(1) as u64).min((PART_BYTES / rl).max(1));
-        let parts = l.points.div_ceil(per);
-        let (next, stop, done) = (AtomicU64::new(0), AtomicU64::new(u64::MAX), AtomicU64::new(0));
-        let failed: Mutex<Option<(u64, Error)>> = Mutex::new(None);
+        let per = if self.out_vlr.is_some() { LAZ_CHUNK } else { job.chunk.max(1) as u64 };
+        // First point of every LAZ chunk.
+        let starts: Vec<u64> = match self.points {
+            Points::Laz { chunks, .. } => chunks
+                .iter()
+                .scan(0, |f, (_, e)| {
+                    let at = *f;
+                    *f += e.point_count;
+                    Some(at)
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        let parts = match self.points {
+            Points::Laz { chunks, .. } => chunks.len(),
+            _ => l.points.div_ceil(per) as usize,
+        };
+        let dec = match self.points {
+            Points::LazStream { vlr } => Some(stream_decoder(job.input, l, vlr)?),
+            _ => None,
+        };
         let threads = rayon::current_num_threads().max(1);
-        let bounds: Vec<Bounds> = (0..threads)
-            .into_par_iter()
-            .map(|_| {
-                let mut b = Bounds::empty();
-                let mut buf = Vec::new();
-                loop {
-                    let k = next.fetch_add(1, Relaxed);
-                    if k >= parts || k > stop.load(Relaxed) {
-                        break;
-                    }
-                    let first = k * per;
-                    let n = per.min(l.points - first);
-                    match self.part(first, n, &mut buf, old, new, time_at) {
-                        Ok(bb) => {
-                            b.merge(&bb);
-                            (job.progress)(done.fetch_add(n, Relaxed) + n);
+        let ahead = AHEAD_PER_WORKER * threads;
+        let claims = Mutex::new(Claims { next: 0, written: 0, stop: false, dec });
+        let turn = Condvar::new();
+        let lock = || claims.lock().unwrap_or_else(|p| p.into_inner());
+        let halt = || {
+            lock().stop = true;
+            turn.notify_all();
+        };
+        // Written buffers come back here for the workers' next parts.
+        let spare: Mutex<Vec<Vec<u8>>> = Mutex::new(Vec::new());
+        let werr = |e: std::io::Error| Error::io(format!("writing {}", job.temp.display()), e);
+        let (spare, turn) = (&spare, &turn);
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<Done>)>();
+            let writer = s.spawn(move || {
+                let mut table = ChunkTable::default();
+                let (mut pending, mut next, mut done) = (BTreeMap::new(), 0usize, 0u64);
+                let mut failed: Option<(usize, Error)> = None;
+                let mut wrote = Ok(());
+                for (k, r) in rx {
+                    match r {
+                        Ok(d) => {
+                            pending.insert(k, d);
                         }
                         Err(e) => {
-                            let mut f = failed.lock().unwrap_or_else(|p| p.into_inner());
-                            if f.as_ref().is_none_or(|(j, _)| k < *j) {
-                                *f = Some((k, e));
+                            if failed.as_ref().is_none_or(|(j, _)| k < *j) {
+                                failed = Some((k, e));
                             }
-                            stop.fetch_min(k, Relaxed);
+                            halt();
+                        }
+                    }
+                    while wrote.is_ok() {
+                        let Some((b, n, _)) = pending.remove(&next) else { break };
+                        wrote = w.write_all(&b).map_err(werr);
+                        table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
+                        done += n;
+                        next += 1;
+                        spare.lock().unwrap_or_else(|p| p.into_inner()).push(b);
+                        lock().written = next;
+                        turn.notify_all();
+                        (job.progress)(done);
+                    }
+                    if wrote.is_err() {
+                        halt();
+                    }
+                }
+                (wrote, w, table, done, failed)
+            });
+            let bounds: Vec<Bounds> = (0..threads)
+                .into_par_iter()
+                .map_with(tx, |tx, _| {
+                    let mut b = Bounds::empty();
+                    let (mut raw, mut rec) = (Vec::new(), Vec::new());
+                    loop {
+                        // Claim the next part, no more than `ahead` beyond the writer; a
+                        // stream input is decoded here, in order.
+                        let mut c = lock();
+                        while !c.stop && c.next < parts && c.next >= c.written + ahead {
+                            c = turn.wait(c).unwrap_or_else(|p| p.into_inner());
+                        }
+                        if c.stop || c.next >= parts {
+                            break;
+                        }
+                        let k = c.next;
+                        c.next += 1;
+                        let r = (|| -> Result<Done> {
+                            job.check_interrupted()?;
+                            let (first, n) = match self.points {
+                                Points::Laz { chunks, vlr } => {
+                                    let (pos, e) = chunks[k];
+                                    drop(c);
+                                    raw.resize(e.byte_count as usize, 0);
+                                    read_exact_at(self.fin, &mut raw, pos)?;
+                                    decompress_into(
+                                        &raw,
+                                        e.point_count,
+                                        vlr,
+                                        rl,
+                                        starts[k],
+                                        &mut rec,
+                                    )?;
+                                    (starts[k], e.point_count)
+                                }
+                                Points::LazStream { .. } => {
+                                    let (first, n) = self.span(k, per);
+                                    let dec = c.dec.as_mut().expect("made for a stream input");
+                                    let r = stream_into(dec, n, rl, first, &mut rec);
+                                    drop(c);
+                                    r?;
+                                    (first, n)
+                                }
+                                Points::Las => {
+                                    drop(c);
+                                    let (first, n) = self.span(k, per);
+                                    rec.resize((n * rl) as usize, 0);
+                                    read_exact_at(
+                                        self.fin,
+                                        &mut rec,
+                                        l.offset_to_points + first * rl,
+                                    )?;
+                                    (first, n)
+                                }
+                            };
+                            let bb = transform_records(
+                                job,
+                                &mut rec,
+                                rl as usize,
+                                first,
+                                self.old,
+                                self.new,
+                                time_at,
+                            )?;
+                            let mut out = spare
+                                .lock()
+                                .unwrap_or_else(|p| p.into_inner())
+                                .pop()
+                                .unwrap_or_default();
+                            match self.out_vlr {
+                                Some(vlr) => compress_chunk(&rec, n, vlr, first, &mut out)?,
+                                None => {
+                                    out.clear();
+                                    out.extend_from_slice(&rec);
+                                }
+                            }
+                            Ok((out, n, bb))
+                        })();
+                        if let Ok((_, _, bb)) = &r {
+                            b.merge(bb);
+                        }
+                        let failed = r.is_err();
+                        if tx.send((k, r)).is_err() || failed {
                             break;
                         }
                     }
-                }
-                b
-            })
-            .collect();
-        if let Some((_, e)) = failed.into_inner().unwrap_or_else(|p| p.into_inner()) {
-            return Err(e);
-        }
-        let mut all = Bounds::empty();
-        for b in &bounds {
-            all.merge(b);
-        }
-        Ok((all, done.into_inner()))
-    }
-
-    /// Reads, transforms and writes the `n` records from point `first`.
-    fn part(
-        &self,
-        first: u64,
-        n: u64,
-        buf: &mut Vec<u8>,
-        old: [Axis; 3],
-        new: [Axis; 3],
-        time_at: Option<usize>,
-    ) -> Result<Bounds> {
-        let job = self.job;
-        job.check_interrupted()?;
-        let rl = u64::from(self.l.record_len);
-        let (at, len) = (self.l.offset_to_points + first * rl, n * rl);
-        buf.resize(len as usize, 0);
-        let err = |e| Error::io(format!("reading {len} bytes at byte {at}"), e);
-        let mut got = 0;
-        while got < buf.len() {
-            match read_at_offset(self.fin, &mut buf[got..], at + got as u64) {
-                Ok(0) => {
-                    return Err(Error::new(
-                        ErrorKind::Parse,
-                        format!(
-                            "file ends at byte {}; {len} bytes expected from byte {at}",
-                            at + got as u64
-                        ),
-                    ));
-                }
-                Ok(k) => got += k,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(err(e)),
+                    b
+                })
+                .collect();
+            let (wrote, w, table, done, failed) =
+                writer.join().map_err(|_| Error::new(ErrorKind::Io, "writer thread failed"))?;
+            if let Some((_, e)) = failed {
+                return Err(e);
             }
-        }
-        let b = transform_records(job, buf, rl as usize, first, old, new, time_at)?;
-        write_all_at_offset(self.out, buf, self.out_at + first * rl)
-            .map_err(|e| Error::io(format!("writing {}", job.temp.display()), e))?;
-        Ok(b)
+            wrote?;
+            let mut all = Bounds::empty();
+            for b in &bounds {
+                all.merge(b);
+            }
+            Ok((w, table, all, done))
+        })
     }
-}
-
-/// `pread`: reads at `at` without moving (on Windows: moving) the file's cursor.
-#[cfg(unix)]
-fn read_at_offset(f: &File, buf: &mut [u8], at: u64) -> std::io::Result<usize> {
-    std::os::unix::fs::FileExt::read_at(f, buf, at)
-}
-
-/// `pwrite` of the whole buffer at `at`.
-#[cfg(unix)]
-fn write_all_at_offset(f: &File, buf: &[u8], at: u64) -> std::io::Result<()> {
-    std::os::unix::fs::FileExt::write_all_at(f, buf, at)
-}
-
-#[cfg(windows)]
-fn read_at_offset(f: &File, buf: &mut [u8], at: u64) -> std::io::Result<usize> {
-    std::os::windows::fs::FileExt::seek_read(f, buf, at)
-}
-
-#[cfg(windows)]
-fn write_all_at_offset(f: &File, mut buf: &[u8], mut at: u64) -> std::io::Result<()> {
-    while !buf.is_empty() {
-        match std::os::windows::fs::FileExt::seek_write(f, buf, at) {
-            Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
-            Ok(k) => (buf, at) = (&buf[k..], at + k as u64),
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(())
-}
-
-// Elsewhere the positional pass is not taken (`positional` is false).
-#[cfg(not(any(unix, windows)))]
-fn read_at_offset(_: &File, _: &mut [u8], _: u64) -> std::io::Result<usize> {
-    Err(std::io::ErrorKind::Unsupported.into())
-}
-
-#[cfg(not(any(unix, windows)))]
-fn write_all_at_offset(_: &File, _: &[u8], _: u64) -> std::io::Result<()> {
-    Err(std::io::ErrorKind::Unsupported.into())
 }
 
 /// Replaces `b`'s contents with the `len` bytes at `at`, reusing its allocation: one
@@ -852,9 +780,16 @@ fn min_len(format: u8) -> u16 {
     [20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67][usize::from(format.min(10))]
 }
 
-/// Decompresses one LAZ chunk of `n` points.
-fn decompress(b: &[u8], n: u64, vlr: &LazVlr, rl: u64, first: u64) -> Result<Vec<u8>> {
-    let mut out = vec![0u8; (n * rl) as usize];
+/// Decompresses one LAZ chunk of `n` points into `out` (its allocation reused).
+fn decompress_into(
+    b: &[u8],
+    n: u64,
+    vlr: &LazVlr,
+    rl: u64,
+    first: u64,
+    out: &mut Vec<u8>,
+) -> Result<()> {
+    out.resize((n * rl) as usize, 0);
     let entry = ChunkTableEntry { point_count: n, byte_count: b.len() as u64 };
     let corrupt = || {
         Error::new(
@@ -862,22 +797,28 @@ fn decompress(b: &[u8], n: u64, vlr: &LazVlr, rl: u64, first: u64) -> Result<Vec
             format!("points {first}–{}: corrupt compressed point data", first + n - 1),
         )
     };
-    guarded(|| laz::par_decompress(b, &mut out, vlr, &[entry]))
+    guarded(|| laz::par_decompress(b, out, vlr, &[entry]))
         .map_err(|_| corrupt())?
-        .map_err(|e| corrupt().context(format_args!("{e}")))?;
+        .map_err(|e| corrupt().context(format_args!("{e}")))
+}
+
+/// Decompresses one LAZ chunk of `n` points.
+fn decompress(b: &[u8], n: u64, vlr: &LazVlr, rl: u64, first: u64) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    decompress_into(b, n, vlr, rl, first, &mut out)?;
     Ok(out)
 }
 
-/// Compresses `n` records as one LAZ chunk.
-fn compress_chunk(rec: &[u8], n: u64, vlr: &LazVlr, first: u64) -> Result<Vec<u8>> {
+/// Compresses `n` records as one LAZ chunk into `out` (cleared first, its allocation reused).
+fn compress_chunk(rec: &[u8], n: u64, vlr: &LazVlr, first: u64, out: &mut Vec<u8>) -> Result<()> {
     // A fixed-size VLR of exactly this chunk's length makes the codec emit one chunk.
     let one =
         laz::LazVlrBuilder::new(vlr.items().clone()).with_fixed_chunk_size(n.max(1) as u32).build();
-    let mut out = Vec::with_capacity(rec.len() / 4);
-    guarded(|| laz::laszip::parallel::par_compress(&mut out, rec, &one))
+    out.clear();
+    guarded(|| laz::laszip::parallel::par_compress(out, rec, &one))
         .map_err(|_| Error::new(ErrorKind::Io, format!("point {first}: LAZ encoder failed")))?
         .map_err(|e| Error::new(ErrorKind::Io, format!("point {first}: LAZ encoder: {e}")))?;
-    Ok(out)
+    Ok(())
 }
 
 /// Decodes X Y Z of each record, transforms them and encodes them back on the new offsets;

@@ -2,7 +2,7 @@
 
 use super::header::{Element, Encoding, Scalar};
 use crate::{Error, ErrorKind, Result};
-use std::io::{BufRead, Read};
+use std::io::{BufRead, Read, Seek};
 
 /// A byte- and line-counting reader over the body, so every error can say where it is.
 pub(crate) struct Body<R> {
@@ -337,6 +337,23 @@ impl<R: BufRead> Body<R> {
             }
             done += n as u64;
         }
+        Ok(())
+    }
+}
+
+impl Body<std::io::BufReader<std::fs::File>> {
+    /// The file under the reader, for positional reads (which leave the cursor alone).
+    pub(crate) fn file(&self) -> &std::fs::File {
+        self.r.get_ref()
+    }
+
+    /// Moves past the next `len` bytes, which were read elsewhere (positionally).
+    pub(crate) fn skip(&mut self, len: u64) -> Result<()> {
+        let to = self.pos + len;
+        self.r
+            .seek(std::io::SeekFrom::Start(to))
+            .map_err(|e| Error::io(format!("seeking to byte {to}"), e))?;
+        self.pos = to;
         Ok(())
     }
 }
