@@ -547,9 +547,8 @@ struct Ordered<'a> {
     new: [Axis; 3],
 }
 
-/// A part done by a worker: its bytes as written, its point count, the bounds of its
-/// coordinates.
-type Done = (Vec<u8>, u64, Bounds);
+/// A part done by a worker: its bytes as written and its point count.
+type Done = (Vec<u8>, u64);
 
 /// What the workers share: the next part to claim, how many the writer has written, the
 /// stream decoder of a [`Points::LazStream`] input (parts decoded in order, under the lock)
@@ -631,7 +630,7 @@ impl Ordered<'_> {
                         }
                     }
                     while wrote.is_ok() {
-                        let Some((b, n, _)) = pending.remove(&next) else { break };
+                        let Some((b, n)) = pending.remove(&next) else { break };
                         wrote = w.write_all(&b).map_err(werr);
                         table.push(ChunkTableEntry { point_count: n, byte_count: b.len() as u64 });
                         done += n;
@@ -664,7 +663,7 @@ impl Ordered<'_> {
                         }
                         let k = c.next;
                         c.next += 1;
-                        let r = (|| -> Result<Done> {
+                        let r = (|| -> Result<(Done, Bounds)> {
                             job.check_interrupted()?;
                             let (first, n) = match self.points {
                                 Points::Laz { chunks, vlr } => {
@@ -718,16 +717,15 @@ impl Ordered<'_> {
                                 .unwrap_or_default();
                             match self.out_vlr {
                                 Some(vlr) => compress_chunk(&rec, n, vlr, first, &mut out)?,
-                                None => {
-                                    out.clear();
-                                    out.extend_from_slice(&rec);
-                                }
+                                // The records are the part; the spare buffer decodes the next.
+                                None => std::mem::swap(&mut out, &mut rec),
                             }
-                            Ok((out, n, bb))
+                            Ok(((out, n), bb))
                         })();
-                        if let Ok((_, _, bb)) = &r {
-                            b.merge(bb);
-                        }
+                        let r = r.map(|(d, bb)| {
+                            b.merge(&bb);
+                            d
+                        });
                         let failed = r.is_err();
                         if tx.send((k, r)).is_err() || failed {
                             break;
