@@ -230,6 +230,28 @@ impl<T: PlyCoord> Soa<T> {
     }
 }
 
+/// Whether a triple's offsets are consecutive (x y z, nx ny nz side by side, as in
+/// nearly every file): then a record's three values are one slice of constant length, one
+/// bounds check instead of six.
+fn consecutive<V>(o: [usize; 3]) -> bool {
+    o[1] == o[0] + size_of::<V>() && o[2] == o[1] + size_of::<V>()
+}
+
+/// The bytes of value `k` of the triple at offsets `o` in record `r`; with `SEQ`
+/// ([`consecutive`]) a slice of constant length whose indexing the compiler checks once.
+#[inline(always)]
+fn field<V, const SEQ: bool>(r: &[u8], o: [usize; 3], k: usize) -> &[u8] {
+    let s = size_of::<V>();
+    if SEQ { &r[o[0]..][..3 * s][k * s..][..s] } else { &r[o[k]..][..s] }
+}
+
+/// [`field`], writable.
+#[inline(always)]
+fn field_mut<V, const SEQ: bool>(r: &mut [u8], o: [usize; 3], k: usize) -> &mut [u8] {
+    let s = size_of::<V>();
+    if SEQ { &mut r[o[0]..][..3 * s][k * s..][..s] } else { &mut r[o[k]..][..s] }
+}
+
 /// Decodes the triple at offsets `o` of every fixed-size record in `buf` into `x`, `y`,
 /// `z`; whether all were finite.
 fn decode_fixed<V: PlyCoord>(
@@ -239,12 +261,12 @@ fn decode_fixed<V: PlyCoord>(
     big: bool,
     v: [&mut [V]; 3],
 ) -> bool {
-    /// The byte order is a constant here and the finite test an OR of integer bits, so the
-    /// loop has no branch but its own and the bounds checks (a byte-order flag read in the
-    /// loop and a max-reduction of magnitudes, compiled to branches, took 34 instructions a
-    /// record against 21 now; callgrind).
+    /// The byte order and the layout are constants here and the finite test an OR of
+    /// integer bits, so the loop has no branch but its own and one bounds check (a
+    /// byte-order flag read in the loop and a max-reduction of magnitudes, compiled to
+    /// branches, took 34 instructions a record against 21 with six checks; callgrind).
     #[inline(always)]
-    fn run<V: PlyCoord, const BIG: bool>(
+    fn run<V: PlyCoord, const BIG: bool, const SEQ: bool>(
         buf: &[u8],
         stride: usize,
         o: [usize; 3],
@@ -252,15 +274,20 @@ fn decode_fixed<V: PlyCoord>(
     ) -> bool {
         let mut bad = 0;
         for (((r, x), y), z) in buf.chunks_exact(stride).zip(x).zip(y).zip(z) {
-            let a = V::read(&r[o[0]..], BIG);
-            let b = V::read(&r[o[1]..], BIG);
-            let c = V::read(&r[o[2]..], BIG);
+            let a = V::read(field::<V, SEQ>(r, o, 0), BIG);
+            let b = V::read(field::<V, SEQ>(r, o, 1), BIG);
+            let c = V::read(field::<V, SEQ>(r, o, 2), BIG);
             bad |= a.non_finite() | b.non_finite() | c.non_finite();
             (*x, *y, *z) = (a, b, c);
         }
         bad == 0
     }
-    if big { run::<V, true>(buf, stride, o, v) } else { run::<V, false>(buf, stride, o, v) }
+    match (big, consecutive::<V>(o)) {
+        (false, true) => run::<V, false, true>(buf, stride, o, v),
+        (false, false) => run::<V, false, false>(buf, stride, o, v),
+        (true, true) => run::<V, true, true>(buf, stride, o, v),
+        (true, false) => run::<V, true, false>(buf, stride, o, v),
+    }
 }
 
 /// Encodes `x`, `y`, `z` back at offsets `o` of every fixed-size record in `buf`.
@@ -272,19 +299,24 @@ fn encode_fixed<V: PlyCoord>(
     v: [&[V]; 3],
 ) {
     #[inline(always)]
-    fn run<V: PlyCoord, const BIG: bool>(
+    fn run<V: PlyCoord, const BIG: bool, const SEQ: bool>(
         buf: &mut [u8],
         stride: usize,
         o: [usize; 3],
         [x, y, z]: [&[V]; 3],
     ) {
         for (((r, x), y), z) in buf.chunks_exact_mut(stride).zip(x).zip(y).zip(z) {
-            x.put(&mut r[o[0]..], BIG);
-            y.put(&mut r[o[1]..], BIG);
-            z.put(&mut r[o[2]..], BIG);
+            x.put(field_mut::<V, SEQ>(r, o, 0), BIG);
+            y.put(field_mut::<V, SEQ>(r, o, 1), BIG);
+            z.put(field_mut::<V, SEQ>(r, o, 2), BIG);
         }
     }
-    if big { run::<V, true>(buf, stride, o, v) } else { run::<V, false>(buf, stride, o, v) }
+    match (big, consecutive::<V>(o)) {
+        (false, true) => run::<V, false, true>(buf, stride, o, v),
+        (false, false) => run::<V, false, false>(buf, stride, o, v),
+        (true, true) => run::<V, true, true>(buf, stride, o, v),
+        (true, false) => run::<V, true, false>(buf, stride, o, v),
+    }
 }
 
 /// Rewrites a PLY file with positions and normals transformed; returns the vertex count.
