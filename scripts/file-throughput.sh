@@ -214,7 +214,7 @@ py_row() { # label IN ext script [args]: the pipeline and rotbatch in interleave
     local label=$1 in=$2 ext=$3 script=$4
     pair "$w/py.$ext" "$(q "$py") $(q "$script") $(q "$in") $(q "$w/py.$ext") ${5:-}" \
         "$w/out.$ext" "$(rotate "$in" "$w/out.$ext")"
-    printf '  %-31s %6.2f s   rotbatch %5.2f s, %.1fx faster  (rounds %s)\n' "$label:" "$ta" "$tb" \
+    printf '  %-37s %6.2f s   rotbatch %5.2f s, %.1fx faster  (rounds %s)\n' "$label:" "$ta" "$tb" \
         "$(echo "$ta / $tb" | bc -l)" "$rounds"
     printf '| %s | %.2f s | %.2f s | %.1f× faster | %s |\n' "$label" "$ta" "$tb" \
         "$(echo "$ta / $tb" | bc -l)" "$rounds" >>"$md"
