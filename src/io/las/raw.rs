@@ -3,11 +3,13 @@
 //! byte is left as it was, and the header, VLRs and EVLRs are copied with only the offsets,
 //! bounds and pointers patched.
 //!
-//! Reading, transforming and writing run on three threads joined by bounded channels, so
-//! the file is touched once and at most a few chunks are in memory. LAZ is split along its
-//! own chunk table: each compressed chunk is decompressed, transformed and recompressed by
-//! one rayon worker, so the codec's cost scales with the threads; the output is chunked
-//! with a chunk table (the input's chunking when it is LAZ) so other readers can
+//! LAS → LAS is a positional pass (`Job::rewrite_fixed`): every worker reads, transforms
+//! and writes parts of its own in place. Everything else is the ordered pass
+//! ([`Ordered`]): LAZ is split along its own chunk table, each compressed chunk read,
+//! decompressed, transformed and recompressed by one rayon worker, so the codec's cost
+//! scales with the threads, and a writer thread puts the chunks in file order. Either way
+//! the file is touched once and at most a few chunks per worker are in memory; the output
+//! is chunked with a chunk table (the input's chunking when it is LAZ) so other readers can
 //! parallelize too.
 
 use super::header::{self, ChunkTableAt, Layout, VLR_HEADER, Vlr, read_at};
