@@ -231,12 +231,13 @@ impl rewrite::LineParser for XyzParser {
         let mut i = at;
         for (k, slot) in v.iter_mut().enumerate().take(3) {
             if k > 0 {
-                let s = i;
+                // At least one blank; mostly exactly one.
+                if !matches!(t.get(i), Some(b' ' | b'\t')) {
+                    return None;
+                }
+                i += 1;
                 while matches!(t.get(i), Some(b' ' | b'\t')) {
                     i += 1;
-                }
-                if i == s {
-                    return None;
                 }
             }
             let (x, n) = number::parse_prefix(&t[i..])

@@ -170,6 +170,8 @@ const POW10_U64: [u64; 9] =
 /// Appends the run of ASCII digits at `b[i..]` to `w` (wrapping: the caller counts the
 /// digits) and returns where the run ends. Eight bytes at a time while eight remain, so a
 /// number inside a longer line (the next field after it) is read in one or two steps.
+/// After eight digits the next two bytes are read one by one first: f32 data printed
+/// shortest has 9–10 significant digits, and a word for the last one or two costs more.
 #[inline(always)]
 fn digits(b: &[u8], mut i: usize, w: &mut u64) -> usize {
     while let Some(eight) = b.get(i..i + 8) {
@@ -178,6 +180,15 @@ fn digits(b: &[u8], mut i: usize, w: &mut u64) -> usize {
         i += n;
         if n < 8 {
             return i;
+        }
+        for _ in 0..2 {
+            match b.get(i).map(|c| c.wrapping_sub(b'0')) {
+                Some(d @ 0..=9) => {
+                    *w = w.wrapping_mul(10).wrapping_add(u64::from(d));
+                    i += 1;
+                }
+                _ => return i,
+            }
         }
     }
     while let Some(&c) = b.get(i) {

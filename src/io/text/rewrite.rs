@@ -173,13 +173,20 @@ fn room(out: &mut Vec<u8>, at: usize, n: usize) -> &mut [u8] {
     &mut out[at..]
 }
 
-/// Copies `s` (a formatted number, at most 32 bytes) to the front of `o` (at least 32
-/// bytes) with fixed-size moves, where `copy_from_slice` of a variable length calls
-/// `memcpy`: two overlapping copies of the first and the last 16 (or 8, or 4) bytes.
+/// The most bytes [`put`] writes in place for one number: zmij's buffer holds 24.
+const NUM_MAX: usize = 32;
+
+/// Copies `s` to the front of `o` (at least `s.len()` bytes) with fixed-size moves, where `copy_from_slice` of a variable length
+/// calls `memcpy`: two overlapping copies of the first and the last 32 (or 16, 8, 4) bytes,
+/// three bytes for the shortest; `memcpy` only above 64 bytes (a long carried field).
 #[inline(always)]
 fn copy_short(o: &mut [u8], s: &[u8]) {
     let n = s.len();
     match n {
+        33..=64 => {
+            o[..32].copy_from_slice(&s[..32]);
+            o[n - 32..n].copy_from_slice(&s[n - 32..]);
+        }
         16..=32 => {
             o[..16].copy_from_slice(&s[..16]);
             o[n - 16..n].copy_from_slice(&s[n - 16..]);
@@ -192,13 +199,21 @@ fn copy_short(o: &mut [u8], s: &[u8]) {
             o[..4].copy_from_slice(&s[..4]);
             o[n - 4..n].copy_from_slice(&s[n - 4..]);
         }
+        1..=3 => {
+            o[0] = s[0];
+            o[n / 2] = s[n / 2];
+            o[n - 1] = s[n - 1];
+        }
+        0 => {}
         _ => o[..n].copy_from_slice(s),
     }
 }
 
 /// Writes `v` at `out[at..]` and returns its length: the shortest digits that read back to
 /// `v` (std's `{}` in the everyday range, `{:e}` outside it, as [`super::push_f64`]) or
-/// `precision` decimals. `scratch` holds what is not formatted in place.
+/// `precision` decimals. The caller has made room for [`NUM_MAX`] bytes at `at` and for
+/// `rest` bytes after them: the number written outside the everyday range (into
+/// `scratch` first) makes room for its own length and `rest` again.
 #[inline(always)]
 fn put(
     out: &mut Vec<u8>,
@@ -207,29 +222,44 @@ fn put(
     precision: Option<u8>,
     buf: &mut zmij::Buffer,
     scratch: &mut Vec<u8>,
+    rest: usize,
 ) -> usize {
     let a = v.abs();
-    let s: &[u8] = if precision.is_none() && (a == 0.0 || (1e-5..1e16).contains(&a)) {
+    if precision.is_none() && (a == 0.0 || (1e-5..1e16).contains(&a)) {
         // zmij writes fixed notation exactly when the first digit's decimal exponent is in
         // -5..=15 (its `FIXED_DEC_EXP` for f64), which for shortest digits is this range of
         // values: no scan for an 'e' is needed.
         let s = buf.format_finite(v).as_bytes();
         debug_assert!(!s.contains(&b'e'), "{v}");
         // zmij writes "11.0" where std writes "11".
-        s.strip_suffix(b".0").unwrap_or(s)
-    } else {
-        scratch.clear();
-        match precision {
-            Some(p) => super::number::push_fixed(scratch, v, p),
-            None => {
-                let _ = write!(scratch, "{v:e}");
-            }
+        let s = s.strip_suffix(b".0").unwrap_or(s);
+        copy_short(&mut out[at..at + NUM_MAX], s);
+        return s.len();
+    }
+    put_other(out, at, v, precision, scratch, rest)
+}
+
+/// [`put`] for `--precision` and for numbers outside the everyday range: std's `{:e}` or
+/// [`super::number::push_fixed`], through `scratch`.
+#[inline(never)]
+fn put_other(
+    out: &mut Vec<u8>,
+    at: usize,
+    v: f64,
+    precision: Option<u8>,
+    scratch: &mut Vec<u8>,
+    rest: usize,
+) -> usize {
+    scratch.clear();
+    match precision {
+        Some(p) => super::number::push_fixed(scratch, v, p),
+        None => {
+            let _ = write!(scratch, "{v:e}");
         }
-        scratch
-    };
-    let o = room(out, at, s.len().max(32));
-    copy_short(o, s);
-    s.len()
+    }
+    let n = scratch.len();
+    copy_short(room(out, at, n.max(NUM_MAX) + rest), scratch);
+    n
 }
 
 /// A piece's error: the error (its point numbered within the piece) and the line of that
@@ -261,24 +291,26 @@ fn finish_piece(
     }
     let mut buf = zmij::Buffer::new();
     let mut at = *pos;
+    // Room for the whole piece at once: its own bytes, each replaced field grown to at
+    // most NUM_MAX bytes (numbers beyond that make their own room, `put_other`).
+    let bound = text.len() + p.reps.len() * NUM_MAX + NUM_MAX;
+    room(out, at, bound);
     let mut last = 0usize;
     for (i, reps) in p.reps.chunks_exact(slots).enumerate() {
         for &(a, b, slot) in reps {
-            let gap = &text[last..a as usize];
-            let o = room(out, at, gap.len());
             // Mostly one separator byte: a store, not a call to memcpy.
-            match gap {
-                [c] => o[0] = *c,
-                _ => o[..gap.len()].copy_from_slice(gap),
+            match &text[last..a as usize] {
+                &[c] => out[at] = c,
+                gap => copy_short(&mut out[at..], gap),
             }
-            at += gap.len();
+            at += a as usize - last;
             let v = p.v[usize::from(slot)][i];
-            at += put(out, at, v, job.precision, &mut buf, &mut p.scratch);
+            at += put(out, at, v, job.precision, &mut buf, &mut p.scratch, bound);
             last = b as usize;
         }
     }
     let rest = &text[last..];
-    room(out, at, rest.len())[..rest.len()].copy_from_slice(rest);
+    copy_short(&mut out[at..], rest);
     *pos = at + rest.len();
     Ok(())
 }
@@ -564,7 +596,9 @@ mod tests {
         ];
         for &v in &vals {
             for precision in [None, Some(0), Some(3), Some(17), Some(30)] {
-                let n = put(&mut out, at, v, precision, &mut buf, &mut scratch);
+                // As `finish_piece` does: room for one number in place, none after it.
+                room(&mut out, at, NUM_MAX);
+                let n = put(&mut out, at, v, precision, &mut buf, &mut scratch, 0);
                 at += n;
                 match precision {
                     None => super::super::push_f64(&mut want, v),
@@ -574,10 +608,11 @@ mod tests {
         }
         // 1e300 with 30 decimals is 331 bytes: the buffer grew to take it.
         assert_eq!(std::str::from_utf8(&out[..at]).unwrap(), want);
-        // Short numbers of every length: the overlapping copies.
-        for k in 0..=24 {
-            let s = "123456789012345678901234".get(..k).unwrap().as_bytes();
-            let mut o = [b'.'; 32];
+        // Short numbers and gaps of every length: the overlapping copies (memcpy above 64).
+        let digits = "1234567890".repeat(8);
+        for k in 0..=80 {
+            let s = &digits.as_bytes()[..k];
+            let mut o = [b'.'; 96];
             copy_short(&mut o, s);
             assert_eq!(&o[..k], s);
             assert!(o[k..].iter().all(|&c| c == b'.'), "{k}");
