@@ -199,8 +199,9 @@ fn room(out: &mut Vec<u8>, at: usize, n: usize) -> &mut [u8] {
     &mut out[at..]
 }
 
-/// The most bytes [`put`] writes in place for one number: zmij's buffer holds 24.
-const NUM_MAX: usize = 32;
+/// The most bytes [`put`] writes in place for one number: the length of zmij's buffer,
+/// which the text it returns lies in ("-0.000012345678901234567" is that long).
+const NUM_MAX: usize = 24;
 
 /// Copies `s` to the front of `o` (at least `s.len()` bytes) with fixed-size moves, where `copy_from_slice` of a variable length
 /// calls `memcpy`: two overlapping copies of the first and the last 32 (or 16, 8, 4) bytes,
@@ -259,7 +260,7 @@ fn put(
         debug_assert!(!s.contains(&b'e'), "{v}");
         // zmij writes "11.0" where std writes "11".
         let s = s.strip_suffix(b".0").unwrap_or(s);
-        copy_short(&mut out[at..at + NUM_MAX], s);
+        copy_short(&mut out[at..at + s.len()], s);
         return s.len();
     }
     put_other(out, at, v, precision, scratch, rest)
@@ -284,7 +285,7 @@ fn put_other(
         }
     }
     let n = scratch.len();
-    copy_short(room(out, at, n.max(NUM_MAX) + rest), scratch);
+    copy_short(room(out, at, n + rest), scratch);
     n
 }
 
@@ -319,7 +320,7 @@ fn finish_piece(
     let mut at = *pos;
     // Room for the whole piece at once: its own bytes, each replaced field grown to at
     // most NUM_MAX bytes (numbers beyond that make their own room, `put_other`).
-    let bound = text.len() + p.reps.len() * NUM_MAX + NUM_MAX;
+    let bound = text.len() + p.reps.len() * NUM_MAX;
     room(out, at, bound);
     let mut last = 0usize;
     for (i, reps) in p.reps.chunks_exact(slots).enumerate() {
