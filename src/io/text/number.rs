@@ -36,30 +36,33 @@ pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
         _ => false,
     };
     let mut w = 0u64;
-    let start = i;
-    // One digit before the point (|v| < 10, normals, unit-scaled data): no word to read.
-    match (b.get(i), b.get(i + 1)) {
+    // Digits before the point, and whether a point follows them. One digit and a point
+    // (|v| < 10: normals, unit-scaled data) need no word to be read.
+    let (int, point) = match (b.get(i), b.get(i + 1)) {
         (Some(&c), Some(&b'.')) if c.is_ascii_digit() => {
             w = u64::from(c - b'0');
             i += 1;
+            (1, true)
         }
-        _ => i = digits(b, i, &mut w),
-    }
-    let mut n = i - start;
-    let mut e = 0i32;
-    if b.get(i) == Some(&b'.') {
+        _ => {
+            let s = i;
+            i = digits(b, i, &mut w);
+            (i - s, b.get(i) == Some(&b'.'))
+        }
+    };
+    let mut frac = 0;
+    if point {
         i += 1;
         let f = i;
         i = digits(b, i, &mut w);
-        n += i - f;
-        // Checked below: at most 19 digits, so this cannot overflow.
-        e = -((i - f).min(64) as i32);
+        frac = i - f;
     }
-    let digits = n;
     // More than 19 digits may have wrapped; none is not a number.
-    if digits == 0 || digits > 19 {
+    if !(1..=19).contains(&(int + frac)) {
         return None;
     }
+    // At most 19: no overflow.
+    let mut e = -(frac as i32);
     if let Some(&c) = b.get(i)
         && c | 0x20 == b'e'
     {
