@@ -210,13 +210,14 @@ const NUM_MAX: usize = 24;
 fn copy_short(o: &mut [u8], s: &[u8]) {
     let n = s.len();
     match n {
-        33..=64 => {
-            o[..32].copy_from_slice(&s[..32]);
-            o[n - 32..n].copy_from_slice(&s[n - 32..]);
-        }
+        // First the length of most shortest f64 digits (16 to 19 bytes).
         16..=32 => {
             o[..16].copy_from_slice(&s[..16]);
             o[n - 16..n].copy_from_slice(&s[n - 16..]);
+        }
+        33..=64 => {
+            o[..32].copy_from_slice(&s[..32]);
+            o[n - 32..n].copy_from_slice(&s[n - 32..]);
         }
         8..=15 => {
             o[..8].copy_from_slice(&s[..8]);
@@ -251,8 +252,12 @@ fn put(
     scratch: &mut Vec<u8>,
     rest: usize,
 ) -> usize {
-    let a = v.abs();
-    if precision.is_none() && (a == 0.0 || (1e-5..1e16).contains(&a)) {
+    // `|v| == 0 || 1e-5 <= |v| < 1e16` on the bits (the order of non-negative doubles is
+    // that of their bits; NaN lies above infinity): one subtraction and compare.
+    const LO: u64 = 1e-5f64.to_bits();
+    const HI: u64 = 1e16f64.to_bits();
+    let a = v.abs().to_bits();
+    if precision.is_none() && (a == 0 || a.wrapping_sub(LO) < HI - LO) {
         // zmij writes fixed notation exactly when the first digit's decimal exponent is in
         // -5..=15 (its `FIXED_DEC_EXP` for f64), which for shortest digits is this range of
         // values: no scan for an 'e' is needed.
