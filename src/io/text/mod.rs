@@ -219,12 +219,13 @@ impl rewrite::LineParser for XyzParser {
     }
     fn parse_fast(
         &self,
-        t: &[u8],
+        text: &rewrite::PieceText<'_>,
         at: usize,
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         wide: &mut bool,
     ) -> Option<usize> {
+        let t = text.bytes;
         // Three numbers from the first byte on (a comment or leading blank declines here),
         // spaces or tabs between them, then the line's end or more columns.
         let mut i = at;
@@ -240,7 +241,7 @@ impl rewrite::LineParser for XyzParser {
                 }
             }
             let (x, n) = number::parse_prefix(&t[i..])
-                .or_else(|| std_token(t, i, |c| c.is_ascii_whitespace()))?;
+                .or_else(|| std_token(text, i, |c| c.is_ascii_whitespace()))?;
             *slot = x;
             reps.push((i as u32, (i + n) as u32, k as u8));
             i += n;
@@ -265,10 +266,14 @@ impl rewrite::LineParser for XyzParser {
 /// parser, once, on the token from `t[i]` to the first byte that `ends` it: its value and
 /// length, or `None` (std refuses it, it is not finite, or the piece ends first), which
 /// sends the line to the general path.
-fn std_token(t: &[u8], i: usize, ends: impl Fn(u8) -> bool) -> Option<(f64, usize)> {
-    let n = t[i..].iter().position(|&c| ends(c))?;
-    // `None` too for a token that is not UTF-8 on its own (part of a multi-byte character).
-    let x: f64 = std::str::from_utf8(&t[i..i + n]).ok()?.parse().ok()?;
+fn std_token(
+    t: &rewrite::PieceText<'_>,
+    i: usize,
+    ends: impl Fn(u8) -> bool,
+) -> Option<(f64, usize)> {
+    let n = t.bytes[i..].iter().position(|&c| ends(c))?;
+    // `None` too when the token starts inside a multi-byte character.
+    let x: f64 = t.str()?.get(i..i + n)?.parse().ok()?;
     x.is_finite().then_some((x, n))
 }
 
@@ -441,12 +446,13 @@ impl rewrite::LineParser for CsvParser {
     }
     fn parse_fast(
         &self,
-        t: &[u8],
+        text: &rewrite::PieceText<'_>,
         at: usize,
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         _wide: &mut bool,
     ) -> Option<usize> {
+        let t = text.bytes;
         // A first byte that could start a comment or a blank line declines; so does a quote
         // anywhere, a field count other than the header's, or a coordinate that is not a
         // plain number ending at its delimiter.
@@ -459,7 +465,7 @@ impl rewrite::LineParser for CsvParser {
         for (c, &slot) in self.slot_of.iter().enumerate() {
             let e = if slot != u8::MAX {
                 let (x, n) = number::parse_prefix(&t[i..])
-                    .or_else(|| std_token(t, i, |c| c == d || c == b'\n'))?;
+                    .or_else(|| std_token(text, i, |c| c == d || c == b'\n'))?;
                 v[usize::from(slot)] = x;
                 reps.push((i as u32, (i + n) as u32, slot));
                 i + n
@@ -993,7 +999,8 @@ mod csv_tests {
                 // A line without its break ends the piece: nothing follows it.
                 let text = if end.is_empty() { line.clone() } else { format!("{line}7 8 9,1\n") };
                 let (mut r1, mut v1, mut w1) = (Vec::new(), [0.0; 6], false);
-                let Some(next) = p.parse_fast(text.as_bytes(), 0, &mut r1, &mut v1, &mut w1) else {
+                let piece = super::rewrite::PieceText::new(text.as_bytes());
+                let Some(next) = p.parse_fast(&piece, 0, &mut r1, &mut v1, &mut w1) else {
                     continue;
                 };
                 fast += 1;

@@ -43,12 +43,32 @@ pub(crate) trait LineParser: Sync {
     /// what was pushed is then dropped.
     fn parse_fast(
         &self,
-        text: &[u8],
+        text: &PieceText<'_>,
         at: usize,
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         wide: &mut bool,
     ) -> Option<usize>;
+}
+
+/// A piece's bytes, UTF-8 (checked before parsing), and the same as `&str` made on first
+/// use: std's float parser, which reads the numbers beyond the fast path, takes a `&str`,
+/// and a piece of f32 data never needs it. One check of the whole piece costs less than
+/// `str::from_utf8` on each token (≈ 40 instructions a 20-byte token: callgrind).
+pub(crate) struct PieceText<'a> {
+    pub(crate) bytes: &'a [u8],
+    text: std::cell::OnceCell<Option<&'a str>>,
+}
+
+impl<'a> PieceText<'a> {
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, text: std::cell::OnceCell::new() }
+    }
+
+    /// The piece as text (`None` only if it were not UTF-8).
+    pub(crate) fn str(&self) -> Option<&'a str> {
+        *self.text.get_or_init(|| std::str::from_utf8(self.bytes).ok())
+    }
 }
 
 /// One piece of a block, parsed.
@@ -129,6 +149,7 @@ fn parse_piece<P: LineParser + ?Sized>(
         })?;
     }
     let bytes = text;
+    let piece = PieceText::new(bytes);
     out.v.iter_mut().for_each(Vec::clear);
     out.reps.clear();
     out.lines.clear();
@@ -141,7 +162,7 @@ fn parse_piece<P: LineParser + ?Sized>(
     while at < bytes.len() {
         let before = out.reps.len();
         // The common line, read in place up to its end: no search for the line end first.
-        let next = match p.parse_fast(bytes, at, &mut out.reps, &mut vals, &mut out.wide) {
+        let next = match p.parse_fast(&piece, at, &mut out.reps, &mut vals, &mut out.wide) {
             Some(next) => next,
             None => {
                 out.reps.truncate(before);
