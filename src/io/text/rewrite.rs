@@ -224,9 +224,10 @@ fn room(out: &mut Vec<u8>, at: usize, n: usize) -> &mut [u8] {
 /// which the text it returns lies in ("-0.000012345678901234567" is that long).
 const NUM_MAX: usize = 24;
 
-/// Copies `s` to the front of `o` (at least `s.len()` bytes) with fixed-size moves, where `copy_from_slice` of a variable length
-/// calls `memcpy`: two overlapping copies of the first and the last 32 (or 16, 8, 4) bytes,
-/// three bytes for the shortest; `memcpy` only above 64 bytes (a long carried field).
+/// Copies `s` to the front of `o` (at least `s.len()` bytes) with fixed-size moves, where
+/// `copy_from_slice` of a variable length calls `memcpy`: two overlapping copies of the
+/// first and the last 16 (or 32, 8, 4) bytes, three bytes for the shortest; `memcpy` only
+/// above 64 bytes (a long carried field).
 #[inline(always)]
 fn copy_short(o: &mut [u8], s: &[u8]) {
     let n = s.len();
