@@ -36,30 +36,33 @@ pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
         _ => false,
     };
     let mut w = 0u64;
-    let start = i;
-    // One digit before the point (|v| < 10, normals, unit-scaled data): no word to read.
-    match (b.get(i), b.get(i + 1)) {
+    // Digits before the point, and whether a point follows them. One digit and a point
+    // (|v| < 10: normals, unit-scaled data) need no word to be read.
+    let (int, point) = match (b.get(i), b.get(i + 1)) {
         (Some(&c), Some(&b'.')) if c.is_ascii_digit() => {
             w = u64::from(c - b'0');
             i += 1;
+            (1, true)
         }
-        _ => i = digits(b, i, &mut w),
-    }
-    let mut n = i - start;
-    let mut e = 0i32;
-    if b.get(i) == Some(&b'.') {
+        _ => {
+            let s = i;
+            i = digits(b, i, &mut w);
+            (i - s, b.get(i) == Some(&b'.'))
+        }
+    };
+    let mut frac = 0;
+    if point {
         i += 1;
         let f = i;
         i = digits(b, i, &mut w);
-        n += i - f;
-        // Checked below: at most 19 digits, so this cannot overflow.
-        e = -((i - f).min(64) as i32);
+        frac = i - f;
     }
-    let digits = n;
     // More than 19 digits may have wrapped; none is not a number.
-    if digits == 0 || digits > 19 {
+    if !(1..=19).contains(&(int + frac)) {
         return None;
     }
+    // At most 19: no overflow.
+    let mut e = -(frac as i32);
     if let Some(&c) = b.get(i)
         && c | 0x20 == b'e'
     {
@@ -170,6 +173,8 @@ const POW10_U64: [u64; 9] =
 /// Appends the run of ASCII digits at `b[i..]` to `w` (wrapping: the caller counts the
 /// digits) and returns where the run ends. Eight bytes at a time while eight remain, so a
 /// number inside a longer line (the next field after it) is read in one or two steps.
+/// After eight digits the next two bytes are read one by one first: f32 data printed
+/// shortest has 9–10 significant digits, and a word for the last one or two costs more.
 #[inline(always)]
 fn digits(b: &[u8], mut i: usize, w: &mut u64) -> usize {
     while let Some(eight) = b.get(i..i + 8) {
@@ -178,6 +183,15 @@ fn digits(b: &[u8], mut i: usize, w: &mut u64) -> usize {
         i += n;
         if n < 8 {
             return i;
+        }
+        for _ in 0..2 {
+            match b.get(i).map(|c| c.wrapping_sub(b'0')) {
+                Some(d @ 0..=9) => {
+                    *w = w.wrapping_mul(10).wrapping_add(u64::from(d));
+                    i += 1;
+                }
+                _ => return i,
+            }
         }
     }
     while let Some(&c) = b.get(i) {

@@ -43,12 +43,32 @@ pub(crate) trait LineParser: Sync {
     /// what was pushed is then dropped.
     fn parse_fast(
         &self,
-        text: &str,
+        text: &PieceText<'_>,
         at: usize,
         reps: &mut Vec<(u32, u32, u8)>,
         v: &mut [f64; 6],
         wide: &mut bool,
     ) -> Option<usize>;
+}
+
+/// A piece's bytes, UTF-8 (checked before parsing), and the same as `&str` made on first
+/// use: std's float parser, which reads the numbers beyond the fast path, takes a `&str`,
+/// and a piece of f32 data never needs it. One check of the whole piece costs less than
+/// `str::from_utf8` on each token (≈ 40 instructions a 20-byte token: callgrind).
+pub(crate) struct PieceText<'a> {
+    pub(crate) bytes: &'a [u8],
+    text: std::cell::OnceCell<Option<&'a str>>,
+}
+
+impl<'a> PieceText<'a> {
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, text: std::cell::OnceCell::new() }
+    }
+
+    /// The piece as text (`None` only if it were not UTF-8).
+    pub(crate) fn str(&self) -> Option<&'a str> {
+        *self.text.get_or_init(|| std::str::from_utf8(self.bytes).ok())
+    }
 }
 
 /// One piece of a block, parsed.
@@ -87,11 +107,30 @@ fn split_lines(b: &[u8], step: usize) -> impl Iterator<Item = (usize, usize)> + 
 }
 
 fn count_lines(b: &[u8]) -> u64 {
-    // Byte-wide partial sums (at most 255 per lane) vectorize to a few instructions per
-    // 64 bytes; a plain `filter().count()` widens every byte to 64 bits first.
-    b.chunks(255)
+    // Byte-wide partial sums (at most 192 per lane, no overflow) vectorize to a compare and
+    // a subtract per 16 bytes, and a chunk of a multiple of 64 bytes leaves no scalar tail
+    // per chunk (with 255-byte chunks, 15 bytes of each went a byte at a time: callgrind,
+    // 0.59 instructions a byte against 0.18). A plain `filter().count()` widens every byte
+    // to 64 bits first.
+    b.chunks(192)
         .map(|c| u64::from(c.iter().map(|&x| u8::from(x == b'\n')).fold(0u8, u8::wrapping_add)))
         .sum()
+}
+
+/// Whether every byte of `b` is ASCII: an OR over 16-byte columns (a load and an OR per 16
+/// bytes), then one test. Most text files are ASCII, and checking that costs a tenth of
+/// what `str::from_utf8` spends on them (callgrind: 0.04 against 0.44 instructions a byte).
+fn is_ascii(b: &[u8]) -> bool {
+    const LANES: usize = 16;
+    let mut cols = b.chunks_exact(LANES);
+    let mut acc = [0u8; LANES];
+    for c in &mut cols {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a |= x;
+        }
+    }
+    let tail = cols.remainder().iter().fold(0, |a, &x| a | x);
+    acc.iter().fold(tail, |a, &x| a | x) < 0x80
 }
 
 /// Parses one piece whose first line is `first_line` (1-based) into `out` (cleared
@@ -102,10 +141,15 @@ fn parse_piece<P: LineParser + ?Sized>(
     first_line: u64,
     out: &mut Piece,
 ) -> Result<u64> {
-    let text = std::str::from_utf8(text).map_err(|e| {
-        parse_err(first_line + count_lines(&text[..e.valid_up_to()]), "not UTF-8 text")
-    })?;
-    let bytes = text.as_bytes();
+    // Pure ASCII is UTF-8; anything else is checked in full, so that every line either
+    // path reads below is valid UTF-8.
+    if !is_ascii(text) {
+        std::str::from_utf8(text).map_err(|e| {
+            parse_err(first_line + count_lines(&text[..e.valid_up_to()]), "not UTF-8 text")
+        })?;
+    }
+    let bytes = text;
+    let piece = PieceText::new(bytes);
     out.v.iter_mut().for_each(Vec::clear);
     out.reps.clear();
     out.lines.clear();
@@ -118,13 +162,16 @@ fn parse_piece<P: LineParser + ?Sized>(
     while at < bytes.len() {
         let before = out.reps.len();
         // The common line, read in place up to its end: no search for the line end first.
-        let next = match p.parse_fast(text, at, &mut out.reps, &mut vals, &mut out.wide) {
+        let next = match p.parse_fast(&piece, at, &mut out.reps, &mut vals, &mut out.wide) {
             Some(next) => next,
             None => {
                 out.reps.truncate(before);
                 // The memchr crate's SIMD search: std's line splitting went a word at a time.
                 let end = memchr::memchr(b'\n', &bytes[at..]).map_or(bytes.len(), |i| at + i + 1);
-                let raw = &text[at..end];
+                // Valid UTF-8 (checked above), cut at line breaks: this cannot fail.
+                let Ok(raw) = std::str::from_utf8(&bytes[at..end]) else {
+                    return Err(parse_err(first_line + u64::from(local), "not UTF-8 text"));
+                };
                 // The terminator, without a per-character pattern: "\n", "\r\n" (and any
                 // "\r"s).
                 let mut blen = raw.len();
@@ -173,16 +220,26 @@ fn room(out: &mut Vec<u8>, at: usize, n: usize) -> &mut [u8] {
     &mut out[at..]
 }
 
-/// Copies `s` (a formatted number, at most 32 bytes) to the front of `o` (at least 32
-/// bytes) with fixed-size moves, where `copy_from_slice` of a variable length calls
-/// `memcpy`: two overlapping copies of the first and the last 16 (or 8, or 4) bytes.
+/// The most bytes [`put`] writes in place for one number: the length of zmij's buffer,
+/// which the text it returns lies in ("-0.000012345678901234567" is that long).
+const NUM_MAX: usize = 24;
+
+/// Copies `s` to the front of `o` (at least `s.len()` bytes) with fixed-size moves, where
+/// `copy_from_slice` of a variable length calls `memcpy`: two overlapping copies of the
+/// first and the last 16 (or 32, 8, 4) bytes, three bytes for the shortest; `memcpy` only
+/// above 64 bytes (a long carried field).
 #[inline(always)]
 fn copy_short(o: &mut [u8], s: &[u8]) {
     let n = s.len();
     match n {
+        // First the length of most shortest f64 digits (16 to 19 bytes).
         16..=32 => {
             o[..16].copy_from_slice(&s[..16]);
             o[n - 16..n].copy_from_slice(&s[n - 16..]);
+        }
+        33..=64 => {
+            o[..32].copy_from_slice(&s[..32]);
+            o[n - 32..n].copy_from_slice(&s[n - 32..]);
         }
         8..=15 => {
             o[..8].copy_from_slice(&s[..8]);
@@ -192,13 +249,21 @@ fn copy_short(o: &mut [u8], s: &[u8]) {
             o[..4].copy_from_slice(&s[..4]);
             o[n - 4..n].copy_from_slice(&s[n - 4..]);
         }
+        1..=3 => {
+            o[0] = s[0];
+            o[n / 2] = s[n / 2];
+            o[n - 1] = s[n - 1];
+        }
+        0 => {}
         _ => o[..n].copy_from_slice(s),
     }
 }
 
 /// Writes `v` at `out[at..]` and returns its length: the shortest digits that read back to
 /// `v` (std's `{}` in the everyday range, `{:e}` outside it, as [`super::push_f64`]) or
-/// `precision` decimals. `scratch` holds what is not formatted in place.
+/// `precision` decimals. The caller has made room for [`NUM_MAX`] bytes at `at` and for
+/// `rest` bytes after them: the number written outside the everyday range (into
+/// `scratch` first) makes room for its own length and `rest` again.
 #[inline(always)]
 fn put(
     out: &mut Vec<u8>,
@@ -207,29 +272,48 @@ fn put(
     precision: Option<u8>,
     buf: &mut zmij::Buffer,
     scratch: &mut Vec<u8>,
+    rest: usize,
 ) -> usize {
-    let a = v.abs();
-    let s: &[u8] = if precision.is_none() && (a == 0.0 || (1e-5..1e16).contains(&a)) {
+    // `|v| == 0 || 1e-5 <= |v| < 1e16` on the bits (the order of non-negative doubles is
+    // that of their bits; NaN lies above infinity): one subtraction and compare.
+    const LO: u64 = 1e-5f64.to_bits();
+    const HI: u64 = 1e16f64.to_bits();
+    let a = v.abs().to_bits();
+    if precision.is_none() && (a == 0 || a.wrapping_sub(LO) < HI - LO) {
         // zmij writes fixed notation exactly when the first digit's decimal exponent is in
         // -5..=15 (its `FIXED_DEC_EXP` for f64), which for shortest digits is this range of
         // values: no scan for an 'e' is needed.
         let s = buf.format_finite(v).as_bytes();
         debug_assert!(!s.contains(&b'e'), "{v}");
         // zmij writes "11.0" where std writes "11".
-        s.strip_suffix(b".0").unwrap_or(s)
-    } else {
-        scratch.clear();
-        match precision {
-            Some(p) => super::number::push_fixed(scratch, v, p),
-            None => {
-                let _ = write!(scratch, "{v:e}");
-            }
+        let s = s.strip_suffix(b".0").unwrap_or(s);
+        copy_short(&mut out[at..at + s.len()], s);
+        return s.len();
+    }
+    put_other(out, at, v, precision, scratch, rest)
+}
+
+/// [`put`] for `--precision` and for numbers outside the everyday range: std's `{:e}` or
+/// [`super::number::push_fixed`], through `scratch`.
+#[inline(never)]
+fn put_other(
+    out: &mut Vec<u8>,
+    at: usize,
+    v: f64,
+    precision: Option<u8>,
+    scratch: &mut Vec<u8>,
+    rest: usize,
+) -> usize {
+    scratch.clear();
+    match precision {
+        Some(p) => super::number::push_fixed(scratch, v, p),
+        None => {
+            let _ = write!(scratch, "{v:e}");
         }
-        scratch
-    };
-    let o = room(out, at, s.len().max(32));
-    copy_short(o, s);
-    s.len()
+    }
+    let n = scratch.len();
+    copy_short(room(out, at, n + rest), scratch);
+    n
 }
 
 /// A piece's error: the error (its point numbered within the piece) and the line of that
@@ -261,24 +345,26 @@ fn finish_piece(
     }
     let mut buf = zmij::Buffer::new();
     let mut at = *pos;
+    // Room for the whole piece at once: its own bytes, each replaced field grown to at
+    // most NUM_MAX bytes (numbers beyond that make their own room, `put_other`).
+    let bound = text.len() + p.reps.len() * NUM_MAX;
+    room(out, at, bound);
     let mut last = 0usize;
     for (i, reps) in p.reps.chunks_exact(slots).enumerate() {
         for &(a, b, slot) in reps {
-            let gap = &text[last..a as usize];
-            let o = room(out, at, gap.len());
             // Mostly one separator byte: a store, not a call to memcpy.
-            match gap {
-                [c] => o[0] = *c,
-                _ => o[..gap.len()].copy_from_slice(gap),
+            match &text[last..a as usize] {
+                &[c] => out[at] = c,
+                gap => copy_short(&mut out[at..], gap),
             }
-            at += gap.len();
+            at += a as usize - last;
             let v = p.v[usize::from(slot)][i];
-            at += put(out, at, v, job.precision, &mut buf, &mut p.scratch);
+            at += put(out, at, v, job.precision, &mut buf, &mut p.scratch, bound);
             last = b as usize;
         }
     }
     let rest = &text[last..];
-    room(out, at, rest.len())[..rest.len()].copy_from_slice(rest);
+    copy_short(&mut out[at..], rest);
     *pos = at + rest.len();
     Ok(())
 }
@@ -534,6 +620,41 @@ mod tests {
     use super::*;
 
     #[test]
+    fn byte_scans_agree_with_the_plain_loops() {
+        // Lengths around the 16-byte columns and 192-byte chunks, a line break or a
+        // non-ASCII byte at every position.
+        for n in [0, 1, 15, 16, 17, 191, 192, 193, 400, 1000] {
+            for at in 0..n {
+                let mut b: Vec<u8> = (0..n).map(|i| b"0123456789 \n"[i % 12]).collect();
+                let lines = b.iter().filter(|&&c| c == b'\n').count() as u64;
+                assert_eq!(count_lines(&b), lines, "{n} {at}");
+                assert!(is_ascii(&b));
+                b[at] = 0x80 | (at as u8);
+                assert!(!is_ascii(&b), "{n} {at}");
+                b[at] = b'\n';
+                assert_eq!(count_lines(&b), b.iter().filter(|&&c| c == b'\n').count() as u64);
+            }
+        }
+        let all_breaks = vec![b'\n'; 1000];
+        assert_eq!(count_lines(&all_breaks), 1000);
+    }
+
+    #[test]
+    fn pieces_that_are_not_ascii_are_checked_as_utf8() {
+        let p = super::super::XyzParser;
+        let mut pc = Piece::default();
+        // UTF-8 beyond ASCII in a carried column goes through as it is.
+        let ok = "1 2 3 é\n4 5 6 ü\n".as_bytes();
+        assert_eq!(parse_piece(&p, ok, 10, &mut pc).unwrap(), 2);
+        assert_eq!(pc.v[2], [3.0, 6.0]);
+        // A byte that is not UTF-8 is refused with its line, whichever path would read it.
+        for bad in [&b"1 2 3\n4 5 6 \xff\n"[..], b"1 2 3\n4 \xe9 6\n", b"1 2 3\n\xc3"] {
+            let e = parse_piece(&p, bad, 10, &mut pc).unwrap_err();
+            assert_eq!(e.message(), "line 11: not UTF-8 text", "{bad:?}");
+        }
+    }
+
+    #[test]
     fn numbers_are_written_in_place_as_std_writes_them() {
         let mut buf = zmij::Buffer::new();
         let mut scratch = Vec::new();
@@ -564,7 +685,9 @@ mod tests {
         ];
         for &v in &vals {
             for precision in [None, Some(0), Some(3), Some(17), Some(30)] {
-                let n = put(&mut out, at, v, precision, &mut buf, &mut scratch);
+                // As `finish_piece` does: room for one number in place, none after it.
+                room(&mut out, at, NUM_MAX);
+                let n = put(&mut out, at, v, precision, &mut buf, &mut scratch, 0);
                 at += n;
                 match precision {
                     None => super::super::push_f64(&mut want, v),
@@ -574,10 +697,11 @@ mod tests {
         }
         // 1e300 with 30 decimals is 331 bytes: the buffer grew to take it.
         assert_eq!(std::str::from_utf8(&out[..at]).unwrap(), want);
-        // Short numbers of every length: the overlapping copies.
-        for k in 0..=24 {
-            let s = "123456789012345678901234".get(..k).unwrap().as_bytes();
-            let mut o = [b'.'; 32];
+        // Short numbers and gaps of every length: the overlapping copies (memcpy above 64).
+        let digits = "1234567890".repeat(8);
+        for k in 0..=80 {
+            let s = &digits.as_bytes()[..k];
+            let mut o = [b'.'; 96];
             copy_short(&mut o, s);
             assert_eq!(&o[..k], s);
             assert!(o[k..].iter().all(|&c| c == b'.'), "{k}");
