@@ -202,9 +202,16 @@ pub(crate) trait Coord: crate::Real {
         y: &mut [Self],
         z: &mut [Self],
     ) -> Result<()>;
-    /// True when every value is finite. A max-reduction over the magnitude bits, which
-    /// vectorizes, unlike a short-circuiting search.
-    fn all_finite(v: &[Self]) -> bool;
+    /// True when every value is finite: `x·0` is ±0 for a finite `x` and NaN for an
+    /// infinite or NaN one, and the and of the compares vectorizes on baseline x86-64
+    /// (SSE2 `mulps`/`cmpeqps`), unlike a short-circuiting search. The unsigned max of the
+    /// magnitude bits this replaces did not vectorize there (SSE2 has no unsigned 32- or
+    /// 64-bit max): about 3 instructions a value in the PLY and text paths (callgrind); a
+    /// standalone loop over 64k values runs 2–3× faster this way.
+    #[inline]
+    fn all_finite(v: &[Self]) -> bool {
+        v.iter().fold(true, |ok, &x| ok & (x * Self::ZERO == Self::ZERO))
+    }
 }
 
 impl Coord for f32 {
@@ -217,9 +224,6 @@ impl Coord for f32 {
     ) -> Result<()> {
         if normals { t.apply_normals_f32(x, y, z) } else { t.apply_f32(x, y, z) }
     }
-    fn all_finite(v: &[f32]) -> bool {
-        v.iter().fold(0u32, |m, x| m.max(x.to_bits() & 0x7fff_ffff)) < 0x7f80_0000
-    }
 }
 
 impl Coord for f64 {
@@ -231,10 +235,6 @@ impl Coord for f64 {
         z: &mut [f64],
     ) -> Result<()> {
         if normals { t.apply_normals_f64(x, y, z) } else { t.apply_f64(x, y, z) }
-    }
-    fn all_finite(v: &[f64]) -> bool {
-        v.iter().fold(0u64, |m, x| m.max(x.to_bits() & 0x7fff_ffff_ffff_ffff))
-            < 0x7ff0_0000_0000_0000
     }
 }
 
@@ -366,6 +366,29 @@ mod tests {
         t.apply_normals_f64(&mut x, &mut y, &mut z).unwrap();
         let r = 1.0 / 1.25f64.sqrt();
         assert!((x[0] - 0.5 * r).abs() < 1e-15 && (y[0] - r).abs() < 1e-15 && z[0] == 0.0);
+    }
+
+    /// `all_finite` against `is_finite` at every position of short and long slices, with
+    /// the edge values that are finite (±0, ±MAX, subnormals) beside those that are not.
+    #[test]
+    fn all_finite_agrees_with_is_finite() {
+        fn check<T: Coord + std::fmt::Debug>(finite: &[T], bad: &[T]) {
+            for n in (0..40).chain([1000, 1001]) {
+                let base: Vec<T> = (0..n).map(|i| finite[i % finite.len()]).collect();
+                assert!(T::all_finite(&base), "{base:?}");
+                for at in 0..n {
+                    for &b in bad {
+                        let mut v = base.clone();
+                        v[at] = b;
+                        assert!(!T::all_finite(&v), "{b:?} at {at} of {n}");
+                    }
+                }
+            }
+        }
+        let f32s = [0.0, -0.0, 1.5, -f32::MAX, f32::MAX, f32::MIN_POSITIVE, 1e-45, -3e-44];
+        check(&f32s, &[f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -f32::NAN]);
+        let f64s = [0.0, -0.0, 1.5, -f64::MAX, f64::MAX, f64::MIN_POSITIVE, 5e-324, -1e-320];
+        check(&f64s, &[f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -f64::NAN]);
     }
 
     #[test]
