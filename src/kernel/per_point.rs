@@ -294,9 +294,7 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
         a: [S::V; 3],
         p: [S::V; 3],
     ) -> ([S::V; 3], S::V) {
-        let (r, fast) = self.rotate(s, a, p);
-        let acc = if fast { acc } else { check.accumulate(s, acc, a) };
-        (r, s.add(acc, nonfinite_term(s, r)))
+        range_checked(s, check, acc, a, self.rotate(s, a, p))
     }
     fn axes(&self) -> [usize; 3] {
         self.to
@@ -362,10 +360,24 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 1> for TimeOp<T> {
         t: [S::V; 1],
         p: [S::V; 3],
     ) -> ([S::V; 3], S::V) {
-        let (r, fast) = self.rotate(s, t[0], p);
-        let acc = if fast { acc } else { check.accumulate(s, acc, t) };
-        (r, s.add(acc, nonfinite_term(s, r)))
+        range_checked(s, check, acc, t, self.rotate(s, t[0], p))
     }
+}
+
+/// The chunk sum after a fused op with a no-reduction path (`r` its rotated point, `fast`
+/// whether the path was taken): the range check's measure of the inputs only off that path
+/// (on it every reduced value is within π/2), and the output's [`nonfinite_term`] always (a
+/// NaN input gives a NaN point).
+#[inline(always)]
+fn range_checked<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
+    s: S,
+    check: &C,
+    acc: S::V,
+    ins: [S::V; K],
+    (r, fast): ([S::V; 3], bool),
+) -> ([S::V; 3], S::V) {
+    let acc = if fast { acc } else { check.accumulate(s, acc, ins) };
+    (r, s.add(acc, nonfinite_term(s, r)))
 }
 
 /// `0` per lane where `x + y + z` is finite, NaN where it is not: a lane with a NaN or

@@ -233,22 +233,10 @@ fn copy_short(o: &mut [u8], s: &[u8]) {
     let n = s.len();
     match n {
         // First the length of most shortest f64 digits (16 to 19 bytes).
-        16..=32 => {
-            o[..16].copy_from_slice(&s[..16]);
-            o[n - 16..n].copy_from_slice(&s[n - 16..]);
-        }
-        33..=64 => {
-            o[..32].copy_from_slice(&s[..32]);
-            o[n - 32..n].copy_from_slice(&s[n - 32..]);
-        }
-        8..=15 => {
-            o[..8].copy_from_slice(&s[..8]);
-            o[n - 8..n].copy_from_slice(&s[n - 8..]);
-        }
-        4..=7 => {
-            o[..4].copy_from_slice(&s[..4]);
-            o[n - 4..n].copy_from_slice(&s[n - 4..]);
-        }
+        16..=32 => copy_ends::<16>(o, s),
+        33..=64 => copy_ends::<32>(o, s),
+        8..=15 => copy_ends::<8>(o, s),
+        4..=7 => copy_ends::<4>(o, s),
         1..=3 => {
             o[0] = s[0];
             o[n / 2] = s[n / 2];
@@ -257,6 +245,15 @@ fn copy_short(o: &mut [u8], s: &[u8]) {
         0 => {}
         _ => o[..n].copy_from_slice(s),
     }
+}
+
+/// The first and the last `K` bytes of `s` (`K ≤ s.len() ≤ 2K`) to the same places of `o`:
+/// two fixed-size moves that overlap in the middle and cover all of `s`.
+#[inline(always)]
+fn copy_ends<const K: usize>(o: &mut [u8], s: &[u8]) {
+    let n = s.len();
+    o[..K].copy_from_slice(&s[..K]);
+    o[n - K..n].copy_from_slice(&s[n - K..]);
 }
 
 /// Writes `v` at `out[at..]` and returns its length: the shortest digits that read back to
