@@ -23,8 +23,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 use rotbatch::batch::{
     AngleUnit, QuatBatch, Validation, deskew_points, par_euler_roof, par_quat_roof,
-    par_quat_roof_in_place, par_sandwich_per_point, par_time_roof, rotate_points,
-    rotate_points_euler, rotate_points_in_place,
+    par_quat_roof_in_place, par_quat_roof_in_place_strict, par_sandwich_per_point, par_time_roof,
+    rotate_points, rotate_points_euler, rotate_points_in_place,
 };
 use rotbatch::dispatch::{Engine, SimdReal, Tier};
 use rotbatch::points::PointCloud;
@@ -141,6 +141,8 @@ struct Row {
     tier: Tier,
     median_s: f64,
     roof_s: f64,
+    /// In-place `Strict` only: the roof of one in-place pass, without the read before it.
+    pass_roof_s: Option<f64>,
     max_abs_err: f64,
 }
 
@@ -307,6 +309,8 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
         // Each method allocates what it needs here and frees it at the end of the arm.
         // Roofs write into the method's own output, so they cost no memory of their own.
         // (first result's error, median time, roof time)
+        // The roof of one in-place pass, for in-place `Strict` beside its own.
+        let mut pass_roof_s = None;
         let (max_abs_err, median_s, roof_s) = match method.as_str() {
             "matrix" | "quat" | "affine" => {
                 let src = src_cloud();
@@ -401,8 +405,20 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
                     par_quat_roof_in_place(&engine, quats.as_ref(), &mut *c.borrow_mut())
                         .expect("in-place per-point roof")
                 };
-                let (t, r) = time_beside(o, &mut f, &mut roof);
-                (err, t, r)
+                if policy == Validation::Strict {
+                    // `Strict` reads every rotation and point before its first write: its
+                    // own roof is that read and then the in-place pass.
+                    let mut strict_roof = || {
+                        par_quat_roof_in_place_strict(&engine, quats.as_ref(), &mut *c.borrow_mut())
+                            .expect("in-place Strict roof")
+                    };
+                    let t = time_among(o, &mut [&mut f, &mut strict_roof, &mut roof]);
+                    pass_roof_s = Some(t[2]);
+                    (err, t[0], t[1])
+                } else {
+                    let (t, r) = time_beside(o, &mut f, &mut roof);
+                    (err, t, r)
+                }
             }
             "euler-per-point" => {
                 let mut e: [Vec<T>; 3] = std::array::from_fn(|_| Vec::with_capacity(n));
@@ -456,6 +472,7 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
             tier: engine.tier(),
             median_s,
             roof_s,
+            pass_roof_s,
             max_abs_err,
         });
     }
@@ -465,12 +482,19 @@ fn run<T: SimdReal>(o: &Options, engine: Engine) -> rotbatch::Result<Vec<Row>> {
 /// Times `method` and `roof` in alternating samples, so that load changes on a shared
 /// machine hit both alike; returns both medians.
 fn time_beside(o: &Options, method: &mut dyn FnMut(), roof: &mut dyn FnMut()) -> (f64, f64) {
-    let (mut t, mut r) = (Vec::new(), Vec::new());
+    let t = time_among(o, &mut [method, roof]);
+    (t[0], t[1])
+}
+
+/// The median times of `fs`, timed in turn sample by sample.
+fn time_among(o: &Options, fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
+    let mut t = vec![Vec::new(); fs.len()];
     for _ in 0..o.repeat {
-        t.push(time(1, o.points, &mut *method));
-        r.push(time(1, o.points, &mut *roof));
+        for (f, t) in fs.iter_mut().zip(&mut t) {
+            t.push(time(1, o.points, &mut **f));
+        }
     }
-    (median(t), median(r))
+    t.into_iter().map(median).collect()
 }
 
 fn main() -> ExitCode {
@@ -538,7 +562,7 @@ fn report(o: &Options, rows: &[Row]) {
             println!(
                 "{{\"method\":\"{}\",\"points\":{},\"precision\":\"{}\",\"threads\":{},\
                  \"tier\":\"{}\",\"median_s\":{:e},\"mpoints_per_s\":{:.3},\
-                 \"roof_fraction\":{:.4},\"max_abs_err\":{:e},\"validation\":\"{}\"}}",
+                 \"roof_fraction\":{:.4},{}\"max_abs_err\":{:e},\"validation\":\"{}\"}}",
                 r.method,
                 o.points,
                 o.precision,
@@ -547,6 +571,10 @@ fn report(o: &Options, rows: &[Row]) {
                 r.median_s,
                 o.points as f64 / r.median_s / 1e6,
                 r.roof_s / r.median_s,
+                r.pass_roof_s.map_or(String::new(), |p| format!(
+                    "\"pass_roof_fraction\":{:.4},",
+                    p / r.median_s
+                )),
                 r.max_abs_err,
                 validation_name(o.validation)
             );
@@ -579,4 +607,15 @@ fn report(o: &Options, rows: &[Row]) {
          by the method's time\n\
          max err = largest |coordinate − f64 reference|, the reference rotating the same stored inputs"
     );
+    for r in rows {
+        if let Some(p) = r.pass_roof_s {
+            println!(
+                "{}: Strict reads every rotation and point before its first write, so its roof \
+                 is that read and then the in-place pass; of the in-place pass alone it runs at \
+                 {:.2} (at most 40 / (28 + 40) = 0.59 in f32 at equal cost a byte)",
+                r.method,
+                p / r.median_s
+            );
+        }
+    }
 }

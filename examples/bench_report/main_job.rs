@@ -24,6 +24,8 @@ struct Row {
     validation: String,
     mpoints: f64,
     roof: f64,
+    /// In-place `Strict`: the fraction of one in-place pass, the read before it left out.
+    pass_roof: Option<f64>,
 }
 
 fn parse(text: &str) -> Result<Vec<Row>, String> {
@@ -42,6 +44,7 @@ fn parse(text: &str) -> Result<Vec<Row>, String> {
                 validation: s("validation").unwrap_or_else(|| "strict".into()),
                 mpoints: f("mpoints_per_s")?,
                 roof: f("roof_fraction")?,
+                pass_roof: f("pass_roof_fraction"),
             })
         })();
         rows.push(row.ok_or_else(|| format!("{FILE} line {}: a field is missing", i + 1))?);
@@ -72,7 +75,9 @@ fn render(rows: &[Row]) -> String {
          a pass that moves the same data (its own traffic roof); the fraction is of that roof, \
          so it holds across the machine's load. `per-point` is `rotate_points` under the \
          policy named (the default is `strict`); `per-point-raw` the unvalidated sandwich on \
-         the same data.\n"
+         the same data. In place, `strict` must read every rotation and point before its first \
+         write, so its roof is that read followed by the in-place pass; the fraction of the \
+         in-place pass alone is given beside it (at most 40 / (28 + 40) = 0.59 in f32).\n"
     );
     let mut groups: Vec<(u64, u64, String)> = Vec::new();
     for r in rows {
@@ -95,7 +100,9 @@ fn render(rows: &[Row]) -> String {
         let _ = writeln!(o, "| method | Mpoints/s | fraction of its roof |");
         let _ = writeln!(o, "|---|---:|---:|");
         for r in &g {
-            let _ = writeln!(o, "| {} | {:.0} | {:.2} |", r.method, r.mpoints, r.roof);
+            let pass =
+                r.pass_roof.map_or(String::new(), |p| format!(" ({p:.2} of one in-place pass)"));
+            let _ = writeln!(o, "| {} | {:.0} | {:.2}{pass} |", r.method, r.mpoints, r.roof);
         }
         let find = |m: &str| g.iter().find(|r| r.method == m);
         if let (Some(d), Some(raw)) = (find("per-point"), find("per-point-raw")) {

@@ -209,6 +209,27 @@ pub fn par_quat_roof_in_place<'a, T: SimdReal>(
     raw_in_place(engine, TrafficRoof, q.components(), pts, true)
 }
 
+/// The traffic roof of [`rotate_points_in_place`] under [`Validation::Strict`], whose
+/// contract (nothing written unless every element is valid) needs every rotation and point
+/// read once before the first write: a read-only pass over the quaternions and the points
+/// (28 bytes a point in f32, the pre-pass's scan with a plain sum for its check), then
+/// [`par_quat_roof_in_place`] (40 bytes).
+///
+/// # Errors
+/// [`ErrorKind::LengthMismatch`] unless the points have the length of `q`.
+pub fn par_quat_roof_in_place_strict<'a, T: SimdReal>(
+    engine: &Engine,
+    q: QuatBatchRef<'_, T>,
+    pts: impl Into<SoaMut<'a, T>>,
+) -> Result<()> {
+    let mut pts = pts.into();
+    check_len("rotating points", q.len(), pts.len())?;
+    let task = par_chunk(engine, pts.len());
+    let p = pts.slices_mut();
+    super::drive::strict_check_roof(engine.tier(), task, q.components(), [&*p[0], &*p[1], &*p[2]])?;
+    raw_in_place(engine, TrafficRoof, q.components(), pts, true)
+}
+
 /// [`par_quat_roof`] for per-point times: reads the times and the points, writes the
 /// points unchanged, as [`deskew_points`] moves its data.
 ///

@@ -41,7 +41,7 @@ fn point_finite<T: Real>(x: T, y: T, z: T) -> bool {
 /// them, a branch-free test that lets a whole chunk use that op, and the per-element path.
 pub(crate) trait Source<T: SimdReal, const K: usize>: Sync {
     type Op: AnyTier<T, K> + Copy;
-    type Check: Check<T, K>;
+    type Check: Check<T, K> + Sync;
     /// The tier-side chunk test, a sufficient condition for `quick` on every element.
     fn check(&self) -> Self::Check;
     /// Names an element in messages ("quaternion", "Euler angle triple", "time").
@@ -436,6 +436,61 @@ pub(crate) fn run_span_in_place<T: SimdReal, const K: usize, S: Source<T, K>>(
     Ok(rep)
 }
 
+/// The chunks (global indices, ascending) of `ins` and `src` that fail `check`'s
+/// branch-free test, split into rayon tasks of `task` elements: the read-only scan of the
+/// in-place pre-pass.
+fn span_suspects<T: SimdReal, C: Check<T, K> + Sync, const K: usize>(
+    tier: Tier,
+    task: Option<usize>,
+    check: C,
+    ins: [&[T]; K],
+    src: Src<'_, T>,
+) -> Result<Vec<usize>> {
+    let n = src[0].len();
+    // Chunks that fail the test in `a..b` (a multiple of CHUNK), as global chunk indices.
+    let suspects = |a: usize, b: usize| -> Result<Vec<usize>> {
+        let ci: [&[T]; K] = std::array::from_fn(|j| &ins[j][a..b]);
+        let cs = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
+        let v = dispatch::run(tier, SpanCheck { check, ins: ci, src: cs, chunk: CHUNK })?;
+        Ok(v.into_iter().map(|c| a / CHUNK + c).collect())
+    };
+    Ok(match task {
+        None => suspects(0, n)?,
+        Some(c) => (0..n.div_ceil(c))
+            .into_par_iter()
+            .map(|t| suspects(t * c, ((t + 1) * c).min(n)))
+            .collect::<Result<Vec<_>>>()?
+            .concat(),
+    })
+}
+
+/// The read roof of the [`strict_check`] pre-pass: the same scan of the same streams, split
+/// alike, with the least check there is (the inputs' plain sum, whose verdict never fails on
+/// finite data), for "fraction of roof" figures of in-place `Strict`.
+pub(crate) fn strict_check_roof<T: SimdReal, const K: usize>(
+    tier: Tier,
+    task: Option<usize>,
+    ins: [&[T]; K],
+    src: Src<'_, T>,
+) -> Result<()> {
+    span_suspects(tier, task, SumCheck, ins, src).map(drop)
+}
+
+/// The plain sum of the first input with a budget of +∞: the pre-pass loop's memory traffic
+/// with one add of work.
+#[derive(Clone, Copy)]
+struct SumCheck;
+
+impl<T: Real, const K: usize> Check<T, K> for SumCheck {
+    #[inline(always)]
+    fn accumulate<S: crate::kernel::Simd<T>>(&self, s: S, acc: S::V, v: [S::V; K]) -> S::V {
+        s.add(acc, v[0])
+    }
+    fn budget(&self) -> T {
+        T::from_f64(f64::INFINITY)
+    }
+}
+
 /// The [`Validation::Strict`] pre-pass of the in-place functions: the error naming the
 /// first bad element with the batch's counts, or the chunks (global indices, ascending)
 /// the apply pass must take element by element — valid elements outside the tier op's
@@ -454,23 +509,7 @@ pub(crate) fn strict_check<T: SimdReal, const K: usize, S: Source<T, K>>(
 ) -> Result<Vec<usize>> {
     let n = src[0].len();
     let ins = s.inputs().map(|a| &a[..n]);
-    // Chunks that fail the branch-free test in `a..b` (a multiple of CHUNK), as global
-    // chunk indices.
-    let suspects = |a: usize, b: usize| -> Result<Vec<usize>> {
-        let ci: [&[T]; K] = std::array::from_fn(|j| &ins[j][a..b]);
-        let cs = [&src[0][a..b], &src[1][a..b], &src[2][a..b]];
-        let v =
-            dispatch::run(tier, SpanCheck { check: s.check(), ins: ci, src: cs, chunk: CHUNK })?;
-        Ok(v.into_iter().map(|c| a / CHUNK + c).collect())
-    };
-    let suspects: Vec<usize> = match task {
-        None => suspects(0, n)?,
-        Some(c) => (0..n.div_ceil(c))
-            .into_par_iter()
-            .map(|t| suspects(t * c, ((t + 1) * c).min(n)))
-            .collect::<Result<Vec<_>>>()?
-            .concat(),
-    };
+    let suspects = span_suspects(tier, task, s.check(), ins, src)?;
     // The exact test, on the suspects only.
     if suspects.iter().any(|&c| any_bad(s, &ins, &src, c * CHUNK, (c * CHUNK + CHUNK).min(n))) {
         return Err(refuse(s, src));

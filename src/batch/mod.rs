@@ -69,9 +69,10 @@ pub use algebra::{
 pub use apply::{
     apply_matrices, deskew_points, deskew_points_in_place, matrix_in_register_per_point,
     par_apply_matrices, par_euler_roof, par_matrix_in_register_per_point, par_quat_roof,
-    par_quat_roof_in_place, par_sandwich_per_point, par_sandwich_per_point_in_place, par_time_roof,
-    rotate_points, rotate_points_euler, rotate_points_euler_in_place, rotate_points_in_place,
-    sandwich_per_point, sandwich_per_point_in_place,
+    par_quat_roof_in_place, par_quat_roof_in_place_strict, par_sandwich_per_point,
+    par_sandwich_per_point_in_place, par_time_roof, rotate_points, rotate_points_euler,
+    rotate_points_euler_in_place, rotate_points_in_place, sandwich_per_point,
+    sandwich_per_point_in_place,
 };
 pub use convert::{
     AngleUnit, EulerBatch, euler_to_quat_into, gimbal_threshold, quat_to_euler_into,

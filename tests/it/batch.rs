@@ -312,7 +312,9 @@ fn store_orders_views_and_alignment() {
 #[test]
 fn per_point_roofs_copy_the_points_on_every_tier_and_check_lengths() {
     use rotbatch::PointCloud;
-    use rotbatch::batch::{par_euler_roof, par_quat_roof};
+    use rotbatch::batch::{
+        par_euler_roof, par_quat_roof, par_quat_roof_in_place, par_quat_roof_in_place_strict,
+    };
     for n in [0usize, 1, 17, 1023, 300_000] {
         let q = QuatBatch::<f32>::random(n, 3);
         let src = PointCloud::<f32>::from_fn(n, |i| [i as f32, -(i as f32), 0.5]);
@@ -324,6 +326,11 @@ fn per_point_roofs_copy_the_points_on_every_tier_and_check_lengths() {
             let mut dst = PointCloud::<f32>::zeros(n);
             par_euler_roof(&e, [&angles, &angles, &angles], &src, &mut dst).unwrap();
             assert_eq!(dst.to_aos(), src.to_aos(), "{:?} n={n}", e.tier());
+            // In place the roofs write the points back unchanged.
+            let mut c = src.clone();
+            par_quat_roof_in_place(&e, q.as_ref(), &mut c).unwrap();
+            par_quat_roof_in_place_strict(&e, q.as_ref(), &mut c).unwrap();
+            assert_eq!(c.to_aos(), src.to_aos(), "{:?} n={n}", e.tier());
         }
     }
     let e = Engine::best();
@@ -332,4 +339,5 @@ fn per_point_roofs_copy_the_points_on_every_tier_and_check_lengths() {
     assert!(par_quat_roof(&e, q.as_ref(), &src, &mut dst).is_err());
     let short = [0.0_f32; 4];
     assert!(par_euler_roof(&e, [&short, &short, &short], &src, &mut dst).is_err());
+    assert!(par_quat_roof_in_place_strict(&e, q.as_ref(), &mut dst).is_err());
 }
