@@ -227,9 +227,11 @@ impl rewrite::LineParser for XyzParser {
     ) -> Option<usize> {
         let t = text.bytes;
         // Three numbers from the first byte on (a comment or leading blank declines here),
-        // spaces or tabs between them, then the line's end or more columns.
+        // spaces or tabs between them, then the line's end or more columns. The three
+        // replacements go to `reps` in one append (one capacity check, not three).
         let mut i = at;
-        for (k, slot) in v.iter_mut().enumerate().take(3) {
+        let mut r = [(0u32, 0u32, 0u8); 3];
+        for (k, (slot, r)) in v.iter_mut().zip(&mut r).enumerate() {
             if k > 0 {
                 // At least one blank; mostly exactly one.
                 if !matches!(t.get(i), Some(b' ' | b'\t')) {
@@ -243,9 +245,10 @@ impl rewrite::LineParser for XyzParser {
             let (x, n) = number::parse_prefix(&t[i..])
                 .or_else(|| std_token(text, i, |c| c.is_ascii_whitespace()))?;
             *slot = x;
-            reps.push((i as u32, (i + n) as u32, k as u8));
+            *r = (i as u32, (i + n) as u32, k as u8);
             i += n;
         }
+        reps.extend_from_slice(&r);
         match t.get(i) {
             Some(b'\n') => Some(i + 1),
             Some(b'\r') if t.get(i + 1) == Some(&b'\n') => Some(i + 2),

@@ -23,6 +23,57 @@ const POW10: [f64; 23] = [
 /// caller checks that the number ends where the token does.
 #[inline(always)]
 pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
+    if let Some(r) = parse_unit(b) {
+        return Some(r);
+    }
+    parse_general(b)
+}
+
+/// [`parse_prefix`] for the commonest shape, `[-]d.f` with 1 to 10 fraction digits and no
+/// exponent (coordinates and normals below 10 in magnitude, f32 values printed shortest),
+/// when 20 bytes are in reach: reads at fixed offsets of one 20-byte window, one word of
+/// fraction digits and at most two digits after it, with none of the general path's
+/// branches for signs, integer digits and exponents. The value is the general path's: the
+/// same significand `w = d·10^k + f` (at most 11 digits, below 2^53) divided by the same
+/// exact `10^k` (k ≤ 10), one rounding. Anything else (`+`, no fraction digit, an 11th
+/// fraction digit, an exponent, fewer than 20 bytes) returns `None` for the general path.
+#[inline(always)]
+fn parse_unit(b: &[u8]) -> Option<(f64, usize)> {
+    let b: &[u8; 20] = b.get(..20)?.try_into().ok()?;
+    let neg = b[0] == b'-';
+    let i = usize::from(neg);
+    let d0 = b[i].wrapping_sub(b'0');
+    if d0 > 9 || b[i + 1] != b'.' {
+        return None;
+    }
+    let mut word = [0u8; 8];
+    word.copy_from_slice(&b[i + 2..i + 10]);
+    let (n, f) = leading_digits(u64::from_le_bytes(word));
+    let mut w = u64::from(d0) * POW10_U64[n] + f;
+    let mut end = i + 2 + n;
+    if n == 8 {
+        for _ in 0..2 {
+            let d = b[end].wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            w = w * 10 + u64::from(d);
+            end += 1;
+        }
+        if b[end].is_ascii_digit() {
+            return None;
+        }
+    }
+    if n == 0 || b[end] | 0x20 == b'e' {
+        return None;
+    }
+    let v = w as f64 / POW10[end - i - 2];
+    Some((if neg { -v } else { v }, end))
+}
+
+/// [`parse_prefix`] for every shape.
+#[inline(always)]
+fn parse_general(b: &[u8]) -> Option<(f64, usize)> {
     let mut i = 0;
     let neg = match b.first() {
         Some(b'-') => {
@@ -495,6 +546,43 @@ mod tests {
         }
         // The fast path must do most of the work, or this tests only std against itself.
         assert!(fast > 1_000_000, "{fast}");
+    }
+
+    #[test]
+    fn unit_shape_reads_as_the_general_path_reads_it() {
+        // `[-]d.f` with 0 to 12 fraction digits, then what may follow a number in a line.
+        let mut s = 0x51_7cc1_b727_220au64;
+        let mut unit = 0;
+        for _ in 0..200_000 {
+            let r = xorshift(&mut s);
+            let mut t = String::new();
+            if r & 1 == 0 {
+                t.push('-');
+            }
+            t.push(char::from(b'0' + (r >> 1) as u8 % 10));
+            t.push('.');
+            for k in 0..(r >> 8) % 13 {
+                t.push(char::from(b'0' + (r >> (12 + 4 * k)) as u8 % 10));
+            }
+            let after = [
+                " 0.5 0.25 0.125 0.0625",
+                ",7,8,9,10,11,12,13,14",
+                "\r\n1 2 3 4 5 6 7 8 9",
+                "e5 1 2 3 4 5 6 7 8 9",
+            ];
+            for a in after {
+                let line = format!("{t}{a}");
+                let want = parse_general(line.as_bytes());
+                if let Some(got) = parse_unit(line.as_bytes()) {
+                    unit += 1;
+                    let want = want.expect(&line);
+                    assert_eq!((got.0.to_bits(), got.1), (want.0.to_bits(), want.1), "{line:?}");
+                    assert_eq!(got.0.to_bits(), t.parse::<f64>().unwrap().to_bits(), "{line:?}");
+                }
+            }
+        }
+        // Most of these lines have the shape; the test must exercise it.
+        assert!(unit > 350_000, "{unit}");
     }
 
     #[test]
