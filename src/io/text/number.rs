@@ -29,28 +29,43 @@ pub(crate) fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
     parse_general(b)
 }
 
-/// [`parse_prefix`] for the commonest shape, `[-]d.f` with 1 to 10 fraction digits and no
-/// exponent (coordinates and normals below 10 in magnitude, f32 values printed shortest),
-/// when 20 bytes are in reach: reads at fixed offsets of one 20-byte window, one word of
-/// fraction digits and at most two digits after it, with none of the general path's
-/// branches for signs, integer digits and exponents. The value is the general path's: the
-/// same significand `w = d·10^k + f` (at most 11 digits, below 2^53) divided by the same
-/// exact `10^k` (k ≤ 10), one rounding. Anything else (`+`, no fraction digit, an 11th
-/// fraction digit, an exponent, fewer than 20 bytes) returns `None` for the general path.
+/// [`parse_prefix`] for the commonest shape, `[-]i.f` with 1 to 7 integer digits, 1 to 10
+/// fraction digits and no exponent (f32 values printed shortest, coordinates of most
+/// scans), when 20 bytes are in reach: reads at fixed offsets of one 20-byte window, the
+/// integer digits (one, or a word of them) and one word of fraction digits and at most two
+/// digits after it, with none of the general path's branches for signs and exponents. The
+/// value is the general path's: the same significand `w = i·10^k + f` (at most 17 digits;
+/// above 2^53 declines, as there) divided by the same exact `10^k` (k ≤ 10), one rounding.
+/// Anything else (`+`, no integer or no fraction digit, an 8th integer or 11th fraction
+/// digit, an exponent, fewer than 20 bytes) returns `None` for the general path.
 #[inline(always)]
 fn parse_unit(b: &[u8]) -> Option<(f64, usize)> {
     let b: &[u8; 20] = b.get(..20)?.try_into().ok()?;
+    let word = |at: usize| {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&b[at..at + 8]);
+        u64::from_le_bytes(w)
+    };
     let neg = b[0] == b'-';
     let i = usize::from(neg);
-    let d0 = b[i].wrapping_sub(b'0');
-    if d0 > 9 || b[i + 1] != b'.' {
-        return None;
-    }
-    let mut word = [0u8; 8];
-    word.copy_from_slice(&b[i + 2..i + 10]);
-    let (n, f) = leading_digits(u64::from_le_bytes(word));
-    let mut w = u64::from(d0) * POW10_U64[n] + f;
-    let mut end = i + 2 + n;
+    // One integer digit (values below 10) without a word; more as a word.
+    let (ni, int) = if b[i + 1] == b'.' {
+        let d = b[i].wrapping_sub(b'0');
+        if d > 9 {
+            return None;
+        }
+        (1, u64::from(d))
+    } else {
+        let (n, d) = leading_digits(word(i));
+        if n == 0 || n == 8 || b[i + n] != b'.' {
+            return None;
+        }
+        (n, d)
+    };
+    let p = i + ni + 1;
+    let (n, f) = leading_digits(word(p));
+    let mut w = int * POW10_U64[n] + f;
+    let mut end = p + n;
     if n == 8 {
         for _ in 0..2 {
             let d = b[end].wrapping_sub(b'0');
@@ -64,10 +79,12 @@ fn parse_unit(b: &[u8]) -> Option<(f64, usize)> {
             return None;
         }
     }
-    if n == 0 || b[end] | 0x20 == b'e' {
+    if n == 0 || b[end] | 0x20 == b'e' || w > 1 << 53 {
         return None;
     }
-    let v = w as f64 / POW10[end - i - 2];
+    // At most 2^53: exact as i64, one signed conversion (u64 takes five instructions on
+    // x86-64).
+    let v = w as i64 as f64 / POW10[end - p];
     Some((if neg { -v } else { v }, end))
 }
 
@@ -148,7 +165,8 @@ fn parse_general(b: &[u8]) -> Option<(f64, usize)> {
     if w > 1 << 53 {
         return None;
     }
-    let v = w as f64;
+    // At most 2^53: exact either way; as i64, one signed conversion.
+    let v = w as i64 as f64;
     let v = if w == 0 {
         0.0
     } else if e >= 0 {
@@ -550,7 +568,8 @@ mod tests {
 
     #[test]
     fn unit_shape_reads_as_the_general_path_reads_it() {
-        // `[-]d.f` with 0 to 12 fraction digits, then what may follow a number in a line.
+        // `[-]i.f` with 1 to 8 integer and 0 to 12 fraction digits, then what may follow a
+        // number in a line.
         let mut s = 0x51_7cc1_b727_220au64;
         let mut unit = 0;
         for _ in 0..200_000 {
@@ -559,7 +578,9 @@ mod tests {
             if r & 1 == 0 {
                 t.push('-');
             }
-            t.push(char::from(b'0' + (r >> 1) as u8 % 10));
+            for k in 0..1 + (r >> 60) % 8 {
+                t.push(char::from(b'0' + (r >> (1 + 3 * k)) as u8 % 10));
+            }
             t.push('.');
             for k in 0..(r >> 8) % 13 {
                 t.push(char::from(b'0' + (r >> (12 + 4 * k)) as u8 % 10));
@@ -582,7 +603,7 @@ mod tests {
             }
         }
         // Most of these lines have the shape; the test must exercise it.
-        assert!(unit > 350_000, "{unit}");
+        assert!(unit > 250_000, "{unit}");
     }
 
     #[test]
