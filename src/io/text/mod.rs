@@ -465,23 +465,28 @@ impl rewrite::LineParser for CsvParser {
         let d = self.h.delim;
         let last = self.slot_of.len() - 1;
         let mut i = at;
+        // The row's replacements (at most six, one per slot) go to `reps` in one append.
+        let (mut r, mut m) = ([(0u32, 0u32, 0u8); 6], 0);
         for (c, &slot) in self.slot_of.iter().enumerate() {
             let e = if slot != u8::MAX {
                 let (x, n) = number::parse_prefix(&t[i..])
                     .or_else(|| std_token(text, i, |c| c == d || c == b'\n'))?;
                 v[usize::from(slot)] = x;
-                reps.push((i as u32, (i + n) as u32, slot));
+                *r.get_mut(m)? = (i as u32, (i + n) as u32, slot);
+                m += 1;
                 i + n
             } else {
                 // A carried field, copied as it is (a "\r" before the line break included).
                 i + memchr::memchr3(d, b'"', b'\n', &t[i..])?
             };
             if c == last {
-                return match t.get(e) {
-                    Some(b'\n') => Some(e + 1),
-                    Some(b'\r') if t.get(e + 1) == Some(&b'\n') => Some(e + 2),
-                    _ => None,
+                let next = match t.get(e) {
+                    Some(b'\n') => e + 1,
+                    Some(b'\r') if t.get(e + 1) == Some(&b'\n') => e + 2,
+                    _ => return None,
                 };
+                reps.extend_from_slice(&r[..m]);
+                return Some(next);
             }
             if t.get(e) != Some(&d) {
                 return None;
