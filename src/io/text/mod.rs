@@ -227,9 +227,11 @@ impl rewrite::LineParser for XyzParser {
     ) -> Option<usize> {
         let t = text.bytes;
         // Three numbers from the first byte on (a comment or leading blank declines here),
-        // spaces or tabs between them, then the line's end or more columns.
+        // spaces or tabs between them, then the line's end or more columns. The three
+        // replacements go to `reps` in one append (one capacity check, not three).
         let mut i = at;
-        for (k, slot) in v.iter_mut().enumerate().take(3) {
+        let mut r = [(0u32, 0u32, 0u8); 3];
+        for (k, (slot, r)) in v.iter_mut().zip(&mut r).enumerate() {
             if k > 0 {
                 // At least one blank; mostly exactly one.
                 if !matches!(t.get(i), Some(b' ' | b'\t')) {
@@ -243,9 +245,10 @@ impl rewrite::LineParser for XyzParser {
             let (x, n) = number::parse_prefix(&t[i..])
                 .or_else(|| std_token(text, i, |c| c.is_ascii_whitespace()))?;
             *slot = x;
-            reps.push((i as u32, (i + n) as u32, k as u8));
+            *r = (i as u32, (i + n) as u32, k as u8);
             i += n;
         }
+        reps.extend_from_slice(&r);
         match t.get(i) {
             Some(b'\n') => Some(i + 1),
             Some(b'\r') if t.get(i + 1) == Some(&b'\n') => Some(i + 2),
@@ -462,23 +465,28 @@ impl rewrite::LineParser for CsvParser {
         let d = self.h.delim;
         let last = self.slot_of.len() - 1;
         let mut i = at;
+        // The row's replacements (at most six, one per slot) go to `reps` in one append.
+        let (mut r, mut m) = ([(0u32, 0u32, 0u8); 6], 0);
         for (c, &slot) in self.slot_of.iter().enumerate() {
             let e = if slot != u8::MAX {
                 let (x, n) = number::parse_prefix(&t[i..])
                     .or_else(|| std_token(text, i, |c| c == d || c == b'\n'))?;
                 v[usize::from(slot)] = x;
-                reps.push((i as u32, (i + n) as u32, slot));
+                *r.get_mut(m)? = (i as u32, (i + n) as u32, slot);
+                m += 1;
                 i + n
             } else {
                 // A carried field, copied as it is (a "\r" before the line break included).
                 i + memchr::memchr3(d, b'"', b'\n', &t[i..])?
             };
             if c == last {
-                return match t.get(e) {
-                    Some(b'\n') => Some(e + 1),
-                    Some(b'\r') if t.get(e + 1) == Some(&b'\n') => Some(e + 2),
-                    _ => None,
+                let next = match t.get(e) {
+                    Some(b'\n') => e + 1,
+                    Some(b'\r') if t.get(e + 1) == Some(&b'\n') => e + 2,
+                    _ => return None,
                 };
+                reps.extend_from_slice(&r[..m]);
+                return Some(next);
             }
             if t.get(e) != Some(&d) {
                 return None;
