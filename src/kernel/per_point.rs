@@ -11,7 +11,7 @@
 
 use super::checked::{Check, RangeCheck, checked_drive, checked_drive_in_place, drive_chunks};
 use super::simd::{Kernel, Simd};
-use super::trig::{parity_sign, sin_cos_up_to_sign_n, trig_limit};
+use super::trig::{ScaledSinCos, parity_sign, trig_limit};
 use crate::Real;
 
 /// A per-lane rotation: `K` input vectors and a point in, the rotated point out.
@@ -161,8 +161,9 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 9> for MatOp {
     }
 }
 
-/// Per-point Euler angles: half-angle sines and cosines, the canonical three-factor product,
-/// then the sandwich in the canonical frame.
+/// Per-point Euler angles: half-angle sines and cosines, then, for a point, three axis
+/// rotations by the full angles in the canonical frame ([`EulerOp::rotate`]), and for a
+/// quaternion ([`EulerOp::quat`]) the canonical three-factor product.
 ///
 /// The canonical quaternion `(w, v)` is that of the convention's axes `i, j, k` taken as
 /// the frame's first, second and third; the rotation is `(w, P v)` with `P` the 0/1 matrix
@@ -193,8 +194,9 @@ pub(crate) struct EulerOp<T> {
     pub(crate) from: [usize; 3],
     /// `to[s]`: the axis canonical component `s` goes to (`from` inverted).
     to: [usize; 3],
-    /// `σ·half`: the kernel's factor from an angle to its half angle.
-    signed_half: T,
+    /// Sines and cosines of `σ·half` times an angle (the kernel's half angles), the
+    /// factor folded into their polynomials.
+    trig: ScaledSinCos<T>,
 }
 
 impl<T: Real> EulerOp<T> {
@@ -217,7 +219,7 @@ impl<T: Real> EulerOp<T> {
         assert_eq!(odd, parity < 0.0, "axis slots {slot:?} disagree with parity {parity}");
         let half = to_radians * T::from_f64(0.5);
         let sigma = T::from_f64(parity);
-        Self { proper, sigma, half, perm, from, to, signed_half: sigma * half }
+        Self { proper, sigma, half, perm, from, to, trig: ScaledSinCos::new(sigma * half) }
     }
 
     /// Largest `|angle|` (in the caller's unit) [`sin_cos`] serves.
@@ -228,7 +230,7 @@ impl<T: Real> EulerOp<T> {
     /// The unit quaternion `[w, x, y, z]` of one vector of angle triples.
     #[inline(always)]
     pub(crate) fn quat<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> [S::V; 4] {
-        let (c, k, _) = self.canonical(s, a);
+        let (c, k) = self.canonical(s, a, self.trig.fast(s, &a));
         let sg = parity_sign(s, k);
         let sv = s.mul(sg, s.splat(self.sigma));
         // `φ` undone on the vector part; each axis takes one canonical component: a pick by
@@ -239,13 +241,11 @@ impl<T: Real> EulerOp<T> {
 
     /// `±φ(c)` for the canonical quaternion `c = (w, qi, qj, qk)` (see the type's docs; the
     /// same rotation either way), the sum `k` of the three half-angle turn counts whose
-    /// parity is the sign (see [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign)),
-    /// and whether every half angle was within the no-reduction range.
+    /// parity is the sign (see [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign));
+    /// `fast` is [`ScaledSinCos::fast`] of `a`.
     #[inline(always)]
-    fn canonical<S: Simd<T>>(&self, s: S, a: [S::V; 3]) -> ([S::V; 4], S::V, bool) {
-        let h = s.splat(self.signed_half);
-        let ([(sa, ca, ka), (sb, cb, kb), (sc, cc, kc)], fast) =
-            sin_cos_up_to_sign_n(s, [s.mul(a[0], h), s.mul(a[1], h), s.mul(a[2], h)]);
+    fn canonical<S: Simd<T>>(&self, s: S, a: [S::V; 3], fast: bool) -> ([S::V; 4], S::V) {
+        let [(sa, ca, ka), (sb, cb, kb), (sc, cc, kc)] = self.trig.sin_cos_n(s, a, fast);
         let w0 = s.mul(ca, cb);
         let qa = s.mul(sa, cb);
         let qb = s.mul(ca, sb);
@@ -266,21 +266,39 @@ impl<T: Real> EulerOp<T> {
                 s.mul_add(w0, sc, s.mul(qc, cc)),
             ]
         };
-        (c, s.add(s.add(ka, kb), kc), fast)
+        (c, s.add(s.add(ka, kb), kc))
     }
 
+    /// The rotated point: the canonical rotation `R_1(σa)·R_2(σb)·R_{3|1}(σc)` (the
+    /// rotation of `c₊(σ·angles)`, see the type's docs) applied as three axis rotations,
+    /// the last angle's first, each by its full angle's sine and cosine formed from the
+    /// half angle's ([`doubled`]). 12 multiply-adds for the three rotations and 6 for the
+    /// doubling, against 12 for the three-factor quaternion product and 15 for its sandwich
+    /// (plus three adds): 48 multiply-class operations a vector instead of 57, on Zen 3's
+    /// two multiply-add pipes that bound this kernel.
+    ///
+    /// One angle at a time (its sine and cosine, then its rotation), so few values are live
+    /// at once, and every axis a constant in its branch: with the axis chosen at run time the
+    /// point went through the stack to be indexed, and each vector waited on the reload.
     #[inline(always)]
-    fn rotate<S: Simd<T>>(&self, s: S, a: [S::V; 3], p: [S::V; 3]) -> ([S::V; 3], bool) {
-        let (q, _, fast) = self.canonical(s, a);
-        let [_, x, y, z] = q;
-        (sandwich(s, q, [s.add(x, x), s.add(y, y), s.add(z, z)], p), fast)
+    fn rotate<S: Simd<T>>(&self, s: S, a: [S::V; 3], p: [S::V; 3], fast: bool) -> [S::V; 3] {
+        let [tc] = self.trig.sin_cos_n(s, [a[2]], fast);
+        let p = if self.proper {
+            axis_rotate(s, 0, doubled(s, tc), p)
+        } else {
+            axis_rotate(s, 2, doubled(s, tc), p)
+        };
+        let [tb] = self.trig.sin_cos_n(s, [a[1]], fast);
+        let p = axis_rotate(s, 1, doubled(s, tb), p);
+        let [ta] = self.trig.sin_cos_n(s, [a[0]], fast);
+        axis_rotate(s, 0, doubled(s, ta), p)
     }
 }
 
 impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
     #[inline(always)]
     fn apply(&self, s: S, a: [S::V; 3], p: [S::V; 3]) -> [S::V; 3] {
-        self.rotate(s, a, p).0
+        self.rotate(s, a, p, self.trig.fast(s, &a))
     }
     /// On the no-reduction path every half angle is within π/2, so only the output's
     /// [`nonfinite_term`] is added (a NaN angle gives a NaN point); else the range check's
@@ -294,11 +312,43 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
         a: [S::V; 3],
         p: [S::V; 3],
     ) -> ([S::V; 3], S::V) {
-        range_checked(s, check, acc, a, self.rotate(s, a, p))
+        let fast = self.trig.fast(s, &a);
+        let acc = range_checked(s, check, acc, a, fast);
+        let r = self.rotate(s, a, p, fast);
+        (r, s.add(acc, nonfinite_term(s, r)))
     }
     fn axes(&self) -> [usize; 3] {
         self.to
     }
+}
+
+/// `(sin θ, cos θ)` from `σ_k·(sin θ/2, cos θ/2, k)` as [`ScaledSinCos::sin_cos_n`] gives
+/// them: `2·s·c` and `(c − s)(c + s)` (the sign `σ_k` cancels in both; the difference of
+/// squares as a product keeps the error near `θ = ±π/2` at a few ulp of the half angle's).
+#[inline(always)]
+fn doubled<T: Real, S: Simd<T>>(s: S, (sn, cs, _): super::trig::SinCosK<T, S>) -> (S::V, S::V) {
+    (s.mul(s.add(sn, sn), cs), s.mul(s.sub(cs, sn), s.add(cs, sn)))
+}
+
+/// `p` rotated by `θ` (given as `(sin θ, cos θ)`) about coordinate axis `axis` (0, 1, 2),
+/// right-handed: the pair of the other two coordinates in cyclic order, `(p_i, p_j)`, goes to
+/// `(c·p_i − s·p_j, s·p_i + c·p_j)`.
+#[inline(always)]
+fn axis_rotate<T: Real, S: Simd<T>>(
+    s: S,
+    axis: usize,
+    (sn, cs): (S::V, S::V),
+    p: [S::V; 3],
+) -> [S::V; 3] {
+    let (i, j) = match axis {
+        0 => (1, 2),
+        1 => (2, 0),
+        _ => (0, 1),
+    };
+    let mut r = p;
+    r[i] = s.neg_mul_add(sn, p[j], s.mul(cs, p[i]));
+    r[j] = s.mul_add(sn, p[i], s.mul(cs, p[j]));
+    r
 }
 
 /// Per-point times on the geodesic `q(t) = cos(tφ/2)·q0 + sin(tφ/2)·p` (see
@@ -307,7 +357,8 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 3> for EulerOp<T> {
 pub(crate) struct TimeOp<T> {
     q0: [T; 4],
     p: [T; 4],
-    half_phi: T,
+    /// Sines and cosines of `t·φ/2`, `φ/2` folded into their polynomials.
+    trig: ScaledSinCos<T>,
     /// `q0` and `p` times `√2`, for [`TimeOp::rotate`].
     scaled: [[T; 4]; 2],
 }
@@ -315,40 +366,47 @@ pub(crate) struct TimeOp<T> {
 impl<T: Real> TimeOp<T> {
     pub(crate) fn new(q0: [T; 4], p: [T; 4], half_phi: T) -> Self {
         let r2 = T::TWO.sqrt();
-        Self { q0, p, half_phi, scaled: [q0.map(|c| c * r2), p.map(|c| c * r2)] }
+        let trig = ScaledSinCos::new(half_phi);
+        Self { q0, p, trig, scaled: [q0.map(|c| c * r2), p.map(|c| c * r2)] }
     }
 
-    /// `±(cos·q0 + sin·p)` of `t·φ/2` for the given poses, and whether `t·φ/2` was within
-    /// the no-reduction range: the sign of
-    /// [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign) is left on (the same
-    /// rotation).
+    /// `±(cos·q0 + sin·p)` of `t·φ/2` for the given poses (`fast`: [`ScaledSinCos::fast`]
+    /// of `t`): the sign of [`sin_cos_up_to_sign`](super::trig::sin_cos_up_to_sign) is left
+    /// on (the same rotation).
     #[inline(always)]
-    fn geodesic<S: Simd<T>>(&self, s: S, t: S::V, q0: &[T; 4], p: &[T; 4]) -> ([S::V; 4], bool) {
-        let ([(sn, cs, _)], fast) = sin_cos_up_to_sign_n(s, [s.mul(t, s.splat(self.half_phi))]);
+    fn geodesic<S: Simd<T>>(
+        &self,
+        s: S,
+        t: S::V,
+        q0: &[T; 4],
+        p: &[T; 4],
+        fast: bool,
+    ) -> [S::V; 4] {
+        let [(sn, cs, _)] = self.trig.sin_cos_n(s, [t], fast);
         let q = |k: usize| s.mul_add(sn, s.splat(p[k]), s.mul(cs, s.splat(q0[k])));
-        ([q(0), q(1), q(2), q(3)], fast)
+        [q(0), q(1), q(2), q(3)]
     }
 
     /// `±q(t)`.
     #[inline(always)]
     pub(crate) fn quat<S: Simd<T>>(&self, s: S, t: S::V) -> [S::V; 4] {
-        self.geodesic(s, t, &self.q0, &self.p).0
+        self.geodesic(s, t, &self.q0, &self.p, self.trig.fast(s, &[t]))
     }
 
     /// The rotated point: `q(t)` scaled by `√2` (folded into the poses once a span), so the
     /// sandwich takes `u` where the unit `q` takes `2u` (three adds a vector fewer).
     #[inline(always)]
-    fn rotate<S: Simd<T>>(&self, s: S, t: S::V, p: [S::V; 3]) -> ([S::V; 3], bool) {
-        let (q, fast) = self.geodesic(s, t, &self.scaled[0], &self.scaled[1]);
+    fn rotate<S: Simd<T>>(&self, s: S, t: S::V, p: [S::V; 3], fast: bool) -> [S::V; 3] {
+        let q = self.geodesic(s, t, &self.scaled[0], &self.scaled[1], fast);
         let [_, x, y, z] = q;
-        (sandwich(s, q, [x, y, z], p), fast)
+        sandwich(s, q, [x, y, z], p)
     }
 }
 
 impl<T: Real, S: Simd<T>> RotOp<T, S, 1> for TimeOp<T> {
     #[inline(always)]
     fn apply(&self, s: S, t: [S::V; 1], p: [S::V; 3]) -> [S::V; 3] {
-        self.rotate(s, t[0], p).0
+        self.rotate(s, t[0], p, self.trig.fast(s, &t))
     }
     /// As [`EulerOp`]'s: the range check's sum only off the no-reduction path.
     #[inline(always)]
@@ -360,24 +418,28 @@ impl<T: Real, S: Simd<T>> RotOp<T, S, 1> for TimeOp<T> {
         t: [S::V; 1],
         p: [S::V; 3],
     ) -> ([S::V; 3], S::V) {
-        range_checked(s, check, acc, t, self.rotate(s, t[0], p))
+        let fast = self.trig.fast(s, &t);
+        let acc = range_checked(s, check, acc, t, fast);
+        let r = self.rotate(s, t[0], p, fast);
+        (r, s.add(acc, nonfinite_term(s, r)))
     }
 }
 
-/// The chunk sum after a fused op with a no-reduction path (`r` its rotated point, `fast`
-/// whether the path was taken): the range check's measure of the inputs only off that path
-/// (on it every reduced value is within π/2), and the output's [`nonfinite_term`] always (a
-/// NaN input gives a NaN point).
+/// The chunk sum of a fused op with a no-reduction path (`fast`: whether the path is
+/// taken) before its output's [`nonfinite_term`] is added (always: a NaN input gives a NaN
+/// point): the range check's measure of the inputs only off that path (on it every reduced
+/// value is within π/2). Taken before the rotation, so the inputs are dead once its sines
+/// and cosines are formed (kept for a check after it, they were stored to the stack every
+/// vector).
 #[inline(always)]
 fn range_checked<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
     s: S,
     check: &C,
     acc: S::V,
     ins: [S::V; K],
-    (r, fast): ([S::V; 3], bool),
-) -> ([S::V; 3], S::V) {
-    let acc = if fast { acc } else { check.accumulate(s, acc, ins) };
-    (r, s.add(acc, nonfinite_term(s, r)))
+    fast: bool,
+) -> S::V {
+    if fast { acc } else { check.accumulate(s, acc, ins) }
 }
 
 /// `0` per lane where `x + y + z` is finite, NaN where it is not: a lane with a NaN or

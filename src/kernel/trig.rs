@@ -82,37 +82,115 @@ pub(crate) fn no_reduction_limit<T: Real>() -> T {
 /// `(σ·sin x, σ·cos x, k)` of one vector, as [`sin_cos_up_to_sign`] returns it.
 pub(crate) type SinCosK<T, S> = (<S as Simd<T>>::V, <S as Simd<T>>::V, <S as Simd<T>>::V);
 
-/// [`sin_cos_up_to_sign`] of every `x`, and whether the reduction was skipped: when every
-/// lane of every `x` is within [`no_reduction_limit`] (the usual case for half angles, as
-/// for angles within ±180°), `k` is 0 and `r = x`, so the polynomials alone give the same
-/// bits in five fewer operations a value (two for `k`, three for `r`). One lane-wise test
-/// for all `N` values: `max |x| ≤ limit`. A NaN lane may pass it (the tiers' `max` passes
-/// over NaN), and then gives NaN as the reduction would; an infinite one never does.
-#[inline(always)]
-pub(crate) fn sin_cos_up_to_sign_n<T: Real, S: Simd<T>, const N: usize>(
-    s: S,
-    x: [S::V; N],
-) -> ([SinCosK<T, S>; N], bool) {
-    let mut m = s.abs(x[0]);
-    for &v in &x[1..] {
-        m = s.max(m, s.abs(v));
-    }
-    let zero = s.splat(T::ZERO);
-    let mut out = [(zero, zero, zero); N];
-    // Plain loops, not `array::map` or `from_fn`: their closures stayed out of line, outside
-    // the tier's target features, so every intrinsic in them became a call.
-    let fast = s.all_le(m, s.splat(no_reduction_limit::<T>()));
-    if fast {
-        for (o, &x) in out.iter_mut().zip(&x) {
-            let (sr, cr) = sin_cos_reduced(s, x);
-            *o = (sr, cr, zero);
+/// Terms of the `u = a²` polynomials of [`ScaledSinCos`]: f32 and f64 alike fit (the f64
+/// sine has 11, its cosine 12).
+const SCALED_TERMS: usize = 12;
+
+/// `σ·sin(h·a)` and `σ·cos(h·a)` for one scale `h` (a unit factor, a half, a sign, a
+/// trajectory's `φ/2`) and many `a`, with `h` folded into the polynomials once: where every
+/// `|a|` of a call is within [`ScaledSinCos::fast_limit`] (so `|h·a| ≤ π/2`, no reduction),
+/// `sin(h·a) = a·S(a²)` and `cos(h·a) = C(a²)` with `S`'s and `C`'s coefficients those of
+/// [`sin_cos_reduced`] times the powers of `h`. That takes the multiply `h·a` off the fast
+/// path and forms `a²` from the loaded value. The polynomials are the same, so the fast
+/// path and the reduced one (`h·a` rounded, then [`sin_cos_up_to_sign`]) agree to within
+/// their common error bound of two ulp of 1, on both sides of the limit, but not bit for
+/// bit: the tests check each against f64 across the limit.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ScaledSinCos<T> {
+    h: T,
+    /// `S`: `h`, then `h^(2k+1)·SIN[k−1]`.
+    sin: [T; SCALED_TERMS],
+    /// `C`: 1, then `h^(2k)·COS[k−1]`.
+    cos: [T; SCALED_TERMS],
+    fast_limit: T,
+}
+
+impl<T: Real> ScaledSinCos<T> {
+    pub(crate) fn new(h: T) -> Self {
+        let (sin_c, cos_c) = coefficients::<T>();
+        let hf = h.to_f64();
+        // In f64, each coefficient rounded to `T` once.
+        let mut sin = [T::ZERO; SCALED_TERMS];
+        let mut cos = [T::ZERO; SCALED_TERMS];
+        sin[0] = h;
+        cos[0] = T::ONE;
+        let mut p = hf;
+        for (k, &c) in sin_c.iter().enumerate() {
+            p *= hf * hf;
+            sin[k + 1] = T::from_f64(c * p);
         }
-    } else {
-        for (o, &x) in out.iter_mut().zip(&x) {
-            *o = sin_cos_up_to_sign(s, x);
+        let mut p = 1.0;
+        for (k, &c) in cos_c.iter().enumerate() {
+            p *= hf * hf;
+            cos[k + 1] = T::from_f64(c * p);
         }
+        // The largest `|a|` whose `|h·a|` is within the no-reduction limit, rounded down
+        // (0 for `h = 0`: every `a` then takes the reduced path, which gives (0, 1) too),
+        // and at most `trig_limit()`. That cap bounds what a tiny `h` costs: a coefficient
+        // rounded to a subnormal, or a subnormal step of the Horner sums, is off by at most
+        // the subnormal spacing `d`, which the powers of `a` scale to at most `d·|a|^(2n+1)`
+        // (n = 4 for f32, 10 for f64): below 3e-10 (f32) and 1e-200 (f64) for `|a| ≤ 8192`
+        // and `524288`, and `a²` stays finite.
+        let lim = (no_reduction_limit::<T>().to_f64() / hf.abs()).min(trig_limit::<T>().to_f64());
+        let mut fast_limit = T::from_f64(if lim.is_nan() { 0.0 } else { lim });
+        if fast_limit.to_f64() > lim {
+            fast_limit = T::from_f64(fast_limit.to_f64() * (1.0 - T::EPSILON.to_f64()));
+        }
+        Self { h, sin, cos, fast_limit }
     }
-    (out, fast)
+
+    /// Largest `|a|` the folded polynomials serve.
+    #[cfg(test)]
+    pub(crate) fn fast_limit(&self) -> T {
+        self.fast_limit
+    }
+
+    /// Whether every lane of every `a` is within [`ScaledSinCos::fast_limit`]. A NaN lane
+    /// may pass (the tiers' `max` passes over NaN), and then gives NaN as the reduction
+    /// would; an infinite one never does.
+    #[inline(always)]
+    pub(crate) fn fast<S: Simd<T>, const N: usize>(&self, s: S, a: &[S::V; N]) -> bool {
+        let mut m = s.abs(a[0]);
+        for &v in &a[1..] {
+            m = s.max(m, s.abs(v));
+        }
+        s.all_le(m, s.splat(self.fast_limit))
+    }
+
+    /// `(σ·sin(h·a), σ·cos(h·a), k)` of every `a`, as [`sin_cos_up_to_sign`] of `h·a`
+    /// returns them; `fast` must be [`ScaledSinCos::fast`] of `a` (then `k = 0`).
+    #[inline(always)]
+    pub(crate) fn sin_cos_n<S: Simd<T>, const N: usize>(
+        &self,
+        s: S,
+        a: [S::V; N],
+        fast: bool,
+    ) -> [SinCosK<T, S>; N] {
+        let zero = s.splat(T::ZERO);
+        let mut out = [(zero, zero, zero); N];
+        // Plain loops, not `array::map` or `from_fn`: their closures stayed out of line,
+        // outside the tier's target features, so every intrinsic in them became a call.
+        if fast {
+            let (ns, nc) = if is_f32::<T>() { (5, 5) } else { (11, 12) };
+            for (o, &a) in out.iter_mut().zip(&a) {
+                let u = s.mul(a, a);
+                let horner = |c: &[T]| {
+                    let mut acc = s.splat(c[c.len() - 1]);
+                    for &cf in c[..c.len() - 1].iter().rev() {
+                        acc = s.mul_add(u, acc, s.splat(cf));
+                    }
+                    acc
+                };
+                *o = (s.mul(a, horner(&self.sin[..ns])), horner(&self.cos[..nc]), zero);
+            }
+        } else {
+            let h = s.splat(self.h);
+            for (o, &a) in out.iter_mut().zip(&a) {
+                *o = sin_cos_up_to_sign(s, s.mul(a, h));
+            }
+        }
+        out
+    }
 }
 
 /// `(sin r, cos r)` for `|r| ≤ π/2` (a few ulp beyond is fine): the polynomials of
@@ -128,6 +206,16 @@ fn sin_cos_reduced<T: Real, S: Simd<T>>(s: S, r: S::V) -> (S::V, S::V) {
         }
         acc
     };
+    let (sin, cos) = coefficients::<T>();
+    let sr = s.mul_add(s.mul(r, r2), poly(sin), r);
+    let cr = s.mul_add(r2, poly(cos), f(1.0));
+    (sr, cr)
+}
+
+/// The polynomials' coefficients after the leading term, in f64: `sin r ≈ r + r³·P(r²)`,
+/// `cos r ≈ 1 + r²·Q(r²)`, `P` and `Q` in increasing powers.
+#[inline(always)]
+fn coefficients<T: Real>() -> (&'static [f64], &'static [f64]) {
     // 1/n! with alternating signs: odd n from 3 to 21 (sine), even n from 2 to 22 (cosine).
     const SIN: [f64; 10] = [
         -1.0 / 6.0,
@@ -167,10 +255,7 @@ fn sin_cos_reduced<T: Real, S: Simd<T>>(s: S, r: S::V) -> (S::V, S::V) {
         -0.001_385_592_716_913_210_8,
         2.319_438_614_267_754_8e-5,
     ];
-    let (sin, cos) = if is_f32::<T>() { (&SIN32[..], &COS32[..]) } else { (&SIN[..], &COS[..]) };
-    let sr = s.mul_add(s.mul(r, r2), poly(sin), r);
-    let cr = s.mul_add(r2, poly(cos), f(1.0));
-    (sr, cr)
+    if is_f32::<T>() { (&SIN32, &COS32) } else { (&SIN, &COS) }
 }
 
 /// `(−1)^k` for integer-valued `k` (`|k| < 2²²`): `1 − 2d²` with `d = k − 2⌊k/2⌉ ∈ {−1, 0, 1}`.
@@ -263,54 +348,65 @@ mod tests {
         assert!(l64.next_up() * c64 >= 0.5);
     }
 
-    /// [`sin_cos_up_to_sign_n`] on every tier of this machine: the same bits as
-    /// [`sin_cos_up_to_sign`] lane by lane, with `k = 0` and the fast flag set exactly when
-    /// every lane of every value is within the limit (a NaN lane may go either way) — values
-    /// on both sides of it, at it, ±0, ±π/2, NaN and infinity, mixed within vectors.
-    struct FastPathAgrees<'a, T>(&'a [T]);
+    /// [`ScaledSinCos`] on every tier of this machine, for scales `h` of every kind (unit
+    /// factors, halves, signs, a trajectory's tiny and large `φ/2`): the fast flag set exactly
+    /// when every lane is within the fast limit (a NaN lane may go either way); both paths
+    /// within two ulp of 1 of f64 (the reduced one of `sin(h·a)` with `h·a` rounded, as its
+    /// only input is, the fast one of `sin(h·a)` exact); and wherever the fast path may run,
+    /// the reduced path run on the same values within that bound too, so the two agree across
+    /// the limit (values on both sides of it, at it, ±0, NaN and infinity, mixed in vectors).
+    struct ScaledAgrees<'a, T>(T, &'a [T]);
 
-    impl<T: Real> crate::kernel::simd::Kernel<T> for FastPathAgrees<'_, T> {
+    impl<T: Real> crate::kernel::simd::Kernel<T> for ScaledAgrees<'_, T> {
         type Output = std::result::Result<(), String>;
         #[inline(always)]
         fn run<S: Simd<T>>(self, s: S) -> Self::Output {
-            let xs = self.0;
-            let lim = no_reduction_limit::<T>();
+            let (h, xs) = (self.0, self.1);
+            let tr = ScaledSinCos::new(h);
+            let lim = tr.fast_limit();
+            let bound = 2.0 * T::EPSILON.to_f64();
             let l = S::LANES;
-            let mut out = [[T::ZERO; 16]; 6];
+            let mut out = [[T::ZERO; 16]; 3];
             for start in 0..xs.len() {
-                let vals: [Vec<T>; 3] = std::array::from_fn(|k| {
+                let vals: [Vec<T>; 2] = std::array::from_fn(|k| {
                     (0..l).map(|j| xs[(start + 7 * k + j) % xs.len()]).collect()
                 });
-                let v: [S::V; 3] = std::array::from_fn(|k| s.load(&vals[k]));
-                let (got, fast) = sin_cos_up_to_sign_n(s, v);
+                let v: [S::V; 2] = std::array::from_fn(|k| s.load(&vals[k]));
+                let fast = tr.fast(s, &v);
                 let want_fast = vals.iter().flatten().all(|x| x.abs() <= lim);
-                // A NaN lane may take either path (the tiers' `max` passes over it); a lane
-                // beyond the limit never takes the fast one.
                 let nan = vals.iter().flatten().any(|x| x.to_f64().is_nan());
                 let beyond = vals.iter().flatten().any(|x| x.abs() > lim);
                 if fast != want_fast && (beyond || !nan) {
-                    return Err(format!("{vals:?}: fast path {fast}, expected {want_fast}"));
+                    return Err(format!("h = {h:?}, {vals:?}: fast {fast}, expected {want_fast}"));
                 }
-                for k in 0..3 {
-                    let (ws, wc, wk) = sin_cos_up_to_sign(s, v[k]);
-                    for (o, x) in out.iter_mut().zip([got[k].0, got[k].1, got[k].2, ws, wc, wk]) {
-                        s.store(o, x);
-                    }
-                    for j in 0..l {
-                        let bits = |o: &[T; 16]| o[j].to_f64().to_bits();
-                        // A NaN value's k is 0 on the fast path, NaN off it.
-                        let parts = if vals[k][j].to_f64().is_nan() { 2 } else { 3 };
-                        let same = (0..parts).all(|m| {
-                            bits(&out[m]) == bits(&out[m + 3])
-                                || (out[m][j].to_f64().is_nan() && out[m + 3][j].to_f64().is_nan())
-                        });
-                        if !same || (fast && parts == 3 && out[5][j] != T::ZERO) {
-                            return Err(format!(
-                                "x = {:?}: {:?} against {:?}",
-                                vals[k][j],
-                                [out[0][j], out[1][j], out[2][j]],
-                                [out[3][j], out[4][j], out[5][j]]
-                            ));
+                // The path the flag picks, and the reduced one wherever the fast one may run.
+                let paths: &[bool] = if fast { &[true, false] } else { &[false] };
+                for &path in paths {
+                    let got = tr.sin_cos_n(s, v, path);
+                    for k in 0..2 {
+                        for (o, x) in out.iter_mut().zip([got[k].0, got[k].1, got[k].2]) {
+                            s.store(o, x);
+                        }
+                        for j in 0..l {
+                            let a = vals[k][j];
+                            let (gs, gc, gk) = (out[0][j], out[1][j], out[2][j]);
+                            let x = if path { h.to_f64() * a.to_f64() } else { (h * a).to_f64() };
+                            if !x.is_finite() {
+                                if !(gs.to_f64().is_nan() && gc.to_f64().is_nan()) {
+                                    return Err(format!("h = {h:?}, a = {a:?}: ({gs:?}, {gc:?})"));
+                                }
+                                continue;
+                            }
+                            let sg = if gk.to_f64().rem_euclid(2.0) == 0.0 { 1.0 } else { -1.0 };
+                            let (es, ec) = x.sin_cos();
+                            let err =
+                                (gs.to_f64() - sg * es).abs().max((gc.to_f64() - sg * ec).abs());
+                            if err > bound || (path && gk != T::ZERO) {
+                                return Err(format!(
+                                    "h = {h:?}, a = {a:?}, fast {path}: ({gs:?}, {gc:?}, k = {gk:?}), \
+                                     error {err:e}"
+                                ));
+                            }
                         }
                     }
                 }
@@ -319,27 +415,38 @@ mod tests {
         }
     }
 
-    fn fast_path_on_every_tier<T: crate::dispatch::SimdReal>() {
-        let lim = no_reduction_limit::<T>();
-        let up = T::from_f64(lim.to_f64() * (1.0 + 2.0 * T::EPSILON.to_f64()));
-        let mut xs: Vec<T> = [0.0, -0.0, 1e-30, 0.5, -1.0, FRAC_PI_2, -FRAC_PI_2, 1.6, 3.0, -40.0]
-            .into_iter()
-            .map(T::from_f64)
-            .collect();
-        xs.extend([lim, -lim, up, -up, T::from_f64(f64::NAN), T::from_f64(f64::INFINITY)]);
-        // Long runs of in-range values, so whole vectors take the fast path.
-        xs.extend((0..40).map(|i| T::from_f64((f64::from(i) - 20.0) * 0.0785)));
-        for tier in crate::dispatch::Tier::available() {
-            if let Err(e) = crate::dispatch::run(tier, FastPathAgrees(&xs)).unwrap() {
-                panic!("{tier:?}: {e}");
+    fn scaled_on_every_tier<T: crate::dispatch::SimdReal>() {
+        let scales = [1.0, 0.5, -0.5, PI / 360.0, -PI / 360.0, 1.0 / 400.0, 3e-4, 1e-9, 2.7, 0.0];
+        for h in scales.map(T::from_f64) {
+            let tr = ScaledSinCos::new(h);
+            let lim = tr.fast_limit();
+            let mut xs: Vec<T> = vec![T::ZERO, -T::ZERO, T::from_f64(1e-30), T::ONE];
+            // At, below and above the limit, by ulps and by a few percent.
+            let mut up = lim;
+            let mut down = lim;
+            for _ in 0..3 {
+                xs.extend([up, -up, down, -down]);
+                up = T::from_f64(up.to_f64() * (1.0 + T::EPSILON.to_f64()));
+                down = T::from_f64(down.to_f64() * (1.0 - T::EPSILON.to_f64()));
+            }
+            xs.extend([1.03, -1.5, 4.0, 0.97].map(|f| T::from_f64(f * lim.to_f64())));
+            xs.extend([T::from_f64(f64::NAN), T::from_f64(f64::INFINITY)]);
+            // Long runs within the limit (so whole vectors take the fast path), and wide ones.
+            let span = if lim > T::ZERO { lim.to_f64() } else { 1.0 };
+            xs.extend((0..200).map(|i| T::from_f64((f64::from(i) - 100.0) * 0.01 * span)));
+            xs.extend((0..40).map(|i| T::from_f64((f64::from(i) - 20.0) * 0.17 * span)));
+            for tier in crate::dispatch::Tier::available() {
+                if let Err(e) = crate::dispatch::run(tier, ScaledAgrees(h, &xs)).unwrap() {
+                    panic!("{tier:?}: {e}");
+                }
             }
         }
     }
 
     #[test]
-    fn fast_path_gives_the_reduced_bits_on_every_tier() {
-        fast_path_on_every_tier::<f32>();
-        fast_path_on_every_tier::<f64>();
+    fn fast_and_reduced_paths_agree_across_the_limit_on_every_tier() {
+        scaled_on_every_tier::<f32>();
+        scaled_on_every_tier::<f64>();
     }
 
     #[test]
