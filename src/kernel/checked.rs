@@ -114,8 +114,11 @@ fn tail_ok<T: Real, S: Simd<T>, C: Check<T, K>, const K: usize>(
 /// (AVX-512, f32, 10M points, 2 threads, `Strict`, fraction of the traffic roof, two rounds
 /// each on the loaded shared machine): deskew 0.61–0.71 without, 0.82–1.06 at 4 KiB,
 /// 0.97–1.04 at 8 KiB; per-point quaternions 0.77–0.88 without, 0.95–1.09 at 4 KiB; Euler
-/// 0.7–0.79 whatever the distance (it is bound by its three sines and cosines).
-pub(crate) const CHECKED_PREFETCH_BYTES: usize = 4096;
+/// 0.7–0.79 whatever the distance (it is bound by its three sines and cosines). On an
+/// AVX2 EPYC host (same run, 4 KiB and 8 KiB binaries alternating, four rounds, medians):
+/// per-point quaternions 0.89 → 0.955, Euler 0.81 → 0.825, deskew 0.815 → 0.835; in place
+/// and at 1M points no change beyond the noise.
+pub(crate) const CHECKED_PREFETCH_BYTES: usize = 8192;
 
 /// Spans whose streams total less than this are in the caches, where the prefetches are
 /// pure overhead (N = 1k raw sandwich, one thread: 0.27 µs without, 0.45 µs with them).
