@@ -287,8 +287,8 @@ pub fn write_cloud(path: &Path, cloud: &Cloud, force: bool) -> Result<Vec<String
             cloud.len() as u64,
             &mut warnings,
         )?),
-        Format::Xyz => Box::new(text::TextSink::xyz(file, &temp, &fields, coord)?),
-        Format::Csv => Box::new(text::TextSink::csv(file, &temp, &fields, coord)?),
+        Format::Xyz => Box::new(text::TextSink::xyz(file, &temp, &fields, coord, None)?),
+        Format::Csv => Box::new(text::TextSink::csv(file, &temp, &fields, coord, None)?),
         #[cfg(feature = "las")]
         Format::Las | Format::Laz => {
             let mut stats = Stats::new();

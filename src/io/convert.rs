@@ -73,8 +73,12 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
             count,
             &mut warnings,
         )?),
-        Format::Xyz => Box::new(text::TextSink::xyz(file, temp, &fields, src.coord_type())?),
-        Format::Csv => Box::new(text::TextSink::csv(file, temp, &fields, src.coord_type())?),
+        Format::Xyz => {
+            Box::new(text::TextSink::xyz(file, temp, &fields, src.coord_type(), job.precision)?)
+        }
+        Format::Csv => {
+            Box::new(text::TextSink::csv(file, temp, &fields, src.coord_type(), job.precision)?)
+        }
         #[cfg(feature = "las")]
         Format::Las | Format::Laz => Box::new(super::las::LasSink::new(
             file,

@@ -107,6 +107,41 @@ fn precision_sets_the_decimals_of_text_coordinates_only() {
     assert_eq!(std::fs::read_to_string(d.path().join("o.csv")).unwrap(), "x,y,z\n8,21,33\n");
 }
 
+/// The rows of a text file, each split at `delim`.
+fn rows(path: &Path, delim: char) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.split(delim).map(String::from).collect())
+        .collect()
+}
+
+#[test]
+fn precision_leaves_rotated_normals_whole_and_holds_when_converting_to_text() {
+    let d = dir();
+    let a = d.path().join("a.csv");
+    std::fs::write(&a, "x,y,z,nx,ny,nz\n1.23456,2,3,0.6,0.64,0.48\n-4,5.5,6,0,0.28,0.96\n")
+        .unwrap();
+    let run = |out: &str, precision| {
+        let o = d.path().join(out);
+        transform_file(&a, &o, &tf(), &TransformOptions { precision, ..opts() }).unwrap();
+        o
+    };
+    // Same format: x y z to one decimal, the rotated normals as without `--precision`.
+    let (full, short) = (rows(&run("full.csv", None), ','), rows(&run("p1.csv", Some(1)), ','));
+    assert_eq!(short[1][..3], ["8.0", "21.2", "33.0"]);
+    assert_eq!(short[2][..3], ["4.5", "16.0", "36.0"]);
+    for (f, s) in full.iter().zip(&short).skip(1) {
+        assert_eq!(f[3..], s[3..]);
+        assert!(f[3..].iter().any(|v| v.len() > 4), "{f:?}: the normals must have digits to lose");
+    }
+    // Another format through the neutral model: the same decimals.
+    let conv = rows(&run("p1.xyz", Some(1)), ' ');
+    assert_eq!(conv[0], ["#", "x", "y", "z", "nx", "ny", "nz"]);
+    assert_eq!(conv[1][..3], short[1][..3]);
+    assert_eq!(conv[2][..3], short[2][..3]);
+}
+
 /// The points reported after each chunk: the file is processed in bounded steps.
 fn steps(input: &Path, output: &Path, chunk: usize) -> Vec<u64> {
     let seen = Mutex::new(Vec::new());

@@ -841,20 +841,42 @@ pub(crate) struct TextSink {
     /// Positions, then each field: printed as f32 (values that came from `float`
     /// properties read back as the same f32 and print short) or as f64.
     single: Vec<bool>,
+    /// Decimal places of x y z (`--precision`); other columns are written as they are.
+    precision: Option<u8>,
 }
 
 impl TextSink {
-    /// XYZ output: space-separated, a `#` comment line naming the columns first.
-    pub(crate) fn xyz(file: File, temp: &Path, fields: &[Field], coord: Scalar) -> Result<Self> {
-        Self::new(file, temp, fields, coord, ' ')
+    /// XYZ output: space-separated, a `#` comment line naming the columns first; x y z with
+    /// `precision` decimals if given, else the shortest digits that read back.
+    pub(crate) fn xyz(
+        file: File,
+        temp: &Path,
+        fields: &[Field],
+        coord: Scalar,
+        precision: Option<u8>,
+    ) -> Result<Self> {
+        Self::new(file, temp, fields, coord, ' ', precision)
     }
 
-    /// CSV output with a header row.
-    pub(crate) fn csv(file: File, temp: &Path, fields: &[Field], coord: Scalar) -> Result<Self> {
-        Self::new(file, temp, fields, coord, ',')
+    /// CSV output with a header row (`precision` as for [`TextSink::xyz`]).
+    pub(crate) fn csv(
+        file: File,
+        temp: &Path,
+        fields: &[Field],
+        coord: Scalar,
+        precision: Option<u8>,
+    ) -> Result<Self> {
+        Self::new(file, temp, fields, coord, ',', precision)
     }
 
-    fn new(file: File, temp: &Path, fields: &[Field], coord: Scalar, delim: char) -> Result<Self> {
+    fn new(
+        file: File,
+        temp: &Path,
+        fields: &[Field],
+        coord: Scalar,
+        delim: char,
+        precision: Option<u8>,
+    ) -> Result<Self> {
         let mut single = vec![coord == Scalar::F32];
         single.extend(fields.iter().map(|f| f.kind == Kind::Num(Scalar::F32)));
         let mut w = output::buffered(file);
@@ -875,7 +897,7 @@ impl TextSink {
         head.push('\n');
         w.write_all(head.as_bytes())
             .map_err(|e| Error::io(format!("writing {}", temp.display()), e))?;
-        Ok(Self { w, temp: temp.to_path_buf(), delim, line: String::new(), single })
+        Ok(Self { w, temp: temp.to_path_buf(), delim, line: String::new(), single, precision })
     }
 }
 
@@ -887,11 +909,19 @@ impl Sink for TextSink {
             let num = |s: &mut String, v: f64, single: bool| {
                 if single { push_f32(s, v as f32) } else { push_f64(s, v) }
             };
-            num(s, c.x[i], self.single[0]);
+            // Positions are finite here (the transform refuses others), so std's fixed
+            // notation is what the same-format rewrite writes for them too.
+            let pos = |s: &mut String, v: f64| match self.precision {
+                Some(p) => {
+                    let _ = write!(s, "{v:.*}", usize::from(p));
+                }
+                None => num(s, v, self.single[0]),
+            };
+            pos(s, c.x[i]);
             s.push(self.delim);
-            num(s, c.y[i], self.single[0]);
+            pos(s, c.y[i]);
             s.push(self.delim);
-            num(s, c.z[i], self.single[0]);
+            pos(s, c.z[i]);
             for (k, col) in c.cols.iter().enumerate() {
                 s.push(self.delim);
                 match col {

@@ -356,7 +356,9 @@ fn finish_piece(
             }
             at += a as usize - last;
             let v = p.v[usize::from(slot)][i];
-            at += put(out, at, v, job.precision, &mut buf, &mut p.scratch, bound);
+            // `--precision` is of x y z (slots 0–2); rotated normals keep every digit.
+            let prec = if slot < 3 { job.precision } else { None };
+            at += put(out, at, v, prec, &mut buf, &mut p.scratch, bound);
             last = b as usize;
         }
     }
