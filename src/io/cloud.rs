@@ -287,8 +287,9 @@ pub fn write_cloud(path: &Path, cloud: &Cloud, force: bool) -> Result<Vec<String
             cloud.len() as u64,
             &mut warnings,
         )?),
-        Format::Xyz => Box::new(text::TextSink::xyz(file, &temp, &fields, coord, None)?),
-        Format::Csv => Box::new(text::TextSink::csv(file, &temp, &fields, coord, None)?),
+        Format::Xyz | Format::Csv => {
+            Box::new(text::TextSink::new(file, &temp, &fields, coord, fmt == Format::Csv, None)?)
+        }
         #[cfg(feature = "las")]
         Format::Las | Format::Laz => {
             let mut stats = Stats::new();

@@ -73,12 +73,14 @@ pub(crate) fn convert(job: &Job<'_>, fin: Format, fout: Format, file: File) -> R
             count,
             &mut warnings,
         )?),
-        Format::Xyz => {
-            Box::new(text::TextSink::xyz(file, temp, &fields, src.coord_type(), job.precision)?)
-        }
-        Format::Csv => {
-            Box::new(text::TextSink::csv(file, temp, &fields, src.coord_type(), job.precision)?)
-        }
+        Format::Xyz | Format::Csv => Box::new(text::TextSink::new(
+            file,
+            temp,
+            &fields,
+            src.coord_type(),
+            fout == Format::Csv,
+            job.precision,
+        )?),
         #[cfg(feature = "las")]
         Format::Las | Format::Laz => Box::new(super::las::LasSink::new(
             file,

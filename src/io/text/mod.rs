@@ -846,37 +846,18 @@ pub(crate) struct TextSink {
 }
 
 impl TextSink {
-    /// XYZ output: space-separated, a `#` comment line naming the columns first; x y z with
-    /// `precision` decimals if given, else the shortest digits that read back.
-    pub(crate) fn xyz(
+    /// XYZ output (`csv` false: space-separated, a `#` comment line naming the columns
+    /// first) or CSV (a header row); x y z with `precision` decimals if given, else the
+    /// shortest digits that read back.
+    pub(crate) fn new(
         file: File,
         temp: &Path,
         fields: &[Field],
         coord: Scalar,
+        csv: bool,
         precision: Option<u8>,
     ) -> Result<Self> {
-        Self::new(file, temp, fields, coord, ' ', precision)
-    }
-
-    /// CSV output with a header row (`precision` as for [`TextSink::xyz`]).
-    pub(crate) fn csv(
-        file: File,
-        temp: &Path,
-        fields: &[Field],
-        coord: Scalar,
-        precision: Option<u8>,
-    ) -> Result<Self> {
-        Self::new(file, temp, fields, coord, ',', precision)
-    }
-
-    fn new(
-        file: File,
-        temp: &Path,
-        fields: &[Field],
-        coord: Scalar,
-        delim: char,
-        precision: Option<u8>,
-    ) -> Result<Self> {
+        let delim = if csv { ',' } else { ' ' };
         let mut single = vec![coord == Scalar::F32];
         single.extend(fields.iter().map(|f| f.kind == Kind::Num(Scalar::F32)));
         let mut w = output::buffered(file);
